@@ -1,0 +1,30 @@
+# A group of pedestrians walking together, in the spirit of SPENCER's TrackedGroup.
+
+uint8 SOURCE_DETECTED = 0   # the group comes from clustering on a detection keyframe
+uint8 SOURCE_TRACKED = 1    # the group box was propagated by the visual tracker between keyframes
+
+# Group id. Within one message ids are unique; the tracker keeps the same id for the same group
+# across frames and keyframes. The grouping node alone numbers groups 0..K-1 per keyframe.
+uint64 id
+
+# Union of the member boxes (keyframe), or the tracked box (between keyframes), image pixels.
+ImageBox box
+
+# Pedestrian.id of each member, as of the last keyframe that saw the group.
+int64[] member_ids
+
+# Horizontal zone index (0 = nearest zone, lowest in the image) for the zone-based methods;
+# -1 for methods without zones.
+int32 zone
+
+# SOURCE_DETECTED or SOURCE_TRACKED.
+uint8 source
+
+# Frames since the group was first seen (0 on its first frame), counted on the image stream.
+uint32 age_frames
+# Seconds since the group was first seen, from the image header stamps.
+float64 age_sec
+
+# Image-plane velocity of the box centre, pixels per second (x right, y down); 0 when unknown.
+float64 velocity_x
+float64 velocity_y

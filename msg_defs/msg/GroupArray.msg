@@ -1,0 +1,19 @@
+# All pedestrian groups in one image.
+
+# Header of the source image: stamp = the image's capture time, frame_id = the camera's optical frame.
+std_msgs/Header header
+
+# Clustering method that produced the groups: kmeans, dbscan, grid, z-kmeans or z-dbscan.
+string method
+
+# True if this frame is a detection keyframe (groups freshly clustered), false if the groups were tracked.
+bool keyframe
+
+# Size of the source image in pixels; 0 if unknown.
+uint32 image_width
+uint32 image_height
+
+Group[] groups
+
+# Ids of groups whose tracker failed on this frame: they are left out of `groups` until the next keyframe.
+uint64[] lost_group_ids

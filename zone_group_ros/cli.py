@@ -1,0 +1,57 @@
+"""The ``zone-group`` command: one entry point, one subcommand per job.
+
+Each subcommand lives in its own module that defines ``add_arguments(parser)`` and ``run(args) -> int``.
+Modules import their heavy dependencies (rclpy, OpenCV, scikit-learn) inside ``run`` so that
+``zone-group --help`` stays fast and works without a ROS environment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from zone_group_ros import __version__
+from zone_group_ros.errors import ZoneGroupError
+
+# name -> (module, one-line help). Order is the order shown by --help.
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    'topic': ('zone_group_ros.ros.topic_tool', 'publish or echo messages on a topic (stand-in for `ros2 topic`)'),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every registered subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='zone-group',
+        description='Pedestrian group detection (zone-based clustering) and tracking for ROS 2.',
+    )
+    parser.add_argument('--version', action='version', version=f'zone-group {__version__}')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        module = importlib.import_module(module_name)
+        cmd = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(cmd)
+        cmd.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``zone-group``; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except ZoneGroupError as exc:
+        print(f'zone-group {args.command}: error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

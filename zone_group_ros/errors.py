@@ -1,0 +1,21 @@
+"""Exception classes of zone_group_ros, all in one place."""
+
+
+class ZoneGroupError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class InvalidBoxError(ZoneGroupError, ValueError):
+    """A pedestrian box is not finite or has a non-positive size."""
+
+
+class DatasetError(ZoneGroupError):
+    """A dataset file or folder is missing or malformed."""
+
+
+class BagError(ZoneGroupError):
+    """A bag cannot be read or written."""
+
+
+class ConfigError(ZoneGroupError, ValueError):
+    """A parameter or configuration file value is invalid."""
