@@ -1,0 +1,81 @@
+"""The one place where core types and ROS messages are converted into each other.
+
+Validation of what arrives over the wire (NaN, non-positive sizes) is the core's job
+(``zone_group_ros.core``); these functions only copy fields.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from std_msgs.msg import Header
+from zone_group_msgs.msg import Group as GroupMsg
+from zone_group_msgs.msg import GroupArray, ImageBox, Pedestrian as PedestrianMsg, PedestrianArray
+
+from zone_group_ros.core.types import Box, Frame, Group, Pedestrian
+
+
+def box_to_msg(box: Box) -> ImageBox:
+    """Core box to ImageBox."""
+    return ImageBox(x=float(box.x), y=float(box.y), width=float(box.w), height=float(box.h))
+
+
+def box_from_msg(msg: ImageBox) -> Box:
+    """ImageBox to core box."""
+    return Box(float(msg.x), float(msg.y), float(msg.width), float(msg.height))
+
+
+def stamp_to_sec(header: Header) -> float:
+    """Header stamp as float seconds."""
+    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
+
+
+def frame_to_msg(frame: Frame, header: Header) -> PedestrianArray:
+    """Core frame to PedestrianArray with the given (source image's) header."""
+    msg = PedestrianArray(header=header, image_width=int(frame.image_width), image_height=int(frame.image_height))
+    msg.pedestrians = [
+        PedestrianMsg(id=int(p.id), box=box_to_msg(p.box), score=float(p.score), class_name=str(p.class_name),
+                      visibility=float(p.visibility))
+        for p in frame.pedestrians
+    ]
+    return msg
+
+
+def frame_from_msg(msg: PedestrianArray, index: int = 0) -> Frame:
+    """PedestrianArray to a core frame (no validation)."""
+    return Frame(
+        index=index,
+        pedestrians=[
+            Pedestrian(id=int(p.id), box=box_from_msg(p.box), score=float(p.score), class_name=p.class_name,
+                       visibility=float(p.visibility))
+            for p in msg.pedestrians
+        ],
+        image_width=int(msg.image_width),
+        image_height=int(msg.image_height),
+    )
+
+
+def group_to_msg(group: Group, **extra: Any) -> GroupMsg:
+    """Core group to Group message; ``extra`` sets the tracking fields (source, age_frames, velocity_x, ...)."""
+    msg = GroupMsg(id=int(group.id), box=box_to_msg(group.box), member_ids=[int(m) for m in group.member_ids],
+                   zone=int(group.zone))
+    for key, value in extra.items():
+        setattr(msg, key, value)
+    return msg
+
+
+def groups_to_msg(groups: Sequence[Group], header: Header, method: str, keyframe: bool,
+                  image_width: int = 0, image_height: int = 0) -> GroupArray:
+    """Core groups to a GroupArray (all marked SOURCE_DETECTED)."""
+    return GroupArray(
+        header=header, method=method, keyframe=keyframe, image_width=int(image_width),
+        image_height=int(image_height),
+        groups=[group_to_msg(g, source=GroupMsg.SOURCE_DETECTED) for g in groups],
+    )
+
+
+def groups_from_msg(msg: GroupArray) -> list[Group]:
+    """GroupArray to core groups."""
+    return [Group(id=int(g.id), box=box_from_msg(g.box), member_ids=tuple(int(m) for m in g.member_ids),
+                  zone=int(g.zone)) for g in msg.groups]
