@@ -19,3 +19,7 @@ class BagError(ZoneGroupError):
 
 class ConfigError(ZoneGroupError, ValueError):
     """A parameter or configuration file value is invalid."""
+
+
+class ImageDecodeError(ZoneGroupError, ValueError):
+    """An image message cannot be decoded: unknown encoding, wrong data length or undecodable bytes."""

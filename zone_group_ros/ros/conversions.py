@@ -9,10 +9,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import Group as GroupMsg
 from zone_group_msgs.msg import GroupArray, ImageBox, Pedestrian as PedestrianMsg, PedestrianArray
 
+from zone_group_ros.core.images import decode_compressed, decode_raw
 from zone_group_ros.core.types import Box, Frame, Group, Pedestrian
 
 
@@ -79,3 +83,27 @@ def groups_from_msg(msg: GroupArray) -> list[Group]:
     """GroupArray to core groups."""
     return [Group(id=int(g.id), box=box_from_msg(g.box), member_ids=tuple(int(m) for m in g.member_ids),
                   zone=int(g.zone)) for g in msg.groups]
+
+
+def image_from_msg(msg: Image | CompressedImage) -> NDArray[np.uint8]:
+    """sensor_msgs/Image or CompressedImage to an (H, W, 3) uint8 BGR array.
+
+    Raises
+    ------
+    zone_group_ros.errors.ImageDecodeError
+        When the message cannot be decoded (see ``zone_group_ros.core.images``).
+    """
+    if isinstance(msg, CompressedImage):
+        return decode_compressed(msg.data, msg.format)
+    return decode_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step),
+                      is_bigendian=bool(msg.is_bigendian))
+
+
+def image_to_msg(bgr: NDArray[np.uint8], header: Header) -> Image:
+    """(H, W, 3) uint8 BGR array to a bgr8 sensor_msgs/Image with the given header."""
+    if bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8:
+        raise ValueError(f'expected an (H, W, 3) uint8 BGR array, got shape {bgr.shape} dtype {bgr.dtype}')
+    height, width = int(bgr.shape[0]), int(bgr.shape[1])
+    msg = Image(header=header, height=height, width=width, encoding='bgr8', is_bigendian=0, step=width * 3)
+    msg.data = np.ascontiguousarray(bgr).tobytes()
+    return msg

@@ -1,0 +1,149 @@
+"""Decode camera image payloads (the fields of sensor_msgs/Image and CompressedImage) into BGR arrays.
+
+ROS-free: the functions take the message *fields*, so the core, the CLI and the nodes share them and
+``zone_group_ros.ros.conversions.image_from_msg`` only unpacks a message. There is no cv_bridge here; this is the
+small subset of it that the detector and the tracker need. Every result is an ``(H, W, 3)`` ``uint8`` BGR array
+that owns its memory (a message buffer may be reused after the callback returns).
+"""
+
+from __future__ import annotations
+
+from array import array
+from typing import Final
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from zone_group_ros.errors import ImageDecodeError
+
+ImageBytes = bytes | bytearray | memoryview | array
+
+# encoding -> (channels, bytes per channel, cv2 conversion to BGR or None when already BGR)
+_RAW_ENCODINGS: Final[dict[str, tuple[int, int, int | None]]] = {
+    'bgr8': (3, 1, None),
+    '8UC3': (3, 1, None),
+    'rgb8': (3, 1, cv2.COLOR_RGB2BGR),
+    'mono8': (1, 1, cv2.COLOR_GRAY2BGR),
+    '8UC1': (1, 1, cv2.COLOR_GRAY2BGR),
+    'bgra8': (4, 1, cv2.COLOR_BGRA2BGR),
+    '8UC4': (4, 1, cv2.COLOR_BGRA2BGR),
+    'rgba8': (4, 1, cv2.COLOR_RGBA2BGR),
+    'mono16': (1, 2, cv2.COLOR_GRAY2BGR),
+}
+
+SUPPORTED_ENCODINGS: Final[tuple[str, ...]] = tuple(sorted(_RAW_ENCODINGS))
+
+
+def _as_uint8(data: ImageBytes | list[int]) -> NDArray[np.uint8]:
+    """View (or, for a list, copy) the payload as a flat uint8 array."""
+    if isinstance(data, list):
+        return np.asarray(data, dtype=np.uint8)
+    return np.frombuffer(data, dtype=np.uint8)
+
+
+def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: int,
+               is_bigendian: bool = False) -> NDArray[np.uint8]:
+    """Decode the fields of a sensor_msgs/Image into an ``(height, width, 3)`` uint8 BGR array.
+
+    Parameters
+    ----------
+    data
+        The pixel bytes (``msg.data``: rclpy gives an ``array.array('B')``).
+    encoding
+        One of ``SUPPORTED_ENCODINGS`` (bgr8, rgb8, mono8, bgra8, rgba8, mono16 and the 8UC1/8UC3/8UC4 aliases).
+    width, height
+        Image size in pixels.
+    step
+        Row length in bytes; may exceed ``width`` x bytes per pixel (row padding, which is dropped).
+    is_bigendian
+        Byte order of 16-bit encodings (mono16 is scaled to 8 bits by keeping the high byte).
+
+    Returns
+    -------
+    numpy.ndarray
+        A contiguous ``(height, width, 3)`` uint8 BGR array that owns its memory.
+
+    Raises
+    ------
+    ImageDecodeError
+        On an unsupported encoding, a non-positive size, a step shorter than a row, or a data length other
+        than ``step * height``.
+    """
+    if encoding not in _RAW_ENCODINGS:
+        raise ImageDecodeError(
+            f"unsupported encoding '{encoding}' (supported: {', '.join(SUPPORTED_ENCODINGS)})")
+    if width <= 0 or height <= 0:
+        raise ImageDecodeError(f'image size {width}x{height} is not positive')
+    channels, depth, conversion = _RAW_ENCODINGS[encoding]
+    row_bytes = width * channels * depth
+    if step < row_bytes:
+        raise ImageDecodeError(
+            f'step {step} is less than width {width} x {channels * depth} bytes per pixel = {row_bytes}')
+    flat = _as_uint8(data)
+    if flat.size != step * height:
+        raise ImageDecodeError(f'data length {flat.size} does not match step {step} x height {height} = '
+                               f'{step * height}')
+    rows = flat.reshape(height, step)[:, :row_bytes]
+    if depth == 2:
+        # mono16 -> 8 bits: keep the most significant byte of each pixel.
+        high = 0 if is_bigendian else 1
+        pixels = rows.reshape(height, width, 2)[:, :, high]
+    else:
+        pixels = rows.reshape(height, width, channels) if channels > 1 else rows.reshape(height, width)
+    if conversion is None:
+        return np.array(pixels, dtype=np.uint8, order='C', copy=True)
+    return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)
+
+
+def decode_compressed(data: ImageBytes, format: str = '') -> NDArray[np.uint8]:  # noqa: A002 (the msg field)
+    """Decode the fields of a sensor_msgs/CompressedImage (JPEG, PNG, ...) into a uint8 BGR array.
+
+    Parameters
+    ----------
+    data
+        The compressed bytes (``msg.data``).
+    format
+        ``msg.format``, e.g. ``'jpeg'``, ``'png'`` or image_transport's ``'rgb8; jpeg compressed bgr8'``. OpenCV
+        detects the codec from the bytes; the format only matters when it says the payload holds rgb8 channels
+        (``'... compressed rgb8'``), which are then swapped, or that it is a ``compressedDepth`` image.
+
+    Returns
+    -------
+    numpy.ndarray
+        An ``(H, W, 3)`` uint8 BGR array (grey images are expanded to three channels).
+
+    Raises
+    ------
+    ImageDecodeError
+        When the data is empty, is a compressedDepth payload, or OpenCV cannot decode it.
+    """
+    if 'compressedDepth' in format:
+        raise ImageDecodeError(f"compressedDepth images are not supported (format '{format}')")
+    flat = _as_uint8(data)
+    if flat.size == 0:
+        raise ImageDecodeError('compressed image data is empty')
+    bgr = cv2.imdecode(flat, cv2.IMREAD_COLOR)
+    if bgr is None or bgr.size == 0:
+        raise ImageDecodeError(f"cannot decode compressed image (format '{format}', {flat.size} bytes)")
+    if format.replace(' ', '').endswith('compressedrgb8'):
+        bgr = cv2.cvtColor(bgr, cv2.COLOR_RGB2BGR)
+    return bgr
+
+
+def encode_compressed(bgr: NDArray[np.uint8], format: str = 'jpeg', quality: int = 90) -> bytes:  # noqa: A002
+    """Encode a BGR array as JPEG or PNG bytes (the inverse of :func:`decode_compressed`, for tests and tools).
+
+    Raises
+    ------
+    ImageDecodeError
+        On a format other than jpeg/jpg/png, or when OpenCV fails to encode.
+    """
+    ext = {'jpeg': '.jpg', 'jpg': '.jpg', 'png': '.png'}.get(format.lower())
+    if ext is None:
+        raise ImageDecodeError(f"unsupported compressed format '{format}' (supported: jpeg, png)")
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(quality)] if ext == '.jpg' else []
+    ok, buf = cv2.imencode(ext, bgr, params)
+    if not ok:
+        raise ImageDecodeError(f"cannot encode image as '{format}'")
+    return buf.tobytes()
