@@ -23,3 +23,7 @@ class ConfigError(ZoneGroupError, ValueError):
 
 class ImageDecodeError(ZoneGroupError, ValueError):
     """An image message cannot be decoded: unknown encoding, wrong data length or undecodable bytes."""
+
+
+class TrackingError(ZoneGroupError, ValueError):
+    """The group tracker was given input it cannot use (unknown backend, missing member boxes, bad image)."""
