@@ -18,6 +18,7 @@ from zone_group_ros.errors import ZoneGroupError
 # name -> (module, one-line help). Order is the order shown by --help.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'topic': ('zone_group_ros.ros.topic_tool', 'publish or echo messages on a topic (stand-in for `ros2 topic`)'),
+    'ethucy': ('zone_group_ros.ethucy_cli', 'convert ETH/UCY scenes with human group labels to MOT boxes + groups.csv'),
 }
 
 
