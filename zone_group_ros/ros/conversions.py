@@ -107,3 +107,20 @@ def image_to_msg(bgr: NDArray[np.uint8], header: Header) -> Image:
     msg = Image(header=header, height=height, width=width, encoding='bgr8', is_bigendian=0, step=width * 3)
     msg.data = np.ascontiguousarray(bgr).tobytes()
     return msg
+
+
+def tracked_frame_to_msg(frame: Any, header: Header) -> GroupArray:
+    """A tracker output (``zone_group_ros.core.tracking.TrackedFrame``) to a GroupArray with the image's header.
+
+    Each group carries its stable id, source (DETECTED on the keyframe, TRACKED otherwise), age and velocity;
+    ``lost_group_ids`` lists the groups whose tracker failed on this frame.
+    """
+    msg = GroupArray(header=header, method=str(frame.method), keyframe=bool(frame.keyframe),
+                     image_width=int(frame.image_width), image_height=int(frame.image_height))
+    msg.groups = [
+        group_to_msg(tg.group, source=int(tg.source), age_frames=int(tg.age_frames), age_sec=float(tg.age_sec),
+                     velocity_x=float(tg.velocity[0]), velocity_y=float(tg.velocity[1]))
+        for tg in frame.groups
+    ]
+    msg.lost_group_ids = [int(i) for i in frame.lost_ids]
+    return msg
