@@ -20,6 +20,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     echo.add_argument('--count', type=int, default=0, help='exit after N messages (0: run until Ctrl-C)')
     echo.add_argument('--timeout', type=float, default=0.0, help='exit with code 1 after S seconds without all messages')
     echo.add_argument('--reliable', action='store_true', help='reliable QoS (default: sensor-data best effort is NOT used; reliable depth 100)')
+    lst = sub.add_parser('list', help='print the topics seen on the graph with their types')
+    lst.add_argument('--wait', type=float, default=2.0, help='seconds to let discovery run before listing')
+    lst.add_argument('--expect', action='append', default=[],
+                     help='keep discovering (up to --timeout) until this topic is seen; repeatable')
+    lst.add_argument('--timeout', type=float, default=30.0, help='give up on --expect after S seconds (exit 1)')
     pub = sub.add_parser('pub', help='publish a message given as YAML or JSON')
     pub.add_argument('topic')
     pub.add_argument('type')
@@ -31,6 +36,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     pub.add_argument('--wait-timeout', type=float, default=30.0, help='give up waiting for subscribers after S seconds')
 
 
+def _list_topics(node: object, args: argparse.Namespace) -> int:
+    import rclpy
+
+    start = time.monotonic()
+    while True:
+        rclpy.spin_once(node, timeout_sec=0.1)
+        topics = dict(node.get_topic_names_and_types())  # type: ignore[attr-defined]
+        waited = time.monotonic() - start
+        if waited >= args.wait and all(t in topics for t in args.expect):
+            break
+        if waited > max(args.timeout, args.wait):
+            missing = [t for t in args.expect if t not in topics]
+            print(f'topic list: not seen after {args.timeout} s: {", ".join(missing)}', file=sys.stderr)
+            return 1
+    for name in sorted(topics):
+        print(f'{name} [{", ".join(topics[name])}]')
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``topic echo`` or ``topic pub``."""
     import rclpy
@@ -39,11 +63,13 @@ def run(args: argparse.Namespace) -> int:
 
     from zone_group_ros.ros.msg_dict import dict_to_message, message_class, message_to_dict
 
-    cls = message_class(args.type)
+    cls = message_class(args.type) if args.topic_command != 'list' else None
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     rclpy.init()
     node = rclpy.create_node(f'zone_group_topic_{args.topic_command}')
     try:
+        if args.topic_command == 'list':
+            return _list_topics(node, args)
         if args.topic_command == 'echo':
             received = 0
 

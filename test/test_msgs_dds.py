@@ -1,0 +1,62 @@
+"""Every zone_group_msgs type crosses Fast DDS between two separate processes with all fields intact.
+
+The publisher and the echoer are the installed ``zone-group topic pub`` / ``topic echo`` console scripts, each
+in its own process, on a private ROS_DOMAIN_ID.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import VENV_BIN, Processes, ros_env
+
+HEADER = {'stamp': {'sec': 1700000123, 'nanosec': 456000000}, 'frame_id': 'camera_optical'}
+BOX = {'x': 10.5, 'y': 20.25, 'width': 30.0, 'height': 75.5}
+PEDESTRIAN = {'id': 42, 'box': BOX, 'score': 0.75, 'class_name': 'person', 'visibility': 0.5}
+GROUP = {'id': 18446744073709551615, 'box': BOX, 'member_ids': [3, -1, 9000000000], 'zone': 2, 'source': 1,
+         'age_frames': 17, 'age_sec': 1.7, 'velocity_x': -12.5, 'velocity_y': 3.25}
+
+CASES = {
+    'zone_group_msgs/msg/ImageBox': BOX,
+    'zone_group_msgs/msg/Pedestrian': PEDESTRIAN,
+    'zone_group_msgs/msg/PedestrianArray': {'header': HEADER, 'image_width': 1920, 'image_height': 1080,
+                                            'pedestrians': [PEDESTRIAN, {**PEDESTRIAN, 'id': 43}]},
+    'zone_group_msgs/msg/Group': GROUP,
+    'zone_group_msgs/msg/GroupArray': {'header': HEADER, 'method': 'z-dbscan', 'keyframe': True,
+                                       'image_width': 1242, 'image_height': 375,
+                                       'groups': [GROUP, {**GROUP, 'id': 1, 'source': 0, 'member_ids': []}],
+                                       'lost_group_ids': [5, 6]},
+}
+
+
+@pytest.mark.parametrize('offset,type_name', list(enumerate(CASES)))
+def test_roundtrip_over_dds(processes: Processes, offset: int, type_name: str) -> None:
+    env = ros_env(100 + offset)
+    topic = '/roundtrip'
+    echo = processes.start([str(VENV_BIN / 'zone-group'), 'topic', 'echo', topic, type_name, '--count', '1',
+                            '--timeout', '60'], env)
+    values = json.dumps(CASES[type_name])
+    pub = processes.start([str(VENV_BIN / 'zone-group'), 'topic', 'pub', topic, type_name, values,
+                           '--wait-subscribers', '1', '--wait-timeout', '60'], env)
+    out, err = echo.communicate(timeout=90)
+    assert echo.returncode == 0, err
+    pub.communicate(timeout=30)
+    assert pub.returncode == 0
+    received = json.loads(out.strip().splitlines()[-1])
+    assert _close(received, CASES[type_name])
+
+
+def _close(got: object, want: object) -> bool:
+    """Equal, with float32 fields compared at float32 precision."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and set(got) == set(want), (got, want)
+        return all(_close(got[k], want[k]) for k in want)
+    if isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), (got, want)
+        return all(_close(g, w) for g, w in zip(got, want))
+    if isinstance(want, float):
+        assert got == pytest.approx(want, rel=1e-6), (got, want)
+        return True
+    assert got == want, (got, want)
+    return True
