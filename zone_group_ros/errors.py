@@ -27,3 +27,7 @@ class ImageDecodeError(ZoneGroupError, ValueError):
 
 class TrackingError(ZoneGroupError, ValueError):
     """The group tracker was given input it cannot use (unknown backend, missing member boxes, bad image)."""
+
+
+class MissingImageSizeError(ConfigError):
+    """A grouping step needs the image size (far-away filter, grid, fixed zone dividers) and none is known."""
