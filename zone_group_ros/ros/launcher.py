@@ -1,0 +1,288 @@
+"""``zone-group launch``: the whole pipeline as separate processes, without ``ros2 launch``.
+
+Starts ``detector_node``, ``grouping_node`` and ``tracker_node`` (each its own process, parameters from one YAML
+file in the ``/node_name: ros__parameters:`` form), optionally ``zone-group record`` and ``zone-group play``,
+waits until every node is on the graph, and stops them all cleanly (SIGINT, then SIGKILL after a grace period)
+on Ctrl-C or when the bag has been played and the pipeline has drained. Exits non-zero if a node died.
+
+While it runs, a monitor node watches the image, pedestrian and group topics and times each message's arrival by
+header stamp, so that per-node latency and throughput are measured by one observer (``PipelineStats``).
+``launch/pipeline.launch.py`` is the equivalent for ROS installs with ``ros2 launch``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from zone_group_ros.errors import ZoneGroupError
+
+NODES = ('detector_node', 'grouping_node', 'tracker_node')
+RECORD_TOPICS = ('/pedestrian_groups', '/keyframe_groups', '/pedestrians')
+
+
+class LaunchError(ZoneGroupError):
+    """A pipeline process failed to start or died."""
+
+
+@dataclass
+class PipelineStats:
+    """Arrival times (monotonic seconds) by header stamp (ns) of each stage's messages, seen by one observer."""
+
+    image: dict[int, float] = field(default_factory=dict)
+    pedestrians: dict[int, float] = field(default_factory=dict)
+    keyframe_groups: dict[int, float] = field(default_factory=dict)
+    groups: dict[int, float] = field(default_factory=dict)
+    groups_count: int = 0
+    first_image: float | None = None
+    last_groups: float | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """Median / p95 latency per stage (ms) and output frame rate."""
+        import numpy as np
+
+        def lat(later: dict[int, float], earlier: dict[int, float]) -> dict[str, float | int]:
+            diffs = [1000.0 * (later[s] - earlier[s]) for s in later if s in earlier]
+            if not diffs:
+                return {'n': 0}
+            arr = np.array(diffs)
+            return {'n': len(diffs), 'median_ms': round(float(np.median(arr)), 2),
+                    'p95_ms': round(float(np.percentile(arr, 95)), 2)}
+
+        span = (self.last_groups - self.first_image) if self.first_image and self.last_groups else 0.0
+        return {
+            'detector': lat(self.pedestrians, self.image),
+            'grouping': lat(self.keyframe_groups, self.pedestrians),
+            'tracker': lat(self.groups, self.image),
+            'images_seen': len(self.image),
+            'group_messages': self.groups_count,
+            'output_fps': round(self.groups_count / span, 2) if span > 0 else 0.0,
+        }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``zone-group launch``."""
+    parser.add_argument('--config', type=Path, help='parameter YAML for the nodes (e.g. config/synthetic.yaml)')
+    parser.add_argument('--bag', type=Path, help='play this bag into the pipeline, stop when it is done')
+    parser.add_argument('--record', type=Path, help=f'record {", ".join(RECORD_TOPICS)} to this MCAP bag')
+    parser.add_argument('--rate', type=float, default=1.0, help='playback rate of --bag (default 1.0)')
+    parser.add_argument('--image-topic', default='/camera/image_raw/compressed',
+                        help='image topic the monitor times (default /camera/image_raw/compressed)')
+    parser.add_argument('--startup-timeout', type=float, default=60.0, help='seconds to wait for the nodes')
+    parser.add_argument('--drain-timeout', type=float, default=30.0,
+                        help='after the bag ends, wait at most S seconds for the last /pedestrian_groups')
+    parser.add_argument('--stats', type=Path, help='write the monitor statistics as JSON here')
+    parser.add_argument('--expected-frames', type=int, default=0,
+                        help='frames in the bag (for the progress bar and the drain; 0: from the bag)')
+    parser.add_argument('--log-dir', type=Path, help='write each process log here (default: a temp dir)')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+
+def _venv_command(name: str) -> list[str]:
+    """The console script ``name`` next to this interpreter, else on PATH."""
+    exe = Path(sys.executable).parent / name
+    return [str(exe)] if exe.exists() else [name]
+
+
+class Pipeline:
+    """The node processes, the optional recorder and player, and the monitor."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.stopping: set[str] = set()
+        import tempfile
+
+        self.log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix='zone_group_launch_'))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+
+    def start(self, name: str, cmd: list[str]) -> None:
+        log = open(self.log_dir / f'{name}.log', 'wb')  # noqa: SIM115 - closed with the process
+        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                            start_new_session=True)
+
+    def dead(self) -> list[str]:
+        """Names of processes that exited without being asked to."""
+        return [n for n, p in self.procs.items() if p.poll() is not None and n not in self.stopping]
+
+    def tail(self, name: str, lines: int = 15) -> str:
+        path = self.log_dir / f'{name}.log'
+        text = path.read_text(errors='replace') if path.exists() else ''
+        return '\n'.join(text.splitlines()[-lines:])
+
+    def stop(self, names: list[str], grace: float = 10.0) -> None:
+        """SIGINT the given processes, wait, SIGKILL what is left."""
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is not None and proc.poll() is None:
+                self.stopping.add(name)
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is None:
+                continue
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the pipeline; returns 0 when everything ran and stopped cleanly."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from sensor_msgs.msg import CompressedImage, Image
+    from zone_group_msgs.msg import GroupArray, PedestrianArray
+
+    if args.config is not None and not args.config.is_file():
+        raise LaunchError(f'config file not found: {args.config}')
+    if args.bag is not None and not args.bag.exists():
+        raise LaunchError(f'bag not found: {args.bag}')
+    expected = args.expected_frames
+    if args.bag is not None and expected <= 0:
+        expected = _count_images(args.bag, args.image_topic)
+
+    pipe = Pipeline(args)
+    ros_args = ['--ros-args', '--params-file', str(args.config)] if args.config else []
+    stats = PipelineStats()
+    rclpy.init()
+    monitor = rclpy.create_node('zone_group_launch_monitor')
+
+    def stamp_ns(msg: Any) -> int:
+        return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+    def on_image(msg: Any) -> None:
+        now = time.monotonic()
+        stats.image.setdefault(stamp_ns(msg), now)
+        if stats.first_image is None:
+            stats.first_image = now
+
+    def on_groups(msg: Any) -> None:
+        now = time.monotonic()
+        stats.groups.setdefault(stamp_ns(msg), now)
+        stats.groups_count += 1
+        stats.last_groups = now
+
+    reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+    image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
+    monitor.create_subscription(image_type, args.image_topic, on_image, qos_profile_sensor_data)
+    monitor.create_subscription(PedestrianArray, '/pedestrians',
+                                lambda m: stats.pedestrians.setdefault(stamp_ns(m), time.monotonic()), reliable)
+    monitor.create_subscription(GroupArray, '/keyframe_groups',
+                                lambda m: stats.keyframe_groups.setdefault(stamp_ns(m), time.monotonic()), reliable)
+    monitor.create_subscription(GroupArray, '/pedestrian_groups', on_groups, reliable)
+
+    def spin_for(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(monitor, timeout_sec=0.05)
+
+    def check_alive() -> None:
+        dead = pipe.dead()
+        if dead:
+            raise LaunchError('; '.join(f'{n} exited with code {pipe.procs[n].returncode}:\n{pipe.tail(n)}'
+                                        for n in dead))
+
+    bar = None
+    code = 0
+    try:
+        for node in NODES:
+            pipe.start(node, _venv_command(node) + ros_args)
+        _wait_for(monitor, spin_for, check_alive, lambda: _nodes_up(monitor, NODES), args.startup_timeout,
+                  f'nodes {", ".join(NODES)} did not all come up')
+        print(f'launch: {", ".join(NODES)} up (logs: {pipe.log_dir})', file=sys.stderr)
+        if args.record is not None:
+            pipe.start('recorder', _venv_command('zone-group') + ['record', '--out', str(args.record), '--topics',
+                                                                   *RECORD_TOPICS])
+            _wait_for(monitor, spin_for, check_alive,
+                      lambda: monitor.count_subscribers('/pedestrian_groups') >= 2, args.startup_timeout,
+                      'the recorder did not subscribe')
+        if args.bag is None:
+            print('launch: running; Ctrl-C stops', file=sys.stderr)
+            while True:
+                spin_for(0.5)
+                check_alive()
+        if not args.no_progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=expected or None, desc='frames', unit='frame', file=sys.stderr)
+        pipe.start('player', _venv_command('zone-group') + ['play', str(args.bag), '--rate', str(args.rate)])
+        while pipe.procs['player'].poll() is None:
+            spin_for(0.2)
+            if bar is not None:
+                bar.update(stats.groups_count - bar.n)
+            check_alive()
+        if pipe.procs['player'].returncode != 0:
+            raise LaunchError(f'player exited with code {pipe.procs["player"].returncode}:\n{pipe.tail("player")}')
+        pipe.stopping.add('player')
+        # Drain: wait for one /pedestrian_groups per image, or until the pipeline has gone quiet.
+        deadline = time.monotonic() + args.drain_timeout
+        while time.monotonic() < deadline:
+            spin_for(0.2)
+            if bar is not None:
+                bar.update(stats.groups_count - bar.n)
+            check_alive()
+            target = expected or len(stats.image)
+            if target and stats.groups_count >= target:
+                break
+        spin_for(1.0)  # the recorder gets the last messages too
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    except LaunchError as exc:
+        print(f'zone-group launch: error: {exc}', file=sys.stderr)
+        code = 1
+    finally:
+        if bar is not None:
+            bar.update(stats.groups_count - bar.n)
+            bar.close()
+        pipe.stop(['player'])
+        pipe.stop(list(NODES))
+        pipe.stop(['recorder'], grace=20.0)
+        died = [n for n in pipe.dead() if n != 'player']
+        if died and code == 0:
+            print(f'zone-group launch: error: {", ".join(died)} died', file=sys.stderr)
+            code = 1
+        if args.stats is not None:
+            args.stats.parent.mkdir(parents=True, exist_ok=True)
+            args.stats.write_text(json.dumps({'expected_frames': expected, **stats.summary()}, indent=2))
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+    print(json.dumps(stats.summary()), file=sys.stderr)
+    return code
+
+
+def _nodes_up(node: Any, names: tuple[str, ...]) -> bool:
+    present = {n for n, _ in node.get_node_names_and_namespaces()}
+    return all(n in present for n in names)
+
+
+def _wait_for(node: Any, spin_for: Any, check_alive: Any, cond: Any, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        check_alive()
+        if time.monotonic() > deadline:
+            raise LaunchError(f'{what} within {timeout} s')
+        spin_for(0.2)
+
+
+def _count_images(bag: Path, topic: str) -> int:
+    """Messages on the image topic of a bag (0 if it cannot be counted)."""
+    try:
+        from rosbags.highlevel import AnyReader
+
+        with AnyReader([bag]) as reader:
+            return sum(c.msgcount for c in reader.connections if c.topic == topic)
+    except Exception:  # noqa: BLE001 - the count only feeds the progress bar and the drain
+        return 0
