@@ -1,0 +1,175 @@
+"""The tracker node in its own process over DDS: one /pedestrian_groups message per image, stable ids.
+
+The test plays camera and grouping node: it publishes images and, a few frames late (as a real detector +
+grouping pipeline would), the keyframe GroupArrays, and listens on /pedestrian_groups and the debug image.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import pytest
+from conftest import VENV_BIN, Processes, ros_env
+
+rclpy = pytest.importorskip('rclpy')
+
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+from zone_group_msgs.msg import Group as GroupMsg  # noqa: E402
+from zone_group_msgs.msg import GroupArray, ImageBox  # noqa: E402
+
+DOMAIN = 170
+W, H = 320, 240
+N_FRAMES = 12
+INTERVAL = 5
+# keyframe -> the frame after which its groups are published (two frames late; the last one one frame late)
+GROUPS_AFTER = {0: 2, 5: 7, 10: 11}
+BAD_AFTER = 3  # a broken image (data shorter than step x height) is sent after this frame
+
+
+def scene(i: int) -> np.ndarray:
+    """Textured background, two textured people-sized rectangles walking right and left."""
+    img = np.random.default_rng(0).integers(0, 60, (H, W, 3)).astype(np.uint8)
+    a = np.random.default_rng(1).integers(150, 255, (60, 30, 3)).astype(np.uint8)
+    b = np.random.default_rng(2).integers(100, 200, (50, 40, 3)).astype(np.uint8)
+    img[90:150, 40 + 4 * i:70 + 4 * i] = a
+    img[150:200, 240 - 3 * i:280 - 3 * i] = b
+    return img
+
+
+def truth_boxes(i: int) -> list[tuple[float, float, float, float]]:
+    return [(40 + 4 * i, 90, 30, 60), (240 - 3 * i, 150, 40, 50)]
+
+
+def header(i: int) -> Header:
+    h = Header(frame_id='camera_optical')
+    h.stamp.sec, h.stamp.nanosec = 1000 + i // 10, (i % 10) * 100_000_000
+    return h
+
+
+def image_msg(i: int) -> Image:
+    img = scene(i)
+    msg = Image(header=header(i), height=H, width=W, encoding='bgr8', is_bigendian=0, step=W * 3)
+    msg.data = img.tobytes()
+    return msg
+
+
+def groups_msg(k: int, reverse: bool) -> GroupArray:
+    groups = [GroupMsg(id=j, box=ImageBox(x=float(x), y=float(y), width=float(w), height=float(h)),
+                       member_ids=[2 * j, 2 * j + 1], zone=j, source=GroupMsg.SOURCE_DETECTED)
+              for j, (x, y, w, h) in enumerate(truth_boxes(k))]
+    if reverse:  # the grouping node numbers groups afresh on every keyframe: ids 0..K-1 in any order
+        groups = [GroupMsg(id=j, box=g.box, member_ids=g.member_ids, zone=g.zone, source=g.source)
+                  for j, g in enumerate(reversed(groups))]
+    return GroupArray(header=header(k), method='z-dbscan', keyframe=True, image_width=W, image_height=H,
+                      groups=groups)
+
+
+@pytest.fixture
+def driver() -> Iterator[object]:
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    node = rclpy.create_node('tracker_test_driver', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def spin_until(executor: object, cond: Callable[[], bool], timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)  # type: ignore[attr-defined]
+        if cond():
+            return True
+    return cond()
+
+
+def test_one_message_per_image_with_stable_ids(processes: Processes, driver: object) -> None:
+    node, executor = driver  # type: ignore[misc]
+    proc = processes.start(
+        [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=100',
+         '-p', f'keyframe_interval:={INTERVAL}', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=60.0',
+         '-p', 'publish_debug_image:=true'],
+        ros_env(DOMAIN))
+    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    image_pub = node.create_publisher(Image, '/camera/image_raw', reliable)
+    groups_pub = node.create_publisher(GroupArray, '/keyframe_groups', 10)
+    received: list[GroupArray] = []
+    debug: list[Image] = []
+    node.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)
+    node.create_subscription(Image, '/pedestrian_groups/debug_image', debug.append, qos_profile_sensor_data)
+    params = node.create_client(SetParameters, '/tracker_node/set_parameters')
+
+    assert spin_until(executor, lambda: image_pub.get_subscription_count() >= 1
+                      and groups_pub.get_subscription_count() >= 1
+                      and node.count_publishers('/pedestrian_groups') >= 1, 60.0), \
+        f'tracker node not discovered; it says: {proc.stderr.read() if proc.poll() is not None else "(running)"}'
+    time.sleep(1.0)  # let the reverse direction (our subscriptions) match too
+    spin_until(executor, lambda: False, 0.5)
+
+    for i in range(N_FRAMES):
+        image_pub.publish(image_msg(i))
+        spin_until(executor, lambda: False, 0.05)
+        if i == BAD_AFTER:
+            bad = image_msg(i)
+            bad.header = header(50)  # its own stamp, later than every good frame: no output may carry it
+            bad.data = bad.data[:-7]
+            image_pub.publish(bad)
+        for k, after in GROUPS_AFTER.items():
+            if after == i:
+                groups_pub.publish(groups_msg(k, reverse=(k == INTERVAL)))
+    assert spin_until(executor, lambda: len(received) >= N_FRAMES and len(debug) >= 1, 90.0), \
+        f'only {len(received)} messages'
+    spin_until(executor, lambda: False, 1.0)  # nothing more may come (frame 11 waits for no keyframe)
+
+    stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in received]
+    want = [(header(i).stamp.sec, header(i).stamp.nanosec) for i in range(N_FRAMES)]
+    # frames 10 and 11 start the third keyframe period: 10 was answered after 11, so all 12 are out
+    assert stamps == want
+    assert [m.keyframe for m in received] == [i % INTERVAL == 0 for i in range(N_FRAMES)]
+    assert all(m.header.frame_id == 'camera_optical' and m.method == 'z-dbscan' for m in received)
+    assert [len(m.groups) for m in received] == [2] * N_FRAMES
+
+    def id_of(msg: GroupArray, truth_x: float) -> int:
+        return min(msg.groups, key=lambda g: abs(g.box.x - truth_x)).id
+
+    first = [id_of(received[0], x) for x, *_ in truth_boxes(0)]
+    assert sorted(first) == [0, 1]
+    for i in range(N_FRAMES):  # the walker that started left keeps its id through both later keyframes
+        assert [id_of(received[i], x) for x, *_ in truth_boxes(i)] == first, i
+    assert {g.source for g in received[0].groups} == {GroupMsg.SOURCE_DETECTED}
+    assert {g.source for g in received[3].groups} == {GroupMsg.SOURCE_TRACKED}
+    walker = next(g for g in received[4].groups if g.id == first[0])
+    assert walker.age_frames == 4 and walker.age_sec == pytest.approx(0.4)
+    assert walker.velocity_x > 0 and abs(walker.box.x - truth_boxes(4)[0][0]) < 6
+    assert debug[0].encoding == 'bgr8' and (debug[0].width, debug[0].height) == (W, H)
+
+    # parameters: bad values are rejected with the reason, good ones accepted
+    assert params.wait_for_service(timeout_sec=30.0)
+
+    def set_param(name: str, value: ParameterValue) -> object:
+        future = params.call_async(SetParameters.Request(parameters=[ParameterMsg(name=name, value=value)]))
+        assert spin_until(executor, future.done, 30.0)
+        return future.result().results[0]
+
+    bad_scale = set_param('scale', ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1.5))
+    assert not bad_scale.successful and bad_scale.reason == 'scale must be in (0, 1], got 1.5'
+    topic = set_param('image_topic', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='/x'))
+    assert not topic.successful and topic.reason == 'image_topic is read at start-up only'
+    ok = set_param('tracker', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='csrt'))
+    assert ok.successful
+    assert proc.poll() is None
+    proc.send_signal(2)
+    _, err = proc.communicate(timeout=30)
+    assert 'dropped an image (1 so far): data length 230393 does not match step 960 x height 240 = 230400' in err
