@@ -1,0 +1,270 @@
+"""Dataset sequences (MOT17/16/15, KITTI tracking, synthetic) to rosbag2 MCAP bags.
+
+Every message of one frame shares one header: ``stamp = (frame - first_frame) / frame_rate`` seconds, i.e.
+the epoch (t = 0) is the sequence's first frame (MOT frame 1, KITTI frame 0), plus an optional
+``stamp_offset``; ``frame_id`` is the camera frame (default ``camera``). The bag time of every message is its
+header stamp.
+
+Topics written (``sensor_msgs`` and ``zone_group_msgs``):
+
+=================================  ==================================  ==========================================
+topic                              type                                content
+=================================  ==================================  ==========================================
+``/camera/image_raw/compressed``   ``sensor_msgs/msg/CompressedImage`` the dataset's own JPEG/PNG bytes
+``/camera/image_raw``              ``sensor_msgs/msg/Image``           decoded ``bgr8`` (only with ``raw_images``)
+``/camera/camera_info``            ``sensor_msgs/msg/CameraInfo``      size; K/P from KITTI calib P2 when given
+``/ground_truth/pedestrians``      ``zone_group_msgs/msg/PedestrianArray``  every gt row of the frame, unfiltered
+``/ground_truth/groups``           ``zone_group_msgs/msg/GroupArray``  only with labels: union box per group
+=================================  ==================================  ==========================================
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from zone_group_ros.bags.typestore import make_typestore
+from zone_group_ros.bags.writer import BagWriter
+from zone_group_ros.core.datasets import ImageSequence, frame_ranges, read_kitti_calib
+from zone_group_ros.core.types import Box, Frame
+from zone_group_ros.errors import DatasetError
+
+TOPIC_COMPRESSED = '/camera/image_raw/compressed'
+TOPIC_RAW = '/camera/image_raw'
+TOPIC_CAMERA_INFO = '/camera/camera_info'
+TOPIC_GT_PEDESTRIANS = '/ground_truth/pedestrians'
+TOPIC_GT_GROUPS = '/ground_truth/groups'
+#: ``GroupArray.method`` of ground-truth groups.
+GT_GROUP_METHOD = 'ground_truth'
+
+
+@dataclass
+class ConvertStats:
+    """What a conversion wrote."""
+
+    bag: Path
+    frames: int = 0
+    messages: dict[str, int] = field(default_factory=dict)
+    bytes_written: int = 0
+    seconds: float = 0.0
+    skipped_missing: tuple[int, ...] = ()
+    unmatched_labels: int = 0
+
+    @property
+    def fps(self) -> float:
+        """Frames converted per second of wall time."""
+        return self.frames / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def mb_per_s(self) -> float:
+        """Payload megabytes (1e6) written per second of wall time."""
+        return self.bytes_written / 1e6 / self.seconds if self.seconds > 0 else 0.0
+
+
+def parse_frame_range(text: str | None) -> tuple[int | None, int | None]:
+    """Parse ``A:B`` (both inclusive, dataset frame numbers; either side may be empty) or ``N``.
+
+    Raises
+    ------
+    DatasetError
+        If the text is not of that form or A > B.
+    """
+    if text is None or text.strip() in ('', ':'):
+        return None, None
+    parts = text.split(':')
+    try:
+        if len(parts) == 1:
+            n = int(parts[0])
+            return n, n
+        if len(parts) == 2:
+            a = int(parts[0]) if parts[0].strip() else None
+            b = int(parts[1]) if parts[1].strip() else None
+            if a is not None and b is not None and a > b:
+                raise DatasetError(f'frame range {text!r}: start {a} is after end {b}')
+            return a, b
+    except ValueError:
+        pass
+    raise DatasetError(f'frame range {text!r} must look like A:B, A:, :B or N (frame numbers, inclusive)')
+
+
+def _stamp(seconds: float) -> tuple[int, int]:
+    ns = int(round(seconds * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapping[int, int]] | None = None,
+                     frames: str | None = None, raw_images: bool = False, frame_id: str = 'camera',
+                     stamp_offset: float = 0.0, include_frames_without_images: bool = False,
+                     progress: bool = True) -> ConvertStats:
+    """Write a dataset sequence to a new MCAP bag at ``out`` (atomically: nothing is left on failure).
+
+    Parameters
+    ----------
+    seq:
+        From :func:`~zone_group_ros.core.datasets.open_mot_sequence` or ``open_kitti_sequence``.
+    out:
+        Bag folder to create (must not exist).
+    labels:
+        Ground-truth groups ``{frame: {pedestrian id: group id}}``; adds ``/ground_truth/groups``.
+    frames:
+        ``A:B`` range of frame numbers (inclusive). Inside an explicit range a missing image is an error;
+        without one, frames without an image are skipped and reported in the stats.
+    raw_images:
+        Also write decoded ``sensor_msgs/Image`` (bgr8) on ``/camera/image_raw``.
+    frame_id, stamp_offset:
+        Header frame_id, and seconds added to every stamp.
+    include_frames_without_images:
+        Also write camera info, ground truth and groups for frames whose image is missing (e.g. MOT17-02
+        with its 4 real frames and 600 frames of gt).
+    progress:
+        Show a tqdm progress bar on stderr.
+
+    Raises
+    ------
+    DatasetError
+        On a bad frame range, a missing frame inside an explicit range, or an unreadable image.
+    BagError
+        If ``out`` exists or cannot be written.
+    """
+    first, last = parse_frame_range(frames)
+    numbers = [n for n in seq.frame_numbers if (first is None or n >= first) and (last is None or n <= last)]
+    if first is not None and first < seq.first_frame or last is not None and last > seq.first_frame + seq.length - 1:
+        raise DatasetError(f'frame range {frames!r} is outside the sequence '
+                           f'({seq.first_frame}:{seq.first_frame + seq.length - 1})')
+    missing = [n for n in numbers if n not in seq.images]
+    if missing and frames is not None and not include_frames_without_images:
+        n = missing[0]
+        raise DatasetError(f'{seq.name}: frame {n} has no image (missing frames in {frames}: '
+                           f'{frame_ranges(missing)})')
+    if not include_frames_without_images:
+        numbers = [n for n in numbers if n in seq.images]
+    if not numbers:
+        raise DatasetError(f'{seq.name}: no frames to convert')
+    if missing and progress:
+        print(f'warning: {seq.name}: {len(missing)} frames have no image: {frame_ranges(missing)}'
+              + ('' if include_frames_without_images else ' (skipped)'), file=sys.stderr)
+
+    store = make_typestore()
+    T = store.types
+    calib = read_kitti_calib(seq.calib_path) if seq.calib_path is not None else None
+    stats = ConvertStats(bag=Path(out), skipped_missing=tuple(missing) if not include_frames_without_images else ())
+    t0 = time.perf_counter()
+    with BagWriter(Path(out), atomic=True, typestore=store) as bag:
+        bag.add_topic(TOPIC_COMPRESSED, 'sensor_msgs/msg/CompressedImage')
+        if raw_images:
+            bag.add_topic(TOPIC_RAW, 'sensor_msgs/msg/Image')
+        bag.add_topic(TOPIC_CAMERA_INFO, 'sensor_msgs/msg/CameraInfo')
+        bag.add_topic(TOPIC_GT_PEDESTRIANS, 'zone_group_msgs/msg/PedestrianArray')
+        if labels is not None:
+            bag.add_topic(TOPIC_GT_GROUPS, 'zone_group_msgs/msg/GroupArray')
+
+        iterator = numbers
+        bar = None
+        if progress:
+            from tqdm import tqdm  # noqa: PLC0415
+
+            bar = tqdm(numbers, desc=f'convert {seq.name}', unit='frame', file=sys.stderr,
+                       disable=len(numbers) < 50)
+            iterator = bar
+        for n in iterator:
+            sec, nsec = _stamp(seq.stamp(n) + stamp_offset)
+            stamp_ns = sec * 1_000_000_000 + nsec
+            header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                                              frame_id=frame_id)
+            path = seq.images.get(n)
+            if path is not None:
+                data = path.read_bytes()
+                fmt = 'png' if path.suffix.lower() == '.png' else 'jpeg'
+                bag.write_message(TOPIC_COMPRESSED, stamp_ns, T['sensor_msgs/msg/CompressedImage'](
+                    header=header, format=fmt, data=np.frombuffer(data, dtype=np.uint8)))
+                if raw_images:
+                    bag.write_message(TOPIC_RAW, stamp_ns, _raw_image(T, header, data, path))
+            bag.write_message(TOPIC_CAMERA_INFO, stamp_ns, _camera_info(T, header, seq.width, seq.height, calib))
+            frame = seq.boxes.get(n) or Frame(index=n, image_width=seq.width, image_height=seq.height)
+            bag.write_message(TOPIC_GT_PEDESTRIANS, stamp_ns, _pedestrians(T, header, frame, seq))
+            if labels is not None:
+                msg, unmatched = _groups(T, header, frame, labels.get(n, {}), seq)
+                stats.unmatched_labels += unmatched
+                bag.write_message(TOPIC_GT_GROUPS, stamp_ns, msg)
+            stats.frames += 1
+        if bar is not None:
+            bar.close()
+        stats.messages = dict(bag.counts)
+        stats.bytes_written = bag.bytes_written
+    stats.seconds = time.perf_counter() - t0
+    return stats
+
+
+def _raw_image(T: dict, header: object, data: bytes, path: Path) -> object:  # type: ignore[type-arg]
+    import cv2  # noqa: PLC0415
+
+    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DatasetError(f'{path}: not a readable image')
+    h, w = img.shape[:2]
+    return T['sensor_msgs/msg/Image'](header=header, height=h, width=w, encoding='bgr8', is_bigendian=0,
+                                      step=w * 3, data=np.ascontiguousarray(img).reshape(-1))
+
+
+def _camera_info(T: dict, header: object, width: int, height: int, calib: object) -> object:  # type: ignore[type-arg]
+    k = np.zeros(9, dtype=np.float64)
+    p = np.zeros(12, dtype=np.float64)
+    r = np.eye(3, dtype=np.float64).reshape(-1)
+    d = np.zeros(0, dtype=np.float64)
+    model = ''
+    if calib is not None:
+        p2 = calib.p2  # type: ignore[attr-defined]
+        k = p2[:, :3].reshape(-1).astype(np.float64)
+        p = p2.reshape(-1).astype(np.float64)
+        d = np.zeros(5, dtype=np.float64)  # KITTI images are rectified
+        model = 'plumb_bob'
+    roi = T['sensor_msgs/msg/RegionOfInterest'](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+    return T['sensor_msgs/msg/CameraInfo'](header=header, height=int(height), width=int(width),
+                                           distortion_model=model, d=d, k=k, r=r, p=p, binning_x=0,
+                                           binning_y=0, roi=roi)
+
+
+def _image_box(T: dict, box: Box) -> object:  # type: ignore[type-arg]
+    return T['zone_group_msgs/msg/ImageBox'](x=float(box.x), y=float(box.y), width=float(box.w),
+                                             height=float(box.h))
+
+
+def _pedestrians(T: dict, header: object, frame: Frame, seq: ImageSequence) -> object:  # type: ignore[type-arg]
+    peds = [T['zone_group_msgs/msg/Pedestrian'](id=int(p.id), box=_image_box(T, p.box), score=float(p.score),
+                                                class_name=str(p.class_name), visibility=float(p.visibility))
+            for p in frame.pedestrians]
+    return T['zone_group_msgs/msg/PedestrianArray'](header=header, image_width=int(seq.width),
+                                                    image_height=int(seq.height), pedestrians=peds)
+
+
+def _groups(T: dict, header: object, frame: Frame, frame_labels: Mapping[int, int],  # type: ignore[type-arg]
+            seq: ImageSequence) -> tuple[object, int]:
+    """GroupArray of one frame: one group per label value, box = union of its members' gt boxes."""
+    boxes: dict[int, Box] = {}
+    for p in frame.pedestrians:
+        boxes.setdefault(p.id, p.box)
+    members: dict[int, list[int]] = {}
+    unmatched = 0
+    for ped, group in sorted(frame_labels.items()):
+        if ped in boxes:
+            members.setdefault(group, []).append(ped)
+        else:
+            unmatched += 1
+    groups = []
+    for gid in sorted(members):
+        if gid < 0:
+            raise DatasetError(f'frame {frame.index}: group id {gid} is negative (GroupArray ids are uint64)')
+        ids = members[gid]
+        groups.append(T['zone_group_msgs/msg/Group'](
+            id=int(gid), box=_image_box(T, Box.union([boxes[i] for i in ids])),
+            member_ids=np.array(ids, dtype=np.int64), zone=-1, source=0, age_frames=0, age_sec=0.0,
+            velocity_x=0.0, velocity_y=0.0))
+    msg = T['zone_group_msgs/msg/GroupArray'](header=header, method=GT_GROUP_METHOD, keyframe=True,
+                                              image_width=int(seq.width), image_height=int(seq.height),
+                                              groups=groups, lost_group_ids=np.zeros(0, dtype=np.uint64))
+    return msg, unmatched
