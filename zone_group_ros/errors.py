@@ -31,3 +31,7 @@ class TrackingError(ZoneGroupError, ValueError):
 
 class MissingImageSizeError(ConfigError):
     """A grouping step needs the image size (far-away filter, grid, fixed zone dividers) and none is known."""
+
+
+class DetectorError(ZoneGroupError):
+    """A detector backend cannot be built or run: missing model file or optional dependency, bad weights."""
