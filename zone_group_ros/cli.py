@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'ethucy': ('zone_group_ros.ethucy_cli', 'convert ETH/UCY scenes with human group labels to MOT boxes + groups.csv'),
     'convert': ('zone_group_ros.bags.convert_cli', 'convert a MOT17/KITTI/synthetic sequence to a rosbag2 MCAP bag'),
     'bag-info': ('zone_group_ros.bags.info', 'topics, types, counts and duration of a bag (like `ros2 bag info`)'),
+    'synth': ('zone_group_ros.synth_cli', 'generate a synthetic street sequence (MOT17 layout + groups.csv)'),
 }
 
 

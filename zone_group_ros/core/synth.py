@@ -1,0 +1,759 @@
+"""Synthetic street scene generator: MOT17-format sequences with exact boxes and walking-group labels.
+
+The scene is the situation the zone method exists for (the paper's Section IV and Fig. 7): a pinhole camera at
+vehicle eye height looks along a street, pedestrians walk in groups of 1 to 5 on both sidewalks and across the
+road at depths from about 4 m to 40 m, so near and far people overlap in image x while their foot lines differ.
+
+World frame: X right, Z forward (the optical axis), ground plane at height 0, camera at (0, eye_height, 0) with a
+level optical axis, so the horizon is the image row ``cy`` and a ground point (X, Z) projects to
+``u = cx + f X / Z``, ``v = cy + f eye_height / Z``. Each person is a vertical rectangle standing on the ground at
+its foot point (its 3-D extent: height and width in metres); its box is the exact projection of that rectangle, and
+the drawn silhouette (head, torso, arms, legs in a walking pose) lies inside it, touching its top and bottom edges.
+
+Everything is drawn with OpenCV far-to-near (painter's algorithm) over a static textured background (sky,
+buildings, sidewalks, road with markings and a zebra crossing). The visibility of a person is the fraction of its
+unclipped box that is inside the image and not covered by the boxes of nearer people. Groups keep their id for
+the whole sequence; a person walking alone is a group of one (as in the paper). All randomness comes from one
+``numpy.random.Generator`` seeded by the caller, so a seed gives byte-identical output.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from zone_group_ros.core.datasets import write_group_labels, write_mot_boxes
+from zone_group_ros.core.types import Box, Frame, Pedestrian
+from zone_group_ros.errors import ConfigError, DatasetError
+
+#: Width of a person's 3-D extent as a fraction of their height (the mean MOT17 box aspect is about 0.41).
+WIDTH_RATIO = 0.42
+#: Group sizes 1..5 and their probabilities (alone is the most common case).
+GROUP_SIZES = (1, 2, 3, 4, 5)
+GROUP_SIZE_P = (0.32, 0.30, 0.18, 0.12, 0.08)
+#: Gait cycle (two steps) length in metres: the gait phase advances by 2 pi every GAIT_CYCLE_M walked.
+GAIT_CYCLE_M = 1.4
+#: Depth range (metres) of the zebra crossing, where many groups cross the road.
+ZEBRA_Z = (12.0, 15.5)
+#: Crossing (three-quarter view) pose: leg swing amplitude (rad), hip offset and torso half width (of H).
+SIDE_LEG_SWING = 0.4
+SIDE_HIP_DX = 0.03
+SIDE_TORSO_W = 0.1
+#: Sub-pixel bits used for every OpenCV drawing call.
+_SHIFT = 4
+_ONE = 1 << _SHIFT
+
+
+@dataclass(frozen=True, slots=True)
+class Street:
+    """Street layout across X, in metres (camera at X = 0, in the right lane of the road)."""
+
+    road_left: float = -6.0
+    road_right: float = 1.9
+    left_facade: float = -10.0
+    right_facade: float = 6.0
+    curb: float = 0.15
+
+    def sidewalk(self, side: int) -> tuple[float, float]:
+        """(inner, outer) X limits of the right (side = +1) or left (side = -1) sidewalk, margins included."""
+        if side > 0:
+            return (self.road_right + 0.4, self.right_facade - 0.4)
+        return (self.road_left - 0.4, self.left_facade + 0.4)
+
+
+@dataclass(frozen=True, slots=True)
+class Camera:
+    """Level pinhole camera: focal length and principal point in pixels, eye height in metres."""
+
+    width: int
+    height: int
+    focal: float
+    cx: float
+    cy: float
+    eye_height: float
+
+    @staticmethod
+    def from_fov(width: int, height: int, hfov_deg: float, eye_height: float) -> Camera:
+        """A camera with square pixels and the principal point in the image centre."""
+        focal = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+        return Camera(width, height, focal, width / 2.0, height / 2.0, eye_height)
+
+    def project(self, x: float, y_up: float, z: float) -> tuple[float, float]:
+        """Image (u, v) of the world point (x, y_up, z); z must be positive."""
+        return (self.cx + self.focal * x / z, self.cy - self.focal * (y_up - self.eye_height) / z)
+
+    def person_box(self, x: float, z: float, height_m: float) -> Box:
+        """Unclipped box of a person of height ``height_m`` standing at ground point (x, z)."""
+        h = self.focal * height_m / z
+        w = WIDTH_RATIO * h
+        u, v = self.project(x, 0.0, z)
+        return Box(u - w / 2.0, v - h, w, h)
+
+    def half_view_x(self, z: float) -> float:
+        """Half the width in metres of what the camera sees at depth z."""
+        return z * self.cx / self.focal
+
+
+@dataclass(frozen=True, slots=True)
+class SynthConfig:
+    """What to generate. ``groups`` is the number of walking groups the scene keeps in play at once."""
+
+    frames: int = 150
+    width: int = 1280
+    height: int = 720
+    fps: float = 10.0
+    seed: int = 0
+    groups: int = 9
+    hfov_deg: float = 70.0
+    eye_height: float = 1.5
+    near_z: float = 4.0
+    far_z: float = 40.0
+    jpeg_quality: int = 90
+    noise_sigma: float = 3.0
+    name: str = 'SYNTH-01'
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.frames >= 1, f'frames must be >= 1, got {self.frames}'),
+            (self.width >= 64 and self.height >= 64, f'size must be at least 64x64, got {self.width}x{self.height}'),
+            (self.width <= 7680 and self.height <= 4320, f'size must be at most 7680x4320, got {self.width}x{self.height}'),
+            (self.fps > 0.0 and math.isfinite(self.fps), f'fps must be positive, got {self.fps}'),
+            (self.seed >= 0, f'seed must be >= 0, got {self.seed}'),
+            (0 <= self.groups <= 60, f'groups must be in [0, 60], got {self.groups}'),
+            (20.0 <= self.hfov_deg <= 120.0, f'hfov_deg must be in [20, 120], got {self.hfov_deg}'),
+            (0.5 <= self.eye_height <= 3.0, f'eye_height must be in [0.5, 3], got {self.eye_height}'),
+            (1.0 <= self.near_z < self.far_z <= 200.0,
+             f'need 1 <= near_z < far_z <= 200, got near_z={self.near_z} far_z={self.far_z}'),
+            (1 <= self.jpeg_quality <= 100, f'jpeg_quality must be in [1, 100], got {self.jpeg_quality}'),
+            (0.0 <= self.noise_sigma <= 50.0, f'noise_sigma must be in [0, 50], got {self.noise_sigma}'),
+            (bool(self.name) and all(c.isalnum() or c in '-_.' for c in self.name),
+             f'name must be non-empty letters, digits, - _ . only, got {self.name!r}'),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ConfigError(message)
+
+
+@dataclass(frozen=True, slots=True)
+class Look:
+    """How one person is drawn: colours (BGR), build and gait."""
+
+    skin: tuple[int, int, int]
+    hair: tuple[int, int, int]
+    shirt: tuple[int, int, int]
+    pants: tuple[int, int, int]
+    shoes: tuple[int, int, int]
+    phase0: float
+    build: float  # shoulder-width factor around 1
+
+
+@dataclass(slots=True)
+class Walker:
+    """One person: id, group, formation offset from the group's reference point (metres), height, look."""
+
+    id: int
+    group_id: int
+    offset_x: float
+    offset_z: float
+    height_m: float
+    look: Look
+
+
+@dataclass(slots=True)
+class WalkingGroup:
+    """A group walking with one velocity: reference point at ``start_frame``, velocity in m/s, lane kind."""
+
+    id: int
+    kind: str  # 'toward', 'away' (along a sidewalk) or 'cross' (across the road)
+    side: int  # sidewalk side (+1 right, -1 left) or crossing direction (+1 rightwards)
+    start_frame: int
+    x0: float
+    z0: float
+    vx: float
+    vz: float
+    members: list[Walker] = field(default_factory=list)
+
+    def position(self, frame: int, fps: float) -> tuple[float, float]:
+        """Reference point (X, Z) at a frame."""
+        t = (frame - self.start_frame) / fps
+        return (self.x0 + self.vx * t, self.z0 + self.vz * t)
+
+
+@dataclass(frozen=True, slots=True)
+class PersonState:
+    """One person in one frame: ground position, height, view, gait phase, unclipped and visible boxes."""
+
+    id: int
+    group_id: int
+    x: float
+    z: float
+    height_m: float
+    side_view: bool
+    facing: int  # +1 facing right (side view) / towards the camera (front view), -1 the other way
+    phase: float
+    look: Look
+    full_box: Box
+    box: Box  # clipped to the image
+    visibility: float
+
+
+@dataclass(slots=True)
+class SynthScene:
+    """A simulated scene: camera, street, the groups and, per 1-based frame, the people in view, far to near."""
+
+    config: SynthConfig
+    camera: Camera
+    street: Street
+    groups: list[WalkingGroup]
+    frames: dict[int, list[PersonState]]
+
+    def annotations(self) -> dict[int, Frame]:
+        """Ground truth per 1-based frame (every frame present, possibly empty), people ordered by id."""
+        out: dict[int, Frame] = {}
+        for index, people in self.frames.items():
+            peds = [
+                Pedestrian(p.id, p.box, 1.0, '1', p.visibility)
+                for p in sorted(people, key=lambda q: q.id)
+            ]
+            out[index] = Frame(index, peds, self.config.width, self.config.height)
+        return out
+
+    def group_labels(self) -> dict[int, dict[int, int]]:
+        """{frame: {pedestrian id: group id}} for every person in view."""
+        return {index: {p.id: p.group_id for p in sorted(people, key=lambda q: q.id)}
+                for index, people in self.frames.items()}
+
+
+# --------------------------------------------------------------------------------------------------- simulation
+
+def _random_look(rng: np.random.Generator) -> Look:
+    skins = ((60, 90, 140), (80, 120, 175), (110, 150, 205), (140, 180, 225), (45, 65, 95))
+    hairs = ((20, 20, 25), (30, 45, 70), (40, 70, 110), (140, 170, 190), (15, 15, 15))
+    pants = ((110, 60, 30), (40, 40, 40), (25, 25, 30), (90, 90, 90), (110, 150, 170), (80, 50, 30))
+    hue = int(rng.integers(0, 180))
+    sat = int(rng.integers(60, 230))
+    val = int(rng.integers(50, 240))
+    shirt_bgr = cv2.cvtColor(np.array([[[hue, sat, val]]], dtype=np.uint8), cv2.COLOR_HSV2BGR)[0, 0]
+    return Look(
+        skin=skins[int(rng.integers(len(skins)))],
+        hair=hairs[int(rng.integers(len(hairs)))],
+        shirt=(int(shirt_bgr[0]), int(shirt_bgr[1]), int(shirt_bgr[2])),
+        pants=pants[int(rng.integers(len(pants)))],
+        shoes=(int(rng.integers(10, 60)),) * 3,  # type: ignore[arg-type]
+        phase0=float(rng.uniform(0.0, 2.0 * math.pi)),
+        build=float(rng.uniform(0.92, 1.06)),
+    )
+
+
+def _formation(n: int, spacing: float, row_gap: float, rng: np.random.Generator) -> list[tuple[float, float]]:
+    """Offsets (across, along) of n people walking side by side: one row up to 3, two rows for 4 and 5."""
+    rows = [n] if n <= 3 else [n - n // 2, n // 2]
+    out: list[tuple[float, float]] = []
+    for r, count in enumerate(rows):
+        for i in range(count):
+            across = (i - (count - 1) / 2.0) * spacing + float(rng.uniform(-0.08, 0.08))
+            along = -r * row_gap + float(rng.uniform(-0.12, 0.12))
+            out.append((across, along))
+    return out
+
+
+class _Spawner:
+    """Creates walking groups on the lanes of the street without two groups sharing space."""
+
+    def __init__(self, config: SynthConfig, camera: Camera, street: Street, rng: np.random.Generator) -> None:
+        self.config = config
+        self.camera = camera
+        self.street = street
+        self.rng = rng
+        self.next_group = 1
+        self.next_person = 1
+        # One walking speed per sidewalk lane (so groups on a lane never overtake each other), m/s.
+        self.lane_speed = {key: float(rng.uniform(1.0, 1.5)) for key in
+                           (('toward', 1), ('away', 1), ('toward', -1), ('away', -1))}
+
+    def _lane_x(self, kind: str, side: int, half_width: float) -> float:
+        inner, outer = self.street.sidewalk(side)
+        lo, hi = min(inner, outer), max(inner, outer)
+        mid = (lo + hi) / 2.0
+        # Walking towards the camera: the outer half (near the facade); away: the inner half (near the curb).
+        outer_half = (mid, hi) if side > 0 else (lo, mid)
+        inner_half = (lo, mid) if side > 0 else (mid, hi)
+        a, b = outer_half if kind == 'toward' else inner_half
+        a, b = a + half_width, b - half_width
+        return float(self.rng.uniform(a, b)) if b > a else (a + b) / 2.0
+
+    def spawn(self, frame: int, active: list[WalkingGroup], progress: float | None) -> WalkingGroup | None:
+        """One new group at ``frame``, entering the view, or at ``progress`` (0..1) along its path; None if
+        the chosen lane has no room."""
+        rng, cam, cfg = self.rng, self.camera, self.config
+        n = int(rng.choice(GROUP_SIZES, p=GROUP_SIZE_P))
+        kind = str(rng.choice(['toward', 'away', 'cross'], p=[0.36, 0.26, 0.38]))
+        spacing = float(rng.uniform(0.6, 0.8))
+        offsets = _formation(n, spacing, float(rng.uniform(0.8, 1.0)), rng)
+        half_across = max(abs(a) for a, _ in offsets) + 0.3
+        if kind == 'cross':
+            side = 1 if rng.random() < 0.5 else -1
+            speed = float(rng.uniform(1.0, 1.6))
+            if rng.random() < 0.4:
+                z = float(rng.uniform(ZEBRA_Z[0] + 0.4, ZEBRA_Z[1] - 0.4))  # on the zebra crossing
+            else:  # jaywalking, more often near than far
+                z = cfg.near_z + 1.0 + (min(cfg.far_z, 30.0) - cfg.near_z - 1.0) * float(rng.random()) ** 1.7
+            if any(g.kind == 'cross' and abs(g.z0 - z) < 2.5 + half_across for g in active):
+                return None
+            x_out = cam.half_view_x(z) + 1.5
+            x_start = -side * x_out
+            if progress is not None:
+                x_start += side * progress * 2.0 * x_out
+            vx, vz, x0, z0 = side * speed, 0.0, x_start, z
+        else:
+            side = 1 if rng.random() < 0.6 else -1
+            speed = self.lane_speed[(kind, side)] + float(rng.uniform(-0.03, 0.03))
+            x0 = self._lane_x(kind, side, half_across)
+            z_in, z_out = (cfg.far_z + 4.0, 2.0) if kind == 'toward' else (2.0, cfg.far_z + 6.0)
+            z0 = z_in if progress is None else z_in + progress * (z_out - z_in)
+            vz = -speed if kind == 'toward' else speed
+            vx = 0.0
+            if side < 0 and kind == 'away' and progress is None:
+                # The left sidewalk enters the view only further away: start where it is about to be seen.
+                z0 = max(z0, abs(x0) * cam.focal / cam.cx - 1.0)
+            for g in active:
+                if g.kind == kind and g.side == side:
+                    gz = g.position(frame, cfg.fps)[1]
+                    if abs(gz - z0) < 4.0:
+                        return None
+        group = WalkingGroup(self.next_group, kind, side, frame, x0, z0, vx, vz)
+        self.next_group += 1
+        for across, along in offsets:
+            if kind == 'cross':
+                # Side by side across the walking direction (X) means spread in depth, in a loose echelon so
+                # that they do not hide each other completely; rows trail in X.
+                ox, oz = -side * along + 0.5 * across, across
+            else:
+                ox, oz = across, (along if kind == 'away' else -along)
+            height = float(np.clip(rng.normal(1.72, 0.08), 1.5, 1.95))
+            group.members.append(Walker(self.next_person, group.id, ox, oz, height, _random_look(rng)))
+            self.next_person += 1
+        return group
+
+    def finished(self, group: WalkingGroup, frame: int) -> bool:
+        """True once every member has left along its path."""
+        gx, gz = group.position(frame, self.config.fps)
+        if group.kind == 'toward':
+            return gz + max(m.offset_z for m in group.members) < 2.0
+        if group.kind == 'away':
+            return gz + min(m.offset_z for m in group.members) > self.config.far_z + 6.0
+        nearest_edge = min(gx + m.offset_x for m in group.members) if group.side > 0 else \
+            max(gx + m.offset_x for m in group.members)
+        z_max = max(group.z0 + m.offset_z for m in group.members)
+        return group.side * nearest_edge > self.camera.half_view_x(z_max) + 1.5
+
+
+def visible_fractions(boxes_far_to_near: Sequence[Box], width: int, height: int) -> list[float]:
+    """Visibility of each box: the fraction of its area inside the image and not covered by a later box.
+
+    Exact area of the union of rectangles by coordinate compression (numpy broadcasting over the cells).
+    """
+    out: list[float] = []
+    for i, b in enumerate(boxes_far_to_near):
+        area = b.w * b.h
+        x1, y1 = max(b.x, 0.0), max(b.y, 0.0)
+        x2, y2 = min(b.x2, float(width)), min(b.y2, float(height))
+        if area <= 0.0 or x2 <= x1 or y2 <= y1:
+            out.append(0.0)
+            continue
+        occ = np.array([[max(o.x, x1), max(o.y, y1), min(o.x2, x2), min(o.y2, y2)]
+                        for o in boxes_far_to_near[i + 1:]], dtype=np.float64).reshape(-1, 4)
+        occ = occ[(occ[:, 2] > occ[:, 0]) & (occ[:, 3] > occ[:, 1])]
+        inside = (x2 - x1) * (y2 - y1)
+        if len(occ) == 0:
+            out.append(min(1.0, inside / area))
+            continue
+        xs = np.unique(np.concatenate([[x1, x2], occ[:, 0], occ[:, 2]]))
+        ys = np.unique(np.concatenate([[y1, y2], occ[:, 1], occ[:, 3]]))
+        mx, my = (xs[:-1] + xs[1:]) / 2.0, (ys[:-1] + ys[1:]) / 2.0
+        cover_x = (occ[:, 0:1] <= mx[None, :]) & (mx[None, :] < occ[:, 2:3])
+        cover_y = (occ[:, 1:2] <= my[None, :]) & (my[None, :] < occ[:, 3:4])
+        covered = np.any(cover_x[:, :, None] & cover_y[:, None, :], axis=0)
+        hidden = float(np.sum(np.diff(xs)[:, None] * np.diff(ys)[None, :] * covered))
+        out.append(float(np.clip((inside - hidden) / area, 0.0, 1.0)))
+    return out
+
+
+def simulate(config: SynthConfig) -> SynthScene:
+    """Run the walking simulation and project everyone: deterministic for ``config.seed``."""
+    rng = np.random.default_rng(config.seed)
+    camera = Camera.from_fov(config.width, config.height, config.hfov_deg, config.eye_height)
+    street = Street()
+    spawner = _Spawner(config, camera, street, rng)
+    groups: list[WalkingGroup] = []
+    active: list[WalkingGroup] = []
+    tries = 0
+    while len(active) < config.groups and tries < 20 * max(config.groups, 1):
+        tries += 1
+        g = spawner.spawn(1, active, float(rng.uniform(0.05, 0.95)))
+        if g is not None:
+            active.append(g)
+            groups.append(g)
+    frames: dict[int, list[PersonState]] = {}
+    # A new group arrives on average every `mean_gap` frames while the scene is short of groups.
+    for frame in range(1, config.frames + 1):
+        active = [g for g in active if not spawner.finished(g, frame)]
+        if frame > 1 and len(active) < config.groups and rng.random() < 0.25:
+            g = spawner.spawn(frame, active, None)
+            if g is not None:
+                active.append(g)
+                groups.append(g)
+        frames[frame] = _project_frame(frame, active, camera, config)
+    return SynthScene(config, camera, street, groups, frames)
+
+
+def _project_frame(frame: int, active: list[WalkingGroup], camera: Camera, config: SynthConfig) -> list[PersonState]:
+    states: list[tuple[float, Walker, WalkingGroup, float, float]] = []
+    for g in active:
+        gx, gz = g.position(frame, config.fps)
+        for m in g.members:
+            x, z = gx + m.offset_x, gz + m.offset_z
+            if z < 1.5:
+                continue
+            states.append((z, m, g, x, z))
+    states.sort(key=lambda s: (-s[0], s[1].id))  # far to near
+    boxes = [camera.person_box(x, z, m.height_m) for _, m, _, x, z in states]
+    vis = visible_fractions(boxes, config.width, config.height)
+    out: list[PersonState] = []
+    t = (frame - 1) / config.fps
+    for (_, m, g, x, z), full, v in zip(states, boxes, vis):
+        x1, y1 = max(full.x, 0.0), max(full.y, 0.0)
+        x2, y2 = min(full.x2, float(config.width)), min(full.y2, float(config.height))
+        if x2 - x1 < 1.0 or y2 - y1 < 1.0:
+            continue  # not in view
+        speed = math.hypot(g.vx, g.vz)
+        side_view = g.kind == 'cross'
+        facing = g.side if side_view else (1 if g.kind == 'toward' else -1)
+        phase = m.look.phase0 + 2.0 * math.pi * speed * t / GAIT_CYCLE_M
+        # The written gt box: clipped to the image, to 0.01 px (what gt.txt holds, so it reads back equal).
+        box = Box(round(x1, 2), round(y1, 2), round(x2 - x1, 2), round(y2 - y1, 2))
+        out.append(PersonState(m.id, g.id, x, z, m.height_m, side_view, facing, phase, m.look, full, box,
+                               round(v, 4)))
+    return out
+
+
+# --------------------------------------------------------------------------------------------------- rendering
+
+def _pt(x: float, y: float) -> tuple[int, int]:
+    return (int(round(x * _ONE)), int(round(y * _ONE)))
+
+
+def _poly(img: NDArray[np.uint8], pts: Sequence[tuple[float, float]], color: tuple[int, int, int]) -> None:
+    arr = np.array([_pt(x, y) for x, y in pts], dtype=np.int32)
+    cv2.fillConvexPoly(img, arr, color, cv2.LINE_AA, _SHIFT)
+
+
+def render_background(camera: Camera, street: Street, rng: np.random.Generator) -> NDArray[np.uint8]:
+    """The static street: sky, buildings with windows, sidewalks, road with lane marks and a zebra crossing."""
+    w, h = camera.width, camera.height
+    rows = np.arange(h, dtype=np.float32)[:, None]
+    sky_t = np.clip(rows / max(camera.cy, 1.0), 0.0, 1.0)
+    img = np.empty((h, w, 3), dtype=np.uint8)
+    top, bottom = np.array([200, 150, 100], np.float32), np.array([235, 220, 205], np.float32)
+    img[:] = (top[None, None, :] * (1 - sky_t[:, :, None]) + bottom[None, None, :] * sky_t[:, :, None]).astype(np.uint8)
+    z_far, z_near = 400.0, 0.3
+
+    def ground(x1: float, x2: float, z1: float, z2: float, color: tuple[int, int, int]) -> None:
+        pts = [camera.project(x1, 0.0, z1), camera.project(x2, 0.0, z1),
+               camera.project(x2, 0.0, z2), camera.project(x1, 0.0, z2)]
+        _poly(img, pts, color)
+
+    # Ground: far strip to the horizon, then sidewalks, curbs and the road.
+    _poly(img, [(0, camera.cy), (w, camera.cy), (w, h), (0, h)], (120, 125, 128))
+    ground(street.road_left, street.road_right, z_near, z_far, (88, 90, 92))
+    ground(street.road_right, street.right_facade, z_near, z_far, (150, 160, 168))
+    ground(street.left_facade, street.road_left, z_near, z_far, (145, 155, 160))
+    ground(street.road_right, street.road_right + street.curb, z_near, z_far, (185, 190, 195))
+    ground(street.road_left - street.curb, street.road_left, z_near, z_far, (185, 190, 195))
+    # Lane marks: a dashed centre line and a zebra crossing.
+    centre = (street.road_left + street.road_right) / 2.0
+    z = 3.0
+    while z < 150.0:
+        ground(centre - 0.07, centre + 0.07, z, z + 3.0, (225, 228, 230))
+        z += 9.0
+    for k in range(int((street.road_right - street.road_left) / 1.0)):
+        x1 = street.road_left + 0.3 + k * 1.0
+        ground(x1, x1 + 0.5, ZEBRA_Z[0], ZEBRA_Z[1], (215, 218, 220))
+    # Paving joints on the sidewalks.
+    for side in (1, -1):
+        a = street.road_right + street.curb if side > 0 else street.left_facade
+        b = street.right_facade if side > 0 else street.road_left - street.curb
+        z = 2.0
+        while z < 80.0:
+            ground(a, b, z, z + 0.04, (120, 128, 135))
+            z += 1.2
+    # Buildings along both facades, far to near.
+    for xf in (street.right_facade, street.left_facade):
+        blocks: list[tuple[float, float, float, tuple[int, int, int]]] = []
+        z = 3.0
+        while z < 160.0:
+            length = float(rng.uniform(8.0, 20.0))
+            height_b = float(rng.uniform(7.0, 22.0))
+            base = rng.integers(70, 200, size=3)
+            blocks.append((z, z + length, height_b, (int(base[0]), int(base[1]), int(base[2]))))
+            z += length
+        for z1, z2, hb, color in reversed(blocks):
+            pts = [camera.project(xf, 0.0, z1), camera.project(xf, hb, z1),
+                   camera.project(xf, hb, z2), camera.project(xf, 0.0, z2)]
+            _poly(img, pts, color)
+            dark = tuple(int(c * 0.45) for c in color)
+            floor = 3.2
+            y = 1.0
+            while y + 1.5 < hb:
+                zz = z1 + 0.8
+                while zz + 1.2 < z2:
+                    wp = [camera.project(xf, y, zz), camera.project(xf, y + 1.5, zz),
+                          camera.project(xf, y + 1.5, zz + 1.2), camera.project(xf, y, zz + 1.2)]
+                    _poly(img, wp, dark)  # type: ignore[arg-type]
+                    zz += 2.5
+                y += floor
+    # Texture: static per-pixel grain plus a blurred blotch field.
+    grain = rng.normal(0.0, 7.0, size=(h, w)).astype(np.float32)
+    blotch = cv2.GaussianBlur(rng.normal(0.0, 30.0, size=(h, w)).astype(np.float32), (0, 0), 6.0)
+    tex = (grain + blotch)[:, :, None]
+    return np.clip(img.astype(np.float32) + tex, 0, 255).astype(np.uint8)
+
+
+def draw_person(img: NDArray[np.uint8], p: PersonState) -> None:
+    """Draw a walking silhouette (head, torso, arms, legs) inside the person's unclipped box.
+
+    Body proportions are fractions of the height H, measured down from the top of the head; every part keeps
+    half its line thickness away from the box edges, so the drawing stays inside the box.
+    """
+    b = p.full_box
+    hpx = b.h
+    cx, top = b.x + b.w / 2.0, b.y
+    look = p.look
+    half = WIDTH_RATIO / 2.0
+
+    def P(x: float, y: float) -> tuple[int, int]:
+        return _pt(cx + x * hpx, top + y * hpx)
+
+    def limb(pts: Sequence[tuple[float, float]], thick: float, color: tuple[int, int, int]) -> None:
+        t = max(1, int(round(thick * hpx)))
+        for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
+            cv2.line(img, P(xa, ya), P(xb, yb), color, t, cv2.LINE_AA, _SHIFT)
+
+    s = math.sin(p.phase)
+    leg_t, arm_t = 0.075, 0.05
+    hip_y, ankle_y = 0.52, 1.0 - 0.035
+    sh_y, sh_w = 0.19, 0.115 * look.build
+    if p.side_view:
+        f = p.facing
+        # Three-quarter view while crossing: scissor legs whose thigh and shin angles follow the gait phase
+        # (the trailing knee bends), hips a little apart, a torso nearly as wide as from the front.
+        seg = (ankle_y - hip_y) / 2.0
+        for sign, color_scale in ((1.0, 0.8), (-1.0, 1.0)):  # far leg first (darker), then near leg
+            a = SIDE_LEG_SWING * s * sign
+            hip = (-f * sign * SIDE_HIP_DX, hip_y)
+            knee = (hip[0] + f * seg * math.sin(a), hip_y + seg * math.cos(a))
+            bend = 0.3 * max(0.0, -s * sign)
+            ankle = (knee[0] + f * seg * math.sin(a - bend), knee[1] + seg * math.cos(a - bend))
+            ankle = (float(np.clip(ankle[0], -half + 0.06, half - 0.06)), min(ankle[1], ankle_y))
+            col = tuple(int(c * color_scale) for c in look.pants)
+            limb([hip, knee, ankle], leg_t, col)  # type: ignore[arg-type]
+            toe = (float(np.clip(ankle[0] + f * 0.045, -half + 0.02, half - 0.02)), ankle[1] + 0.012)
+            limb([ankle, toe], 0.035, look.shoes)
+        tw = SIDE_TORSO_W * look.build
+        _poly(img, [(cx + x * hpx, top + y * hpx) for x, y in
+                    ((-tw, sh_y - 0.015), (tw, sh_y - 0.015), (0.085, hip_y + 0.03), (-0.085, hip_y + 0.03))],
+              look.shirt)
+        # Arms at the sides of the torso, swinging opposite to the legs.
+        for sign, scale in ((-1.0, 0.8), (1.0, 1.0)):
+            a = 0.35 * s * sign
+            shoulder = (-f * sign * (tw - 0.02), sh_y + 0.015)
+            elbow = (shoulder[0] + f * 0.16 * math.sin(a), shoulder[1] + 0.16 * math.cos(a))
+            hand = (elbow[0] + f * 0.14 * math.sin(a + 0.3), elbow[1] + 0.14 * math.cos(a + 0.3))
+            col = tuple(int(c * scale) for c in look.shirt)
+            limb([shoulder, elbow], arm_t, col)  # type: ignore[arg-type]
+            limb([elbow, hand], 0.042, look.skin)
+        head_dx = f * 0.01
+    else:
+        # Front or back view: two straight legs a little apart, the swing leg lifted, arms at the sides.
+        for sign in (-1.0, 1.0):
+            lift = 0.03 * max(0.0, s * sign)
+            knee = (sign * 0.052, 0.745 - lift)
+            ankle = (sign * 0.055, ankle_y - lift)
+            limb([(sign * 0.05, hip_y), knee, ankle], leg_t, look.pants)
+            limb([ankle, (sign * 0.06, ankle_y + 0.012 - lift)], 0.04, look.shoes)
+        _poly(img, [(cx + x * hpx, top + y * hpx) for x, y in
+                    ((-sh_w, sh_y - 0.015), (sh_w, sh_y - 0.015), (0.1, hip_y + 0.03), (-0.1, hip_y + 0.03))],
+              look.shirt)
+        for sign in (-1.0, 1.0):
+            swing = 0.02 * s * sign
+            shoulder = (sign * (sh_w - 0.015), sh_y + 0.01)
+            elbow = (sign * (sh_w + 0.025), 0.35 + swing)
+            hand = (sign * (sh_w + 0.035), 0.49 + swing)
+            arm = [shoulder, elbow]
+            limb(arm, arm_t, look.shirt)
+            limb([elbow, hand], 0.042, look.skin)
+        head_dx = 0.0
+    # Neck and head (the head top touches the box top).
+    limb([(head_dx, 0.12), (head_dx, sh_y)], 0.045, look.skin)
+    hr = 0.062
+    center = P(head_dx, hr)
+    axes = (int(round(0.052 * hpx * _ONE)), int(round(hr * hpx * _ONE)))
+    face_front = (not p.side_view) and p.facing > 0
+    cv2.ellipse(img, center, axes, 0.0, 0.0, 360.0, look.skin if face_front or p.side_view else look.hair,
+                -1, cv2.LINE_AA, _SHIFT)
+    hair_axes = (axes[0], max(1, int(axes[1] * 0.55)))
+    cv2.ellipse(img, P(head_dx, hr * 0.75), hair_axes, 0.0, 180.0, 360.0, look.hair, -1, cv2.LINE_AA, _SHIFT)
+
+
+class Renderer:
+    """Renders frames of a scene: one background for the sequence, per-frame sensor noise."""
+
+    def __init__(self, scene: SynthScene) -> None:
+        self.scene = scene
+        # A separate stream for the pixels, so the simulation does not depend on the image size's noise draws.
+        rng = np.random.default_rng([scene.config.seed, 1])
+        self.background = render_background(scene.camera, scene.street, rng)
+        self._noise: list[NDArray[np.int16]] = []
+        sigma = scene.config.noise_sigma
+        if sigma > 0.0:
+            h, w = scene.config.height, scene.config.width
+            self._noise = [rng.normal(0.0, sigma, size=(h, w, 1)).astype(np.int16).repeat(3, axis=2)
+                           for _ in range(4)]
+        self._buf = np.empty_like(self.background)
+
+    def render(self, frame: int) -> NDArray[np.uint8]:
+        """The image of a 1-based frame (a buffer reused by the next call: copy it to keep it)."""
+        np.copyto(self._buf, self.background)
+        for p in self.scene.frames[frame]:  # far to near
+            draw_person(self._buf, p)
+        if self._noise:
+            # Saturating add of the signed noise field (one of a few, cycled).
+            cv2.add(self._buf, self._noise[frame % len(self._noise)], dst=self._buf, dtype=cv2.CV_8U)
+        return self._buf
+
+
+# --------------------------------------------------------------------------------------------------- output
+
+def _write_seqinfo(path: Path, config: SynthConfig) -> None:
+    fps = f'{config.fps:g}'
+    path.write_text(
+        '[Sequence]\n'
+        f'name={config.name}\nimDir=img1\nframeRate={fps}\nseqLength={config.frames}\n'
+        f'imWidth={config.width}\nimHeight={config.height}\nimExt=.jpg\n',
+        encoding='utf-8',
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class SynthResult:
+    """What ``generate_sequence`` wrote."""
+
+    out_dir: Path
+    frames: int
+    pedestrians: int
+    groups: int
+    boxes: int
+
+
+def iter_frame_images(scene: SynthScene) -> Iterator[tuple[int, NDArray[np.uint8]]]:
+    """(1-based frame, image) for every frame; the image buffer is reused between frames."""
+    renderer = Renderer(scene)
+    for index in range(1, scene.config.frames + 1):
+        yield index, renderer.render(index)
+
+
+def generate_sequence(out_dir: Path, config: SynthConfig,
+                      progress: Callable[[int], None] | None = None) -> SynthResult:
+    """Simulate, render and write a MOT17-layout sequence plus ``groups.csv`` into ``out_dir``.
+
+    Raises
+    ------
+    DatasetError
+        If ``out_dir`` exists and is not empty, or a file cannot be written.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise DatasetError(f'output folder {out_dir} exists and is not empty')
+    scene = simulate(config)
+    img_dir = out_dir / 'img1'
+    (out_dir / 'gt').mkdir(parents=True, exist_ok=True)
+    img_dir.mkdir(parents=True, exist_ok=True)
+    params = [cv2.IMWRITE_JPEG_QUALITY, config.jpeg_quality]
+    for index, image in iter_frame_images(scene):
+        target = img_dir / f'{index:06d}.jpg'
+        if not cv2.imwrite(str(target), image, params):
+            raise DatasetError(f'cannot write image {target}')
+        if progress is not None:
+            progress(1)
+    annotations = scene.annotations()
+    labels = scene.group_labels()
+    write_mot_boxes(out_dir / 'gt' / 'gt.txt', annotations)
+    write_group_labels(out_dir / 'groups.csv', labels)
+    _write_seqinfo(out_dir / 'seqinfo.ini', config)
+    people = {p.id for f in annotations.values() for p in f.pedestrians}
+    groups = {g for f in labels.values() for g in f.values()}
+    return SynthResult(out_dir, config.frames, len(people), len(groups),
+                       sum(len(f.pedestrians) for f in annotations.values()))
+
+
+# --------------------------------------------------------------------------------------------------- HOG check
+
+#: Where the person sits in a HOG detection window: fractions of the window's width cut from the left and right
+#: and of its height from the top and bottom to turn a detection into a person box. Measured on rendered
+#: people (median over matched detections, seeds 0-2): left 0.206, right 0.205, top 0.119, bottom 0.172.
+HOG_SHRINK_X = 0.205
+HOG_SHRINK_TOP = 0.12
+HOG_SHRINK_BOTTOM = 0.17
+
+
+@dataclass(frozen=True, slots=True)
+class HogRecall:
+    """How many of the selected ground-truth people HOG found at IoU >= the threshold."""
+
+    considered: int
+    found: int
+    detections: int
+
+    @property
+    def recall(self) -> float:
+        """found / considered (0 when nothing was considered)."""
+        return self.found / self.considered if self.considered else 0.0
+
+
+def hog_people(image: NDArray[np.uint8], scale: float = 1.05) -> list[Box]:
+    """OpenCV's default HOG people detector on an image, boxes shrunk to the person (no NMS beyond OpenCV's)."""
+    hog = cv2.HOGDescriptor()
+    hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+    rects, _ = hog.detectMultiScale(image, winStride=(8, 8), padding=(8, 8), scale=scale)
+    out = []
+    for x, y, w, h in np.asarray(rects).reshape(-1, 4):
+        dx = HOG_SHRINK_X * w
+        out.append(Box(float(x + dx), float(y + HOG_SHRINK_TOP * h), float(w - 2 * dx),
+                       float(h * (1.0 - HOG_SHRINK_TOP - HOG_SHRINK_BOTTOM))))
+    return out
+
+
+def recall_at_iou(detections: Sequence[Box], truth: Sequence[Pedestrian], min_height: float = 100.0,
+                  min_visibility: float = 0.0, iou: float = 0.5) -> HogRecall:
+    """Recall of ``detections`` over the people at least ``min_height`` px tall and ``min_visibility`` visible:
+    greedy one-to-one matching, tallest person first, each to its best unused detection with IoU >= ``iou``."""
+    wanted = [p for p in truth if p.box.h >= min_height and p.visibility >= min_visibility]
+    used: set[int] = set()
+    found = 0
+    for p in sorted(wanted, key=lambda q: -q.box.h):
+        best, best_j = iou, -1
+        for j, d in enumerate(detections):
+            if j not in used:
+                v = p.box.iou(d)
+                if v >= best:
+                    best, best_j = v, j
+        if best_j >= 0:
+            used.add(best_j)
+            found += 1
+    return HogRecall(len(wanted), found, len(detections))
