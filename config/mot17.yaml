@@ -1,0 +1,21 @@
+# Parameters for MOT17 (1920x1080 street scenes from a standing human-view camera), with the paper's settings.
+# Load with: grouping_node --ros-args --params-file config/mot17.yaml   (or zone-group group --config ...)
+/grouping_node:
+  ros__parameters:
+    method: z-dbscan              # kmeans | dbscan | grid | z-kmeans | z-dbscan (the paper's best)
+    pedestrian_classes: ['1', '-1']   # MOT ground truth class 1 (pedestrian); -1: class absent (det.txt)
+    require_consider: true        # drop gt rows with the consider flag 0
+    min_visibility: 0.0           # keep every visible fraction
+    horizon_ratio: 0.5            # paper: drop pedestrians whose foot line is above half the image height
+    eps_ratio: 1.5                # Z-DBSCAN eps = mean box width in the zone x eps_ratio (value: ours)
+    kmeans_k_min: 4               # paper: k window 4..8 on MOT17-02
+    kmeans_k_max: 8
+    zone_kmeans_k_min: 1
+    zone_kmeans_k_max: 4
+    grid_columns: 4               # paper Table 6: 4 x 7 (columns x rows) best on MOT17-02
+    grid_rows: 7
+    zone_gap_ratio: 0.5           # paper: divider where the foot-line gap exceeds half the mean box width
+    min_zone_dividers: 2          # paper: fewer than two dividers -> fixed dividers
+    fixed_zone_dividers: [0.6, 0.7, 0.85]   # fractions of the image height (the paper does not give its values)
+    image_width: 1920             # used only when the input does not carry the image size
+    image_height: 1080
