@@ -17,11 +17,13 @@ from zone_group_ros.errors import ZoneGroupError
 
 # name -> (module, one-line help). Order is the order shown by --help.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    'evaluate-sequence': ('zone_group_ros.evaluate_sequence_cli', 'score every grouping method on a sequence against group labels, with plots'),
     'launch': ('zone_group_ros.ros.launcher', 'start detector, grouping and tracker nodes (+ player, recorder)'),
     'topic': ('zone_group_ros.ros.topic_tool', 'publish or echo messages on a topic (stand-in for `ros2 topic`)'),
     'ethucy': ('zone_group_ros.ethucy_cli', 'convert ETH/UCY scenes with human group labels to MOT boxes + groups.csv'),
     'convert': ('zone_group_ros.bags.convert_cli', 'convert a MOT17/KITTI/synthetic sequence to a rosbag2 MCAP bag'),
     'bag-info': ('zone_group_ros.bags.info', 'topics, types, counts and duration of a bag (like `ros2 bag info`)'),
+    'play': ('zone_group_ros.ros.player', 'replay a bag over DDS at recorded timing (like `ros2 bag play`)'),
     'synth': ('zone_group_ros.synth_cli', 'generate a synthetic street sequence (MOT17 layout + groups.csv)'),
 }
 
