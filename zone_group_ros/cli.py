@@ -17,6 +17,7 @@ from zone_group_ros.errors import ZoneGroupError
 
 # name -> (module, one-line help). Order is the order shown by --help.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    'demo': ('zone_group_ros.demo', 'the whole pipeline on the synthetic scene: video, contact sheet, scores'),
     'evaluate-sequence': ('zone_group_ros.evaluate_sequence_cli', 'score every grouping method on a sequence against group labels, with plots'),
     'launch': ('zone_group_ros.ros.launcher', 'start detector, grouping and tracker nodes (+ player, recorder)'),
     'topic': ('zone_group_ros.ros.topic_tool', 'publish or echo messages on a topic (stand-in for `ros2 topic`)'),
@@ -24,7 +25,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'convert': ('zone_group_ros.bags.convert_cli', 'convert a MOT17/KITTI/synthetic sequence to a rosbag2 MCAP bag'),
     'bag-info': ('zone_group_ros.bags.info', 'topics, types, counts and duration of a bag (like `ros2 bag info`)'),
     'play': ('zone_group_ros.ros.player', 'replay a bag over DDS at recorded timing (like `ros2 bag play`)'),
+    'record': ('zone_group_ros.ros.recorder', 'record topics to a rosbag2 MCAP bag (like `ros2 bag record`)'),
     'synth': ('zone_group_ros.synth_cli', 'generate a synthetic street sequence (MOT17 layout + groups.csv)'),
+    'group': ('zone_group_ros.grouping_cli', 'group the pedestrians of a MOT/KITTI box file, frame by frame'),
+    'evaluate': ('zone_group_ros.grouping_cli', 'score group labels against true ones (mean ARI, F1@2/3, F1@1)'),
+    'bench': ('zone_group_ros.bench', 'run a benchmark (grouping, ...) or all of them'),
 }
 
 
