@@ -39,6 +39,8 @@ GROUP_SIZES = (1, 2, 3, 4, 5)
 GROUP_SIZE_P = (0.32, 0.30, 0.18, 0.12, 0.08)
 #: Gait cycle (two steps) length in metres: the gait phase advances by 2 pi every GAIT_CYCLE_M walked.
 GAIT_CYCLE_M = 1.4
+#: Least distance along a sidewalk lane between two groups walking on it (metres).
+LANE_GAP_M = 6.0
 #: Depth range (metres) of the zebra crossing, where many groups cross the road.
 ZEBRA_Z = (12.0, 15.5)
 #: Crossing (three-quarter view) pose: leg swing amplitude (rad), hip offset and torso half width (of H).
@@ -325,7 +327,7 @@ class _Spawner:
             for g in active:
                 if g.kind == kind and g.side == side:
                     gz = g.position(frame, cfg.fps)[1]
-                    if abs(gz - z0) < 4.0:
+                    if abs(gz - z0) < LANE_GAP_M:
                         return None
         group = WalkingGroup(self.next_group, kind, side, frame, x0, z0, vx, vz)
         self.next_group += 1
@@ -542,25 +544,35 @@ def draw_person(img: NDArray[np.uint8], p: PersonState) -> None:
 
     def limb(pts: Sequence[tuple[float, float]], thick: float, color: tuple[int, int, int]) -> None:
         t = max(1, int(round(thick * hpx)))
+        # Keep the round line caps inside the box.
+        mx, my = half - thick / 2.0 - 0.004, thick / 2.0 + 0.004
+        pts = [(min(max(x, -mx), mx), min(max(y, my), 1.0 - my)) for x, y in pts]
         for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
             cv2.line(img, P(xa, ya), P(xb, yb), color, t, cv2.LINE_AA, _SHIFT)
 
     s = math.sin(p.phase)
     leg_t, arm_t = 0.075, 0.05
-    hip_y, ankle_y = 0.52, 1.0 - 0.035
+    hip_y, ankle_y = 0.52, 1.0 - leg_t / 2.0 - 0.003  # round line caps end at the foot line
     sh_y, sh_w = 0.19, 0.115 * look.build
     if p.side_view:
         f = p.facing
         # Three-quarter view while crossing: scissor legs whose thigh and shin angles follow the gait phase
         # (the trailing knee bends), hips a little apart, a torso nearly as wide as from the front.
         seg = (ankle_y - hip_y) / 2.0
-        for sign, color_scale in ((1.0, 0.8), (-1.0, 1.0)):  # far leg first (darker), then near leg
+        legs = []
+        for sign in (1.0, -1.0):  # far leg first, then near leg
             a = SIDE_LEG_SWING * s * sign
             hip = (-f * sign * SIDE_HIP_DX, hip_y)
             knee = (hip[0] + f * seg * math.sin(a), hip_y + seg * math.cos(a))
             bend = 0.3 * max(0.0, -s * sign)
             ankle = (knee[0] + f * seg * math.sin(a - bend), knee[1] + seg * math.cos(a - bend))
-            ankle = (float(np.clip(ankle[0], -half + 0.06, half - 0.06)), min(ankle[1], ankle_y))
+            legs.append((sign, hip, knee, ankle))
+        # The lower foot stands on the foot line (the legs stretch a little rather than the body bobbing).
+        drop = ankle_y - max(leg[3][1] for leg in legs)
+        for sign, hip, knee, ankle in legs:
+            color_scale = 0.8 if sign > 0 else 1.0
+            knee = (knee[0], knee[1] + drop / 2.0)
+            ankle = (float(np.clip(ankle[0], -half + 0.06, half - 0.06)), ankle[1] + drop)
             col = tuple(int(c * color_scale) for c in look.pants)
             limb([hip, knee, ankle], leg_t, col)  # type: ignore[arg-type]
             toe = (float(np.clip(ankle[0] + f * 0.045, -half + 0.02, half - 0.02)), ankle[1] + 0.012)
