@@ -35,7 +35,7 @@ class FakeTracker:
 
 
 def fake_factory(created: list[FakeTracker], **kwargs: object):  # type: ignore[no-untyped-def]
-    def factory(backend: str) -> FakeTracker:
+    def factory(backend: str, scale: float) -> FakeTracker:
         t = FakeTracker(**kwargs)  # type: ignore[arg-type]
         created.append(t)
         return t

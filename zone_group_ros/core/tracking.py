@@ -78,15 +78,22 @@ class VisualTracker(Protocol):
         ...
 
 
-TrackerFactory = Callable[[str], VisualTracker]
+TrackerFactory = Callable[[str, float], VisualTracker]  # (backend, scale) -> tracker
 
 
 class OpenCVTracker:
-    """OpenCV's CSRT (``cv2.TrackerCSRT``, the paper's tracker) or KCF (``cv2.TrackerKCF``, faster)."""
+    """OpenCV's CSRT (``cv2.TrackerCSRT``, the paper's tracker) or KCF (``cv2.TrackerKCF``, faster).
 
-    def __init__(self, backend: str = 'csrt') -> None:
+    CSRT resamples its search window to ``template_size`` pixels (200 by default) whatever the box size, so a
+    downscaled frame alone does not make it cheaper; ``scale`` therefore also scales CSRT's template size
+    (at least 48). KCF works on the box's own pixels and gets cheaper with the frame.
+    """
+
+    def __init__(self, backend: str = 'csrt', scale: float = 1.0) -> None:
         if backend == 'csrt':
-            self._tracker = cv2.TrackerCSRT.create()
+            params = cv2.TrackerCSRT.Params()
+            params.template_size = max(48, int(round(params.template_size * scale)))
+            self._tracker = cv2.TrackerCSRT.create(params)
         elif backend == 'kcf':
             self._tracker = cv2.TrackerKCF.create()
         else:
@@ -108,9 +115,9 @@ class OpenCVTracker:
         return Box(x, y, w, h)
 
 
-def make_tracker(backend: str) -> VisualTracker:
-    """The default tracker factory: an ``OpenCVTracker`` of the given backend."""
-    return OpenCVTracker(backend)
+def make_tracker(backend: str, scale: float = 1.0) -> VisualTracker:
+    """The default tracker factory: an ``OpenCVTracker`` of the given backend for frames scaled by ``scale``."""
+    return OpenCVTracker(backend, scale)
 
 
 @dataclass(frozen=True, slots=True)
@@ -323,7 +330,7 @@ class GroupTracker:
     config : TrackingConfig
         Settings (validated here).
     tracker_factory : callable, optional
-        backend name -> VisualTracker; ``make_tracker`` (OpenCV) by default. Tests pass fakes.
+        (backend, scale) -> VisualTracker; ``make_tracker`` (OpenCV) by default. Tests pass fakes.
     """
 
     def __init__(self, config: TrackingConfig | None = None, tracker_factory: TrackerFactory | None = None) -> None:
@@ -587,7 +594,7 @@ class GroupTracker:
             if not t.member_boxes:
                 t.member_boxes[-1] = box
             for key, mbox in t.member_boxes.items():
-                tracker = self._factory(cfg.backend)
+                tracker = self._factory(cfg.backend, cfg.scale)
                 t.trackers[key] = tracker
                 inits.append((tracker, _scaled(mbox, cfg.scale)))
         self._map(lambda job: job[0].init(work, job[1]), inits)
