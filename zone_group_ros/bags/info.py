@@ -20,7 +20,7 @@ def _size(n: float) -> str:
 
 def _time(ns: int) -> str:
     dt = datetime.fromtimestamp(ns / 1e9, tz=timezone.utc)
-    return f'{dt:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({ns / 1e9:.9f})'
+    return f'{dt:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({ns // 1_000_000_000}.{ns % 1_000_000_000:09d})'
 
 
 def format_info(reader: BagReader) -> str:
@@ -29,7 +29,7 @@ def format_info(reader: BagReader) -> str:
         f'Files:             {", ".join(f.name for f in reader.files)}',
         f'Bag size:          {_size(reader.size_bytes)}',
         f'Storage id:        {reader.storage}' + ('  (truncated: no footer)' if reader.truncated else ''),
-        f'Duration:          {reader.duration_ns / 1e9:.9f}s',
+        f'Duration:          {reader.duration_ns // 1_000_000_000}.{reader.duration_ns % 1_000_000_000:09d}s',
         f'Start:             {_time(reader.start_ns)}',
         f'End:               {_time(reader.end_ns)}',
         f'Messages:          {reader.message_count}',

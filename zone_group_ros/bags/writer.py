@@ -124,11 +124,17 @@ class BagWriter:
         self.bytes_written += len(data)
 
     def write_message(self, topic: str, timestamp_ns: int, message: object) -> None:
-        """Serialize a typestore message object and write it."""
+        """Serialize a typestore message object and write it.
+
+        The CDR bytes are zero-padded to a multiple of 4, as Fast DDS pads every sample on the wire: a
+        message played and recorded again then has the very same bytes in both bags.
+        """
         msgtype = self._connections[topic].msgtype if topic in self._connections else None
         if msgtype is None:
             raise BagError(f'topic {topic} was not added to {self.path}')
-        self.write(topic, timestamp_ns, self.typestore.serialize_cdr(message, msgtype))
+        data = bytes(self.typestore.serialize_cdr(message, msgtype))
+        pad = -len(data) % 4
+        self.write(topic, timestamp_ns, data + b'\0' * pad if pad else data)
 
     def flush(self) -> None:
         """Push buffered messages to disk as a complete MCAP chunk (recorder crash safety).

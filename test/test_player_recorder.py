@@ -1,0 +1,191 @@
+"""Player and recorder over real DDS: bag -> ``zone-group play`` -> ``zone-group record`` -> bag.
+
+Each test runs real processes on its own ROS_DOMAIN_ID (130-149 belong to these tests). The player waits
+for the recorder's subscriptions (``--wait-subscribers 1``) before it plays, so nothing is lost to discovery.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import Processes, ros_env
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from test_bags_convert import make_sequence
+from zone_group_ros.bags.convert import convert_sequence
+from zone_group_ros.bags.reader import BagReader
+from zone_group_ros.core.datasets import open_mot_sequence, read_group_labels
+from zone_group_ros.errors import ConfigError
+from zone_group_ros.ros import bag_player_node, recorder
+
+PY = sys.executable
+TIMEOUT = 90
+
+
+def payloads(bag: Path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = {}
+    with BagReader(bag) as reader:
+        for m in reader.messages():
+            out.setdefault(m.topic, []).append(m.data)
+    return out
+
+
+@pytest.fixture
+def source_bag(tmp_path: Path) -> Path:
+    seq_dir = make_sequence(tmp_path / 'seq', frames=20, size=(320, 240))
+    convert_sequence(open_mot_sequence(seq_dir), tmp_path / 'src', labels=read_group_labels(seq_dir / 'groups.csv'),
+                     progress=False)
+    return tmp_path / 'src'
+
+
+def start_recorder(processes: Processes, env: dict[str, str], out: Path, topics: list[str],
+                   *extra: str) -> subprocess.Popen[str]:
+    return processes.start([PY, '-m', 'zone_group_ros.cli', 'record', '--topics', *topics, '--out', str(out),
+                            *extra], env)
+
+
+def play(env: dict[str, str], bag: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', str(bag), '--wait-subscribers', '1',
+                           '--wait-timeout', '60', *extra], env=env, capture_output=True, text=True,
+                          timeout=TIMEOUT, check=False)
+
+
+def stop(proc: subprocess.Popen[str], sig: int = signal.SIGINT) -> tuple[str, str]:
+    time.sleep(1.0)  # let the last messages arrive (reliable QoS; the player has already published them)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=30)
+    return out, err
+
+
+def test_play_record_round_trip(tmp_path: Path, source_bag: Path, processes: Processes) -> None:
+    env = ros_env(130)
+    topics = sorted(payloads(source_bag))
+    rec = start_recorder(processes, env, tmp_path / 'rec', topics)
+    result = play(env, source_bag, '--rate', '4')
+    assert result.returncode == 0, result.stderr
+    assert 'played 80 messages' in result.stderr
+    _, err = stop(rec, signal.SIGINT)
+    assert rec.returncode == 0, err
+    assert 'recorded 80 messages' in err
+    assert payloads(tmp_path / 'rec') == payloads(source_bag)
+    with BagReader(tmp_path / 'rec') as reader:
+        assert not reader.truncated
+        assert {t: i.msgtype for t, i in reader.topics.items()} == {
+            '/camera/camera_info': 'sensor_msgs/msg/CameraInfo',
+            '/camera/image_raw/compressed': 'sensor_msgs/msg/CompressedImage',
+            '/ground_truth/groups': 'zone_group_msgs/msg/GroupArray',
+            '/ground_truth/pedestrians': 'zone_group_msgs/msg/PedestrianArray',
+        }
+        assert reader.topics['/ground_truth/groups'].msgdef.startswith('std_msgs/Header header')
+        # recorded at 4x: 19 frame intervals of 40 ms take about 0.19 s (bag time = receive time)
+        assert 0.1e9 < reader.duration_ns < 5e9
+
+
+def test_sigterm_and_topic_selection(tmp_path: Path, source_bag: Path, processes: Processes) -> None:
+    env = ros_env(131)
+    rec = start_recorder(processes, env, tmp_path / 'rec', ['/ground_truth/groups'])
+    result = play(env, source_bag, '--rate', '10', '--topics', '/ground_truth/groups', '--start', '0.4')
+    assert result.returncode == 0, result.stderr
+    _, err = stop(rec, signal.SIGTERM)
+    assert 'recorded 10 messages' in err  # frames 11..20 are at or after 0.4 s
+    assert payloads(tmp_path / 'rec') == {'/ground_truth/groups': payloads(source_bag)['/ground_truth/groups'][10:]}
+
+
+def test_killed_recorder_leaves_a_playable_bag(tmp_path: Path, source_bag: Path, processes: Processes) -> None:
+    env = ros_env(132)
+    rec = start_recorder(processes, env, tmp_path / 'rec', ['/ground_truth/pedestrians'])
+    assert play(env, source_bag, '--rate', '10', '--topics', '/ground_truth/pedestrians').returncode == 0
+    time.sleep(2.5)  # more than the 1 s flush period
+    rec.kill()
+    rec.communicate(timeout=30)
+    assert not (tmp_path / 'rec' / 'metadata.yaml').exists()
+    with BagReader(tmp_path / 'rec') as reader:
+        assert reader.truncated
+        assert reader.message_count == 20
+    # and the truncated bag plays: a second recorder gets every intact message
+    rec2 = start_recorder(processes, env, tmp_path / 'rec2', ['/ground_truth/pedestrians'])
+    result = play(env, tmp_path / 'rec', '--rate', '10')
+    assert result.returncode == 0, result.stderr
+    assert 'bag is damaged or incomplete' in result.stderr
+    stop(rec2)
+    assert payloads(tmp_path / 'rec2') == payloads(tmp_path / 'rec')
+
+
+def test_bag_player_node_with_clock(tmp_path: Path, source_bag: Path, processes: Processes) -> None:
+    env = ros_env(133)
+    echo = processes.start([PY, '-m', 'zone_group_ros.cli', 'topic', 'echo', '/clock', 'rosgraph_msgs/msg/Clock',
+                            '--count', '3', '--timeout', '60'], env)
+    rec = start_recorder(processes, env, tmp_path / 'rec', ['/camera/camera_info'])
+    node = subprocess.run(
+        [PY, '-m', 'zone_group_ros.ros.bag_player_node', '--ros-args', '-p', f'bag:={source_bag}',
+         '-p', 'rate:=2.0', '-p', 'clock:=true', '-p', 'topics:=[/camera/camera_info]',
+         '-p', 'wait_for_subscribers:=1', '-p', 'delay:=1.0'],
+        env=env, capture_output=True, text=True, timeout=TIMEOUT, check=False)
+    assert node.returncode == 0, node.stderr
+    assert 'played 20 messages' in node.stderr
+    stop(rec)
+    assert len(payloads(tmp_path / 'rec')['/camera/camera_info']) == 20
+    out, _ = echo.communicate(timeout=60)
+    assert len(out.splitlines()) == 3
+    assert '"clock": {"sec": 0, "nanosec"' in out.splitlines()[0]
+
+
+def test_unknown_type_is_not_played(tmp_path: Path) -> None:
+    with Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/secret', 'secret_msgs/msg/Thing', msgdef='', rihs01='RIHS01_' + '0' * 64)
+        writer.write(conn, 1, b'\x00\x01\x00\x00')
+    result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', str(tmp_path / 'bag')], env=ros_env(134),
+                            capture_output=True, text=True, timeout=TIMEOUT, check=False)
+    assert result.returncode == 1
+    assert 'skipping /secret: its type secret_msgs/msg/Thing is not installed here' in result.stderr
+    assert 'none of the topics to play has an installed message type' in result.stderr
+
+
+def test_play_errors(tmp_path: Path, source_bag: Path) -> None:
+    (tmp_path / 'empty.mcap').write_bytes(b'')
+    for argv, message in [
+        ([str(tmp_path / 'empty.mcap')], 'empty.mcap: empty file, not a bag'),
+        ([str(source_bag), '--rate', '0'], 'rate must be > 0, got 0.0'),
+        ([str(source_bag), '--topics', '/nope'], 'no topic /nope in the bag'),
+    ]:
+        result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', *argv], env=ros_env(135),
+                                capture_output=True, text=True, timeout=TIMEOUT, check=False)
+        assert result.returncode == 1, argv
+        assert f'zone-group play: error: ' in result.stderr and message in result.stderr, result.stderr
+
+
+def test_player_parameter_validation() -> None:
+    values = {name: default for name, (default, _) in bag_player_node.PARAMETERS.items()}
+    values['bag'] = 'x'
+    bag_player_node.validate_values(values)
+    for name, bad, message in [('bag', '', 'bag must name a bag folder'), ('start', -1.0, 'start must be >= 0'),
+                               ('qos_depth', 0, 'qos_depth must be >= 1'), ('clock_hz', 0.0, 'clock_hz must be > 0'),
+                               ('wait_timeout', 0.0, 'wait_timeout must be > 0')]:
+        with pytest.raises(ConfigError, match=message):
+            bag_player_node.validate_values({**values, name: bad})
+
+
+def test_recorder_parameter_validation() -> None:
+    values = {name: default for name, (default, _) in recorder.PARAMETERS.items()}
+    values.update(out='x', topics=['/a'])
+    recorder.validate_values(values)
+    for name, bad, message in [('topics', [], 'give topics to record, or all_topics'),
+                               ('qos_reliability', 'maybe', "qos_reliability must be reliable or best_effort, got 'maybe'"),
+                               ('duration', -1.0, 'duration must be >= 0 seconds')]:
+        with pytest.raises(ConfigError, match=message):
+            recorder.validate_values({**values, name: bad})
+
+
+def test_record_duration(tmp_path: Path) -> None:
+    result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'record', '--topics', '/nothing', '--out',
+                             str(tmp_path / 'rec'), '--duration', '1.5'], env=ros_env(136),
+                            capture_output=True, text=True, timeout=TIMEOUT, check=False)
+    assert result.returncode == 0, result.stderr
+    assert 'recorded 0 messages' in result.stderr
+    with BagReader(tmp_path / 'rec') as reader:
+        assert reader.message_count == 0 and reader.topics == {} and not reader.truncated

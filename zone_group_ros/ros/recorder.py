@@ -1,0 +1,222 @@
+"""``zone-group record`` and the recorder node: subscribe to topics and write their serialized messages to MCAP.
+
+Like ``ros2 bag record``: topic types are discovered from the graph (a topic is subscribed once a publisher
+of it appears), subscriptions are raw (``raw=True``: the CDR bytes go straight into the bag, nothing is
+decoded), and the bag time of a message is its receive time on the node's clock. Message definitions,
+custom types included, are embedded from the installed ``.msg`` files (see :mod:`zone_group_ros.bags.typestore`).
+
+The bag is closed cleanly (MCAP summary and footer, ``metadata.yaml``) on SIGINT/SIGTERM or after
+``duration``; everything received until then is in it. The bag is written in place and flushed every
+``flush_period`` seconds, so even a recorder killed with SIGKILL leaves an MCAP file that
+:class:`~zone_group_ros.bags.reader.BagReader` (and ``zone-group play``) can read up to the last flush.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from zone_group_ros.errors import ConfigError
+
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    'out': ('', 'bag folder to create (must not exist; required); read at start-up'),
+    'all_topics': (False, 'record every topic seen on the graph (instead of the topics list); read at start-up'),
+    'duration': (0.0, 'stop after this many seconds (0: until shut down); read at start-up'),
+    'qos_depth': (1000, 'subscription queue depth, >= 1; read at start-up'),
+    'qos_reliability': ('reliable', 'reliable or best_effort subscriptions; read at start-up'),
+    'discovery_period': (0.5, 'seconds between looks at the graph for new topics, > 0; read at start-up'),
+    'flush_period': (1.0, 'seconds between flushes of the bag to disk, > 0; read at start-up'),
+}
+TOPICS_DESCRIPTION = 'topics to record; read at start-up'
+
+
+def validate_values(values: dict[str, Any]) -> None:
+    """Raise ConfigError naming the first invalid parameter value."""
+    if not values['out']:
+        raise ConfigError('out must name the bag folder to create')
+    if not values['topics'] and not values['all_topics']:
+        raise ConfigError('give topics to record, or all_topics')
+    if values['duration'] < 0:
+        raise ConfigError(f"duration must be >= 0 seconds, got {values['duration']}")
+    if values['qos_depth'] < 1:
+        raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
+    if values['qos_reliability'] not in ('reliable', 'best_effort'):
+        raise ConfigError(f"qos_reliability must be reliable or best_effort, got {values['qos_reliability']!r}")
+    if not values['discovery_period'] > 0:
+        raise ConfigError(f"discovery_period must be > 0, got {values['discovery_period']}")
+    if not values['flush_period'] > 0:
+        raise ConfigError(f"flush_period must be > 0, got {values['flush_period']}")
+
+
+def _make_node_class() -> type:
+    """Build the node class (deferred so that ``zone-group --help`` does not import rclpy)."""
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: PLC0415
+    from rclpy.node import Node  # noqa: PLC0415
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from rclpy.task import Future  # noqa: PLC0415
+
+    from zone_group_ros.bags.writer import BagWriter  # noqa: PLC0415
+    from zone_group_ros.errors import ZoneGroupError  # noqa: PLC0415
+    from zone_group_ros.ros.msg_dict import message_class  # noqa: PLC0415
+
+    class RecorderNode(Node):  # type: ignore[misc]
+        """Records topics into an MCAP bag; :attr:`done` completes after ``duration``."""
+
+        def __init__(self, **kwargs: Any) -> None:
+            super().__init__('bag_recorder', **kwargs)
+            for name, (default, description) in PARAMETERS.items():
+                self.declare_parameter(name, default, ParameterDescriptor(description=description))
+            self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
+                                   ParameterDescriptor(description=TOPICS_DESCRIPTION))
+            self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
+            self._values['topics'] = list(self.get_parameter_or(
+                'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
+            validate_values(self._values)
+            self.add_on_set_parameters_callback(self._on_set_parameters)
+            v = self._values
+            self._qos = QoSProfile(
+                depth=int(v['qos_depth']), history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE if v['qos_reliability'] == 'reliable'
+                else ReliabilityPolicy.BEST_EFFORT)
+            self.writer = BagWriter(Path(v['out']), atomic=False)
+            self.writer.open()
+            self.received: dict[str, int] = {}
+            self._skipped: set[str] = set()
+            self._last_flush = time.monotonic()
+            self._closed = False
+            self.done: Future = Future()
+            self._discover()
+            self.create_timer(float(v['discovery_period']), self._discover)
+            self.create_timer(float(v['flush_period']), self._flush)
+            if v['duration'] > 0:
+                self.create_timer(float(v['duration']), self._finish)
+            self.get_logger().info(f"recording to {v['out']}: "
+                                   + (', '.join(v['topics']) if v['topics'] else 'all topics'))
+
+        def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+            for p in params:
+                if p.name in self._values and p.value != self._values[p.name]:
+                    return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
+            return SetParametersResult(successful=True)
+
+        def _discover(self) -> None:
+            wanted = set(self._values['topics'])
+            for topic, types in self.get_topic_names_and_types():
+                if topic in self.received or topic in self._skipped:
+                    continue
+                if not self._values['all_topics'] and topic not in wanted:
+                    continue
+                if topic == '/rosout' and self._values['all_topics']:
+                    continue
+                if len(types) != 1:
+                    self.get_logger().warning(f'skipping {topic}: published with several types {types}')
+                    self._skipped.add(topic)
+                    continue
+                try:
+                    cls = message_class(types[0])
+                    self.writer.add_topic(topic, types[0])
+                except ZoneGroupError as exc:
+                    self.get_logger().warning(f'skipping {topic}: {exc}')
+                    self._skipped.add(topic)
+                    continue
+                self.received[topic] = 0
+                self.create_subscription(cls, topic, lambda data, t=topic: self._on_message(t, data), self._qos,
+                                         raw=True)
+                self.get_logger().info(f'subscribed {topic} [{types[0]}]')
+
+        def _on_message(self, topic: str, data: bytes) -> None:
+            if self._closed:
+                return
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            self.received[topic] += 1
+
+        def _flush(self) -> None:
+            if not self._closed:
+                self.writer.flush()
+
+        def _finish(self) -> None:
+            if not self.done.done():
+                self.done.set_result(dict(self.received))
+
+        def close_bag(self) -> None:
+            """Write the MCAP footer and metadata.yaml (idempotent)."""
+            if not self._closed:
+                self._closed = True
+                self.writer.close()
+                total = sum(self.received.values())
+                self.get_logger().info(f"closed {self._values['out']}: {total} messages "
+                                       f"({', '.join(f'{t} {n}' for t, n in self.received.items())})")
+
+        def destroy_node(self) -> None:
+            """Close the bag, then destroy the node."""
+            self.close_bag()
+            super().destroy_node()
+
+    return RecorderNode
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--topics ... --out BAG [--duration S]``."""
+    parser.add_argument('--topics', nargs='+', default=[], metavar='TOPIC', help='topics to record')
+    parser.add_argument('--all', action='store_true', help='record every topic seen (except /rosout)')
+    parser.add_argument('--out', required=True, type=Path, metavar='BAG', help='bag folder to create')
+    parser.add_argument('--duration', type=float, default=0.0, metavar='S',
+                        help='stop after S seconds (default: until Ctrl-C / SIGTERM)')
+    parser.add_argument('--qos-depth', type=int, default=1000, help='subscription queue depth (default 1000)')
+    parser.add_argument('--best-effort', action='store_true', help='best-effort subscriptions (default reliable)')
+
+
+def _overrides(args: argparse.Namespace) -> list[Any]:
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+
+    out = [Parameter('out', value=str(args.out)), Parameter('all_topics', value=bool(args.all)),
+           Parameter('duration', value=float(args.duration)), Parameter('qos_depth', value=int(args.qos_depth)),
+           Parameter('qos_reliability', value='best_effort' if args.best_effort else 'reliable')]
+    if args.topics:
+        out.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until ``--duration`` or SIGINT/SIGTERM; the bag is closed cleanly either way."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+
+    rclpy.init()
+    node = None
+    try:
+        node = _make_node_class()(parameter_overrides=_overrides(args))
+        rclpy.spin_until_future_complete(node, node.done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+            counts = ', '.join(f'{t} {n}' for t, n in node.received.items())
+            print(f'recorded {sum(node.received.values())} messages to {args.out} ({counts})', file=sys.stderr)
+        rclpy.try_shutdown()
+    return 0
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the recorder node (parameters from ``--ros-args``) until shut down or ``duration``."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+
+    rclpy.init(args=args)
+    node = _make_node_class()()
+    try:
+        rclpy.spin_until_future_complete(node, node.done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
