@@ -290,19 +290,23 @@ class _Spawner:
         a, b = a + half_width, b - half_width
         return float(self.rng.uniform(a, b)) if b > a else (a + b) / 2.0
 
-    def spawn(self, frame: int, active: list[WalkingGroup], progress: float | None) -> WalkingGroup | None:
+    def spawn(self, frame: int, active: list[WalkingGroup], progress: float | None,
+              kind: str | None = None, near: bool = False) -> WalkingGroup | None:
         """One new group at ``frame``, entering the view, or at ``progress`` (0..1) along its path; None if
-        the chosen lane has no room."""
+        the chosen lane has no room. ``kind`` forces the lane kind, ``near`` a crossing close to the camera."""
         rng, cam, cfg = self.rng, self.camera, self.config
         n = int(rng.choice(GROUP_SIZES, p=GROUP_SIZE_P))
-        kind = str(rng.choice(['toward', 'away', 'cross'], p=[0.36, 0.26, 0.38]))
+        drawn = str(rng.choice(['toward', 'away', 'cross'], p=[0.36, 0.26, 0.38]))
+        kind = drawn if kind is None else kind
         spacing = float(rng.uniform(0.6, 0.8))
         offsets = _formation(n, spacing, float(rng.uniform(0.8, 1.0)), rng)
         half_across = max(abs(a) for a, _ in offsets) + 0.3
         if kind == 'cross':
             side = 1 if rng.random() < 0.5 else -1
             speed = float(rng.uniform(1.0, 1.6))
-            if rng.random() < 0.4:
+            if near:
+                z = float(rng.uniform(cfg.near_z + 0.5, cfg.near_z + 5.0))
+            elif rng.random() < 0.4:
                 z = float(rng.uniform(ZEBRA_Z[0] + 0.4, ZEBRA_Z[1] - 0.4))  # on the zebra crossing
             else:  # jaywalking, more often near than far
                 z = cfg.near_z + 1.0 + (min(cfg.far_z, 30.0) - cfg.near_z - 1.0) * float(rng.random()) ** 1.7
@@ -396,14 +400,19 @@ def simulate(config: SynthConfig) -> SynthScene:
     groups: list[WalkingGroup] = []
     active: list[WalkingGroup] = []
     tries = 0
+    # Whatever the seed, the first frame shows a group crossing near the camera and one approaching on the
+    # right sidewalk at mid depth (both in front of far people): the case the zone method is for.
+    openers: list[tuple[str | None, bool, float]] = [('cross', True, float(rng.uniform(0.35, 0.6))),
+                                                      ('toward', False, float(rng.uniform(0.6, 0.8)))]
     while len(active) < config.groups and tries < 20 * max(config.groups, 1):
         tries += 1
-        g = spawner.spawn(1, active, float(rng.uniform(0.05, 0.95)))
+        kind, near, progress = openers.pop(0) if openers else (None, False, float(rng.uniform(0.05, 0.95)))
+        g = spawner.spawn(1, active, progress, kind, near)
         if g is not None:
             active.append(g)
             groups.append(g)
     frames: dict[int, list[PersonState]] = {}
-    # A new group arrives on average every `mean_gap` frames while the scene is short of groups.
+    # While the scene is short of groups, a new one arrives with probability 0.25 a frame.
     for frame in range(1, config.frames + 1):
         active = [g for g in active if not spawner.finished(g, frame)]
         if frame > 1 and len(active) < config.groups and rng.random() < 0.25:
