@@ -231,7 +231,7 @@ def test_refuses_a_non_empty_output_folder(tmp_path: Path) -> None:
 
 def test_hog_finds_most_unoccluded_tall_people(tmp_path: Path) -> None:
     """OpenCV's default HOG people detector on rendered 1280x720 frames (seed 0): measured 11/12 found at IoU 0.5
-    over frames 1, 25, 50 for people >= 100 px tall and >= 0.9 visible (54/62 = 0.87 over seeds 0, 2, 4, 6 at
+    over frames 1, 25, 50 for people >= 100 px tall and >= 0.9 visible (56/62 = 0.90 over seeds 0, 2, 4, 6 at
     frames 1, 25, 50, 75, 100)."""
     out = tmp_path / 'seq'
     generate_sequence(out, SynthConfig(frames=50, seed=0))

@@ -47,6 +47,8 @@ ZEBRA_Z = (12.0, 15.5)
 SIDE_LEG_SWING = 0.4
 SIDE_HIP_DX = 0.03
 SIDE_TORSO_W = 0.1
+#: Standard deviation (grey levels) of the static per-pixel grain of the background texture.
+BACKGROUND_GRAIN = 4.0
 #: Sub-pixel bits used for every OpenCV drawing call.
 _SHIFT = 4
 _ONE = 1 << _SHIFT
@@ -530,7 +532,7 @@ def render_background(camera: Camera, street: Street, rng: np.random.Generator) 
                     zz += 2.5
                 y += floor
     # Texture: static per-pixel grain plus a blurred blotch field.
-    grain = rng.normal(0.0, 7.0, size=(h, w)).astype(np.float32)
+    grain = rng.normal(0.0, BACKGROUND_GRAIN, size=(h, w)).astype(np.float32)
     blotch = cv2.GaussianBlur(rng.normal(0.0, 30.0, size=(h, w)).astype(np.float32), (0, 0), 6.0)
     tex = (grain + blotch)[:, :, None]
     return np.clip(img.astype(np.float32) + tex, 0, 255).astype(np.uint8)
