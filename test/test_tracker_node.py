@@ -173,3 +173,76 @@ def test_one_message_per_image_with_stable_ids(processes: Processes, driver: obj
     proc.send_signal(2)
     _, err = proc.communicate(timeout=30)
     assert 'dropped an image (1 so far): data length 230393 does not match step 960 x height 240 = 230400' in err
+
+
+def test_compressed_input_and_track_individuals(processes: Processes) -> None:
+    """JPEG images on <image_topic>/compressed; member boxes from /pedestrians, which may come after the groups."""
+    import cv2
+    from sensor_msgs.msg import CompressedImage
+    from zone_group_msgs.msg import Pedestrian as PedestrianMsg
+    from zone_group_msgs.msg import PedestrianArray
+
+    n_frames, interval = 6, 3
+    proc = processes.start(
+        [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'input_type:=compressed', '-p', 'image_topic:=/cam',
+         '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50', '-p', f'keyframe_interval:={interval}',
+         '-p', 'tracker:=kcf', '-p', 'track_individuals:=true', '-p', 'keyframe_wait_timeout:=60.0'],
+        ros_env(DOMAIN + 1))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN + 1)
+    own = rclpy.create_node('tracker_test_driver2', context=context)
+    ex = rclpy.executors.SingleThreadedExecutor(context=context)
+    ex.add_node(own)
+    try:
+        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        image_pub = own.create_publisher(CompressedImage, '/cam/compressed', reliable)
+        groups_pub = own.create_publisher(GroupArray, '/keyframe_groups', 10)
+        peds_pub = own.create_publisher(PedestrianArray, '/pedestrians', 10)
+        received: list[GroupArray] = []
+        own.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)
+        assert spin_until(ex, lambda: image_pub.get_subscription_count() >= 1
+                          and peds_pub.get_subscription_count() >= 1
+                          and own.count_publishers('/pedestrian_groups') >= 1, 60.0)
+        time.sleep(1.0)
+
+        def peds_msg(k: int) -> PedestrianArray:
+            peds = [PedestrianMsg(id=10 + j, box=ImageBox(x=float(x), y=float(y), width=float(w), height=float(h)),
+                                  score=1.0, class_name='person', visibility=1.0)
+                    for j, (x, y, w, h) in enumerate(truth_boxes(k))]
+            return PedestrianArray(header=header(k), image_width=W, image_height=H, pedestrians=peds)
+
+        def one_group(k: int) -> GroupArray:  # both walkers in one group: its box is the union of theirs
+            (ax, ay, aw, ah), (bx, by, bw, bh) = truth_boxes(k)
+            x1, y1, x2, y2 = min(ax, bx), min(ay, by), max(ax + aw, bx + bw), max(ay + ah, by + bh)
+            grp = GroupMsg(id=0, box=ImageBox(x=float(x1), y=float(y1), width=float(x2 - x1), height=float(y2 - y1)),
+                           member_ids=[10, 11], zone=0)
+            return GroupArray(header=header(k), method='kmeans', keyframe=True, image_width=W, image_height=H,
+                              groups=[grp])
+
+        for i in range(n_frames):
+            ok, jpeg = cv2.imencode('.jpg', scene(i), [cv2.IMWRITE_JPEG_QUALITY, 95])
+            assert ok
+            image_pub.publish(CompressedImage(header=header(i), format='jpeg', data=jpeg.tobytes()))
+            spin_until(ex, lambda: False, 0.05)
+            if i % interval == 1:
+                k = i - 1
+                if k == 0:  # pedestrians first, as the detector publishes them before the grouping node answers
+                    peds_pub.publish(peds_msg(k))
+                    groups_pub.publish(one_group(k))
+                else:  # groups first: the node waits for the member boxes
+                    groups_pub.publish(one_group(k))
+                    spin_until(ex, lambda: False, 0.3)
+                    peds_pub.publish(peds_msg(k))
+        assert spin_until(ex, lambda: len(received) >= n_frames, 90.0), f'only {len(received)} messages'
+        assert [m.header.stamp.nanosec for m in received] == [header(i).stamp.nanosec for i in range(n_frames)]
+        assert [m.keyframe for m in received] == [True, False, False, True, False, False]
+        assert all(len(m.groups) == 1 and m.groups[0].id == 0 for m in received)
+        # the union of the two tracked members: left edge follows walker b (moving left), right edge walker b too
+        box = received[2].groups[0].box
+        (ax, _, _, _), (bx, _, bw, _) = truth_boxes(2)
+        assert abs(box.x - min(ax, bx)) < 6 and abs(box.x + box.width - (bx + bw)) < 6
+        assert proc.poll() is None
+    finally:
+        ex.shutdown()
+        own.destroy_node()
+        rclpy.try_shutdown(context=context)

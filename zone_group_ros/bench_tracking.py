@@ -5,11 +5,13 @@ Two scenes: the synthetic street of ``zone_group_ros.core.synth``, and the real 
 is one segment: a keyframe on its first image, then its other images tracked; segments are timed together).
 Frames wider than ``--width`` (960 by default, so 1080p MOT becomes 960x540) are resized to it, and the
 ground-truth pedestrians of every keyframe (every ``--interval``-th frame) are grouped with the
-project's zone-based clustering (``group_frame``, z-dbscan). Then, side by side on the same frames, the
+project's zone-based clustering (``group_frame``, z-dbscan, default filter plus visibility >= 0.25 so that
+hidden people are not tracked). Then, side by side on the same frames, the
 ``GroupTracker`` follows them with one tracker per group and with one tracker per pedestrian, for CSRT and KCF,
 on the full frame and on the frame downscaled by 0.5. Keyframe groups are handed over at once (no pipeline
-latency), so the times are the tracker's own. Printed per configuration: tracks per frame, ms per tracked
-frame, ms per update per track, keyframe (re)start ms, total ms, and the ratio groups / individuals.
+latency), so the times are the tracker's own. Printed per configuration: trackers per frame, ms per tracked
+frame (wall, and process CPU time, which is steadier on a shared machine), ms per update per tracker, keyframe
+(re)start ms, total ms, frames per second, and the ratios groups / individuals.
 """
 
 from __future__ import annotations
@@ -49,7 +51,8 @@ class BenchResult:
     frames: int
     tracked_frames: int
     tracks_per_frame: float  # mean number of visual trackers updated per tracked frame
-    ms_per_frame: float  # mean tracker time on a tracked (non-keyframe) frame
+    ms_per_frame: float  # mean tracker wall time on a tracked (non-keyframe) frame
+    cpu_ms_per_frame: float  # the same in process CPU time (less disturbed by other loads on the machine)
     ms_per_update: float  # ms_per_frame / trackers per frame
     ms_keyframe: float  # mean time to (re)start the trackers on a keyframe
     total_ms: float
@@ -116,6 +119,7 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
     config = TrackingConfig(backend=backend, scale=scale, threads=threads, keyframe_interval=interval,
                             buffer_size=max(2, interval), track_individuals=individuals)
     frame_ms: list[float] = []
+    frame_cpu_ms: list[float] = []
     frame_updates: list[int] = []
     key_ms: list[float] = []
     n_frames = 0
@@ -124,7 +128,7 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
         with GroupTracker(config) as tracker:
             for bf in scene:
                 before = tracker.stats.tracker_updates
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 tracker.on_frame(bf.stamp, bf.image)
                 if bf.pedestrians is not None:
                     result = group_frame(bf.pedestrians, params)
@@ -133,12 +137,14 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
                     key_ms.append(1e3 * (time.perf_counter() - t1))
                 else:
                     frame_ms.append(1e3 * (time.perf_counter() - t0))
+                    frame_cpu_ms.append(1e3 * (time.process_time() - c0))
                     frame_updates.append(tracker.stats.tracker_updates - before)
     per_frame = float(np.mean(frame_ms)) if frame_ms else 0.0
     tracks = float(np.mean(frame_updates)) if frame_updates else 0.0
     return BenchResult(scene=scene_name, backend=backend, scale=scale,
                        mode='individuals' if individuals else 'groups', frames=n_frames,
                        tracked_frames=len(frame_ms), tracks_per_frame=tracks, ms_per_frame=per_frame,
+                       cpu_ms_per_frame=float(np.mean(frame_cpu_ms)) if frame_cpu_ms else 0.0,
                        ms_per_update=per_frame / tracks if tracks else 0.0,
                        ms_keyframe=float(np.mean(key_ms)) if key_ms else 0.0,
                        total_ms=float(sum(frame_ms) + sum(key_ms)))
@@ -169,20 +175,22 @@ def _pairs(results: list[BenchResult]) -> Iterator[tuple[BenchResult, BenchResul
 def format_table(results: list[BenchResult]) -> str:
     """The results as a plain-text table, then groups / individuals ratios."""
     lines = [f"{'scene':<16} {'tracker':<5} {'scale':>5} {'mode':<11} {'tracks':>6} {'ms/frame':>9} "
-             f"{'ms/update':>9} {'ms/keyfr':>8} {'total ms':>9} {'fps':>6}"]
+             f"{'ms/update':>9} {'cpu/frame':>9} {'ms/keyfr':>8} {'total ms':>9} {'fps':>6}"]
     for r in results:
         fps = 1e3 / r.ms_per_frame if r.ms_per_frame > 0 else float('inf')
         lines.append(f'{r.scene:<16} {r.backend:<5} {r.scale:>5.2f} {r.mode:<11} {r.tracks_per_frame:>6.1f} '
-                     f'{r.ms_per_frame:>9.2f} {r.ms_per_update:>9.2f} {r.ms_keyframe:>8.2f} {r.total_ms:>9.1f} '
+                     f'{r.ms_per_frame:>9.2f} {r.ms_per_update:>9.2f} {r.cpu_ms_per_frame:>9.2f} {r.ms_keyframe:>8.2f} {r.total_ms:>9.1f} '
                      f'{fps:>6.1f}')
     lines.append('')
-    lines.append('groups / individuals (tracking time per tracked frame; total incl. keyframe starts):')
+    lines.append('groups / individuals (wall time per tracked frame, CPU time per tracked frame, wall total '
+                 'incl. keyframe starts; "less" = time saved by tracking groups):')
     for g, i in _pairs(results):
-        frame_ratio = g.ms_per_frame / i.ms_per_frame if i.ms_per_frame else float('nan')
-        total_ratio = g.total_ms / i.total_ms if i.total_ms else float('nan')
-        lines.append(f'  {g.scene:<16} {g.backend:<5} scale {g.scale:.2f}: per frame {frame_ratio:.3f} '
-                     f'({100 * (1 - frame_ratio):.1f}% less), total {total_ratio:.3f} '
-                     f'({100 * (1 - total_ratio):.1f}% less)')
+        ratios = [a / b if b else float('nan') for a, b in ((g.ms_per_frame, i.ms_per_frame),
+                                                               (g.cpu_ms_per_frame, i.cpu_ms_per_frame),
+                                                               (g.total_ms, i.total_ms))]
+        text = ', '.join(f'{name} {r:.3f} ({100 * (1 - r):.1f}% less)'
+                         for name, r in zip(('per frame', 'cpu', 'total'), ratios, strict=True))
+        lines.append(f'  {g.scene:<16} {g.backend:<5} scale {g.scale:.2f}: {text}')
     return '\n'.join(lines)
 
 
