@@ -274,3 +274,25 @@ def test_real_kitti_0016(tmp_path: Path) -> None:
     assert info.distortion_model == 'plumb_bob'  # type: ignore[attr-defined]
     assert list(info.k) == pytest.approx([707.0493, 0, 604.0814, 0, 707.0493, 180.5066, 0, 0, 1])  # type: ignore[attr-defined]
     assert frame_of(got[TOPIC_GT_PEDESTRIANS][1][1], 7).pedestrians == seq.boxes[7].pedestrians
+
+
+def test_cli_warns_on_missing_gt(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    seq_dir = make_sequence(tmp_path, frames=2)
+    (seq_dir / 'gt' / 'gt.txt').unlink()
+    assert cli_main(['convert', 'mot17', str(seq_dir), '--out', str(tmp_path / 'bag'), '--quiet', '--no-labels']) == 0
+    err = capsys.readouterr().err
+    assert f'warning: {seq_dir / "gt/gt.txt"}: no ground truth (missing or empty)' in err
+    got = read_back(tmp_path / 'bag')
+    assert [len(m.pedestrians) for _, m in got[TOPIC_GT_PEDESTRIANS]] == [0, 0]  # type: ignore[attr-defined]
+
+
+def test_cli_kitti_missing_labels(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    images = tmp_path / 'image_02' / '0001'
+    images.mkdir(parents=True)
+    cv2.imwrite(str(images / '000000.png'), np.zeros((20, 30, 3), dtype=np.uint8))
+    assert cli_main(['convert', 'kitti', '--images', str(images), '--labels', str(tmp_path / 'none.txt'),
+                     '--out', str(tmp_path / 'bag')]) == 1
+    assert 'none.txt: file not found' in capsys.readouterr().err
+    assert cli_main(['convert', 'kitti', '--images', str(images), '--out', str(tmp_path / 'bag'), '--quiet']) == 0
+    got = read_back(tmp_path / 'bag')
+    assert got[TOPIC_COMPRESSED][0][1].format == 'png'  # type: ignore[attr-defined]

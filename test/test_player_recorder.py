@@ -189,3 +189,37 @@ def test_record_duration(tmp_path: Path) -> None:
     assert 'recorded 0 messages' in result.stderr
     with BagReader(tmp_path / 'rec') as reader:
         assert reader.message_count == 0 and reader.topics == {} and not reader.truncated
+
+
+def test_rosbag2_sqlite3_bag_plays_in_a_loop(tmp_path: Path, processes: Processes) -> None:
+    """A sqlite3 bag (rosbag2's other storage) plays; with --loop it starts again at the end."""
+    from zone_group_ros.bags.typestore import make_typestore
+
+    store = make_typestore()
+    sent = []
+    with Writer(tmp_path / 'sq', version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        conn = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=store)
+        for i in range(3):
+            raw = bytes(store.serialize_cdr(store.types['std_msgs/msg/String'](data=f'msg {i}'), 'std_msgs/msg/String'))
+            sent.append(raw + b'\0' * (-len(raw) % 4))  # as Fast DDS pads it on the wire
+            writer.write(conn, i * 100_000_000, raw)
+    env = ros_env(137)
+    rec = start_recorder(processes, env, tmp_path / 'rec', ['/chatter'])
+    player = processes.start([PY, '-m', 'zone_group_ros.cli', 'play', str(tmp_path / 'sq'), '--loop', '--rate', '10',
+                              '--wait-subscribers', '1', '--wait-timeout', '60'], env)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # the recorder flushes every second: watch its bag grow
+        time.sleep(1.0)
+        try:
+            with BagReader(tmp_path / 'rec') as partial:
+                if partial.message_count > 6:
+                    break
+        except Exception:  # noqa: BLE001  (not created or not flushed yet)
+            pass
+    player.send_signal(signal.SIGINT)
+    player.communicate(timeout=30)
+    stop(rec)
+    got = payloads(tmp_path / 'rec')['/chatter']
+    assert len(got) > 3  # looped
+    assert got[:3] == sent
+    assert all(g == sent[i % 3] for i, g in enumerate(got))

@@ -48,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
     labels_path: Path | None
     if args.dataset in _MOT_KINDS:
         seq = open_mot_sequence(args.seq_dir, gt_file=args.gt)
+        if not seq.boxes:
+            print(f'warning: {args.seq_dir / args.gt}: no ground truth (missing or empty); '
+                  f'/ground_truth/pedestrians will carry empty arrays', file=sys.stderr)
         labels_path = args.labels
         if labels_path is None and not args.no_labels and (args.seq_dir / 'groups.csv').is_file():
             labels_path = args.seq_dir / 'groups.csv'
