@@ -303,3 +303,18 @@ def test_bad_input_errors() -> None:
 def test_config_validation(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         GroupTracker(TrackingConfig(**kwargs))  # type: ignore[arg-type]
+
+
+def test_keyframe_counter_resynchronises_when_the_detector_counted_differently() -> None:
+    # The detector lost no frame but the tracker lost one: the detector's keyframe 10 is the tracker's frame 9.
+    tr = GroupTracker(TrackingConfig(keyframe_interval=10, buffer_size=30), fake_factory([]))
+    grp = [g(0, 10, 10, 20, 40, (0,))]
+    out = run_stream(tr, 12, {1: (0, grp)})
+    assert [o.index for o in out] == list(range(10))  # frames 10, 11 held for the expected keyframe 10
+    out += tr.on_keyframe_groups(stamp(9), grp)  # late result for frame 9, emitted already
+    assert [o.index for o in out] == list(range(12))
+    assert not out[10].keyframe and tr.pending_index is None
+    for i in range(12, 20):
+        out += tr.on_frame(stamp(i), blank())
+    assert [o.index for o in out] == list(range(19))
+    assert tr.pending_index == 19  # the next keyframe is now expected on the detector's count

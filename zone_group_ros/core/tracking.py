@@ -23,7 +23,8 @@ Every input frame gets exactly one output, in input order:
   on that frame and silently catch up to the newest frame. Groups for a keyframe *later* than the pending one
   give up the pending one at once (results come in order from one pipeline).
 * Groups are matched to frames by stamp, not by counter, so a keyframe the tracker did not expect still
-  resets the trackers; groups whose frame is no longer buffered are counted in ``stats.stale_results``;
+  resets the trackers, and the counter's phase is re-synchronised to it (when one subscriber lost a frame
+  that the other got, the counters differ; frames held for a keyframe that was not one are then released); groups whose frame is no longer buffered are counted in ``stats.stale_results``;
   groups that arrive before their frame are kept (a few) until it comes.
 
 With ``keyframe_interval = 0`` nothing is held: no latency, and keyframe groups are applied as late results.
@@ -345,6 +346,7 @@ class GroupTracker:
         self._count = 0
         self._method = ''
         self._keyframe_index = -1
+        self._phase = 0  # counter of the latest frame that got keyframe groups, modulo keyframe_interval
         self._lost_now: list[int] = []
         self._pool: ThreadPoolExecutor | None = None
         self._make_pool()
@@ -409,7 +411,7 @@ class GroupTracker:
             out += self._release_until(None)
         interval = self.config.keyframe_interval
         frame = _Frame(index=self._count, stamp=float(stamp), image=image, tag=tag,
-                       is_keyframe=interval > 0 and self._count % interval == 0)
+                       is_keyframe=interval > 0 and (self._count - self._phase) % interval == 0)
         self._count += 1
         self.stats.frames_in += 1
         self._buffer.append(frame)
@@ -538,8 +540,15 @@ class GroupTracker:
         self._apply(frame, groups, method, pedestrians)
         if not frame.emitted:
             out.append(self._emit(frame))
-        if self._pending is frame:
-            self._pending = None
+        # Re-synchronise the keyframe counter with the detector's: a frame lost by one subscriber and not by
+        # the other shifts the counters. Held frames that are no longer keyframes are released below.
+        interval = self.config.keyframe_interval
+        if interval > 0:
+            self._phase = frame.index % interval
+            for f in self._buffer:
+                if not f.emitted:
+                    f.is_keyframe = (f.index - self._phase) % interval == 0
+        self._pending = None  # the first held keyframe after this one, if any, becomes pending below
         for f in list(self._buffer):
             if f.index <= frame.index:
                 continue

@@ -52,7 +52,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'member_weight': (0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]'),
     'velocity_smoothing': (0.5, 'exponential smoothing factor of the image-plane velocity, in (0, 1]'),
     'buffer_size': (30, 'frames buffered for catching up; also the most frames held back waiting for keyframe groups'),
-    'keyframe_wait_timeout': (2.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
+    'keyframe_wait_timeout': (1.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
                               'the previous groups; 0 waits only for buffer_size frames'),
     'track_individuals': (False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
                           'comparison); needs the pedestrians topic'),
