@@ -276,3 +276,24 @@ def test_cli_reports_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     with pytest.raises(SystemExit):
         cli_main(['synth', '--out', str(tmp_path / 'n'), '--size', '12by3'])
     assert "size must look like 1280x720, got '12by3'" in capsys.readouterr().err
+
+
+def test_failure_leaves_nothing_behind(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = {'n': 0}
+    real_imwrite = cv2.imwrite
+
+    def failing_imwrite(path: str, image: np.ndarray, params: list[int]) -> bool:
+        calls['n'] += 1
+        return calls['n'] < 3 and real_imwrite(path, image, params)
+
+    monkeypatch.setattr(cv2, 'imwrite', failing_imwrite)
+    out = tmp_path / 'seq'
+    with pytest.raises(DatasetError, match=r'^cannot write image .*/seq/img1/000003\.jpg$'):
+        generate_sequence(out, SynthConfig(frames=5, width=64, height=64))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writes_into_an_existing_empty_folder(tmp_path: Path) -> None:
+    result = generate_sequence(tmp_path, SynthConfig(frames=2, width=64, height=64))
+    assert result.out_dir == tmp_path
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['groups.csv', 'gt', 'img1', 'seqinfo.ini']

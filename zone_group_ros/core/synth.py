@@ -20,6 +20,8 @@ the whole sequence; a person walking alone is a group of one (as in the paper). 
 from __future__ import annotations
 
 import math
+import os
+import shutil
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -236,6 +238,10 @@ class SynthScene:
 
 # --------------------------------------------------------------------------------------------------- simulation
 
+def _scale(color: tuple[int, int, int], k: float) -> tuple[int, int, int]:
+    return (int(color[0] * k), int(color[1] * k), int(color[2] * k))
+
+
 def _random_look(rng: np.random.Generator) -> Look:
     skins = ((60, 90, 140), (80, 120, 175), (110, 150, 205), (140, 180, 225), (45, 65, 95))
     hairs = ((20, 20, 25), (30, 45, 70), (40, 70, 110), (140, 170, 190), (15, 15, 15))
@@ -249,7 +255,7 @@ def _random_look(rng: np.random.Generator) -> Look:
         hair=hairs[int(rng.integers(len(hairs)))],
         shirt=(int(shirt_bgr[0]), int(shirt_bgr[1]), int(shirt_bgr[2])),
         pants=pants[int(rng.integers(len(pants)))],
-        shoes=(int(rng.integers(10, 60)),) * 3,  # type: ignore[arg-type]
+        shoes=_scale((1, 1, 1), float(rng.integers(10, 60))),
         phase0=float(rng.uniform(0.0, 2.0 * math.pi)),
         build=float(rng.uniform(0.92, 1.06)),
     )
@@ -520,7 +526,7 @@ def render_background(camera: Camera, street: Street, rng: np.random.Generator) 
             pts = [camera.project(xf, 0.0, z1), camera.project(xf, hb, z1),
                    camera.project(xf, hb, z2), camera.project(xf, 0.0, z2)]
             _poly(img, pts, color)
-            dark = tuple(int(c * 0.45) for c in color)
+            dark = _scale(color, 0.45)
             floor = 3.2
             y = 1.0
             while y + 1.5 < hb:
@@ -528,7 +534,7 @@ def render_background(camera: Camera, street: Street, rng: np.random.Generator) 
                 while zz + 1.2 < z2:
                     wp = [camera.project(xf, y, zz), camera.project(xf, y + 1.5, zz),
                           camera.project(xf, y + 1.5, zz + 1.2), camera.project(xf, y, zz + 1.2)]
-                    _poly(img, wp, dark)  # type: ignore[arg-type]
+                    _poly(img, wp, dark)
                     zz += 2.5
                 y += floor
     # Texture: static per-pixel grain plus a blurred blotch field.
@@ -584,8 +590,7 @@ def draw_person(img: NDArray[np.uint8], p: PersonState) -> None:
             color_scale = 0.8 if sign > 0 else 1.0
             knee = (knee[0], knee[1] + drop / 2.0)
             ankle = (float(np.clip(ankle[0], -half + 0.06, half - 0.06)), ankle[1] + drop)
-            col = tuple(int(c * color_scale) for c in look.pants)
-            limb([hip, knee, ankle], leg_t, col)  # type: ignore[arg-type]
+            limb([hip, knee, ankle], leg_t, _scale(look.pants, color_scale))
             toe = (float(np.clip(ankle[0] + f * 0.045, -half + 0.02, half - 0.02)), ankle[1] + 0.012)
             limb([ankle, toe], 0.035, look.shoes)
         tw = SIDE_TORSO_W * look.build
@@ -598,8 +603,7 @@ def draw_person(img: NDArray[np.uint8], p: PersonState) -> None:
             shoulder = (-f * sign * (tw - 0.02), sh_y + 0.015)
             elbow = (shoulder[0] + f * 0.16 * math.sin(a), shoulder[1] + 0.16 * math.cos(a))
             hand = (elbow[0] + f * 0.14 * math.sin(a + 0.3), elbow[1] + 0.14 * math.cos(a + 0.3))
-            col = tuple(int(c * scale) for c in look.shirt)
-            limb([shoulder, elbow], arm_t, col)  # type: ignore[arg-type]
+            limb([shoulder, elbow], arm_t, _scale(look.shirt, scale))
             limb([elbow, hand], 0.042, look.skin)
         head_dx = f * 0.01
     else:
@@ -695,6 +699,9 @@ def generate_sequence(out_dir: Path, config: SynthConfig,
                       progress: Callable[[int], None] | None = None) -> SynthResult:
     """Simulate, render and write a MOT17-layout sequence plus ``groups.csv`` into ``out_dir``.
 
+    Everything is written into a hidden sibling folder first and moved into place at the end, so a failure
+    or an interrupt leaves no half-written sequence behind.
+
     Raises
     ------
     DatasetError
@@ -704,21 +711,29 @@ def generate_sequence(out_dir: Path, config: SynthConfig,
     if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
         raise DatasetError(f'output folder {out_dir} exists and is not empty')
     scene = simulate(config)
-    img_dir = out_dir / 'img1'
-    (out_dir / 'gt').mkdir(parents=True, exist_ok=True)
-    img_dir.mkdir(parents=True, exist_ok=True)
-    params = [cv2.IMWRITE_JPEG_QUALITY, config.jpeg_quality]
-    for index, image in iter_frame_images(scene):
-        target = img_dir / f'{index:06d}.jpg'
-        if not cv2.imwrite(str(target), image, params):
-            raise DatasetError(f'cannot write image {target}')
-        if progress is not None:
-            progress(1)
-    annotations = scene.annotations()
-    labels = scene.group_labels()
-    write_mot_boxes(out_dir / 'gt' / 'gt.txt', annotations)
-    write_group_labels(out_dir / 'groups.csv', labels)
-    _write_seqinfo(out_dir / 'seqinfo.ini', config)
+    tmp = out_dir.with_name(f'.{out_dir.name}.partial-{os.getpid()}')
+    try:
+        img_dir = tmp / 'img1'
+        img_dir.mkdir(parents=True)
+        params = [cv2.IMWRITE_JPEG_QUALITY, config.jpeg_quality]
+        for index, image in iter_frame_images(scene):
+            target = img_dir / f'{index:06d}.jpg'
+            if not cv2.imwrite(str(target), image, params):
+                raise DatasetError(f'cannot write image {out_dir / "img1" / target.name}')
+            if progress is not None:
+                progress(1)
+        annotations = scene.annotations()
+        labels = scene.group_labels()
+        write_mot_boxes(tmp / 'gt' / 'gt.txt', annotations)
+        write_group_labels(tmp / 'groups.csv', labels)
+        _write_seqinfo(tmp / 'seqinfo.ini', config)
+        tmp.replace(out_dir)  # an empty existing out_dir is replaced too
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise DatasetError(f'cannot write the sequence {out_dir}: {exc}') from exc
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     people = {p.id for f in annotations.values() for p in f.pedestrians}
     groups = {g for f in labels.values() for g in f.values()}
     return SynthResult(out_dir, config.frames, len(people), len(groups),
