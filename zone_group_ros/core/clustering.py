@@ -180,7 +180,8 @@ def nearest_neighbour_distances(points: ArrayLike) -> NDArray[np.float64]:
     pts = _points(points)
     if pts.shape[0] < 2:
         return np.zeros(0, dtype=np.float64)
-    distances, _ = NearestNeighbors(n_neighbors=2).fit(pts).kneighbors(pts)
+    with _threadpools().limit(limits=1):  # see kmeans_sse_curve
+        distances, _ = NearestNeighbors(n_neighbors=2).fit(pts).kneighbors(pts)
     return np.asarray(distances[:, 1], dtype=np.float64)
 
 
