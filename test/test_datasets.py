@@ -314,3 +314,10 @@ def test_real_kitti_0016_sequence() -> None:
     assert sorted(seq.images) == [2, 7, 12]
     assert seq.length == 209
     assert seq.calib_path is not None and read_kitti_calib(seq.calib_path).k2[0, 0] == pytest.approx(707.0493)
+
+
+def test_kitti_pedestrian_types() -> None:
+    from zone_group_ros.core.datasets import kitti_pedestrian_types
+
+    assert kitti_pedestrian_types() == frozenset({'Pedestrian'})
+    assert kitti_pedestrian_types(include_sitting=True) == frozenset({'Pedestrian', 'Person', 'Person_sitting'})

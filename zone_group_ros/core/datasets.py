@@ -53,6 +53,13 @@ KITTI_TYPES: frozenset[str] = frozenset({
 })
 KITTI_PEDESTRIAN_TYPES: frozenset[str] = frozenset({'Pedestrian'})
 KITTI_SITTING_TYPES: frozenset[str] = frozenset({'Person', 'Person_sitting'})
+
+
+def kitti_pedestrian_types(include_sitting: bool = False) -> frozenset[str]:
+    """The KITTI types that count as pedestrians: ``Pedestrian``, plus sitting people when asked for."""
+    return KITTI_PEDESTRIAN_TYPES | KITTI_SITTING_TYPES if include_sitting else KITTI_PEDESTRIAN_TYPES
+
+
 #: KITTI tracking frame rate (Hz).
 KITTI_FRAME_RATE = 10.0
 

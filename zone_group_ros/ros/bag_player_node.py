@@ -12,6 +12,7 @@ image nodes) match them too.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -257,7 +258,7 @@ def main(args: list[str] | None = None) -> None:
     try:
         node = BagPlayerNode()
     except ZoneGroupError as exc:
-        print(f'bag_player_node: error: {exc}', flush=True)
+        print(f'bag_player_node: error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         raise SystemExit(1) from None
     try:
