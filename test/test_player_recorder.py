@@ -223,3 +223,30 @@ def test_rosbag2_sqlite3_bag_plays_in_a_loop(tmp_path: Path, processes: Processe
     assert len(got) > 3  # looped
     assert got[:3] == sent
     assert all(g == sent[i % 3] for i, g in enumerate(got))
+
+
+def test_player_parameters_at_run_time(source_bag: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """rate can change while playing (validated); start-up parameters cannot."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', '138')
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        node = bag_player_node.BagPlayerNode(
+            context=context, parameter_overrides=[Parameter('bag', value=str(source_bag)),
+                                                  Parameter('wait_for_subscribers', value=5),
+                                                  Parameter('wait_timeout', value=600.0)])
+        assert [r.successful for r in node.set_parameters([Parameter('rate', value=2.5)])] == [True]
+        assert node.get_parameter('rate').value == 2.5
+        result = node.set_parameters([Parameter('rate', value=0.0)])[0]
+        assert (result.successful, result.reason) == (False, 'rate must be > 0, got 0.0')
+        result = node.set_parameters([Parameter('bag', value='/elsewhere')])[0]
+        assert (result.successful, result.reason) == (False, 'bag is read at start-up only')
+        assert node.stats.messages == 0  # still waiting for 5 subscribers
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -7,7 +7,10 @@ publisher); topics whose type is not are skipped with a warning. Optionally publ
 (``rosgraph_msgs/Clock``, bag time) for nodes with ``use_sim_time``.
 
 Publishers are reliable, keep-last ``qos_depth``, volatile; best-effort subscribers (the sensor-data QoS of the
-image nodes) match them too.
+image nodes) match them too. At the end the player waits for every reliable sample to be acknowledged before
+it exits (else the last samples die with the process). Played far above real time, a subscriber slower than
+the player loses samples once ``qos_depth`` of them are unacknowledged (``zone-group bench bags`` shows it);
+raise ``qos_depth`` or lower ``rate`` when every message matters.
 """
 
 from __future__ import annotations
