@@ -1,0 +1,464 @@
+"""Detector node: pedestrians of every keyframe image on /pedestrians.
+
+Subscribes the camera (``sensor_msgs/Image`` or ``CompressedImage``, chosen by ``input_type``); the first decoded
+image and every ``keyframe_interval``-th after it are keyframes (the paper's keyframe scheme, Section III-D; the
+tracker node counts frames the same way). Each keyframe's pedestrians are published as a
+``zone_group_msgs/PedestrianArray`` with the image's header. Detection runs on a worker thread so that the image
+callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
+(counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames.
+
+Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn`` (``zone_group_ros.core.detection``) and
+``ground_truth``, which republishes the ``ground_truth_topic`` array whose stamp equals the keyframe's (it may
+arrive up to ``ground_truth_wait`` seconds before or after the image). ``/diagnostics`` carries input rate,
+detections per keyframe, drops and detection latency about once per ``diagnostics_period``.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CompressedImage, Image
+from std_msgs.msg import Header
+from zone_group_msgs.msg import PedestrianArray
+
+from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, Detector, make_detector
+from zone_group_ros.core.stamp_match import StampMatcher
+from zone_group_ros.core.types import Frame
+from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
+from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
+
+GROUND_TRUTH = 'ground_truth'
+ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH)
+
+# name -> (default, description)
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    'input_type': ('raw', 'raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage); read at start-up'),
+    'image_topic': ('/camera/image_raw', 'camera topic; with input_type compressed, <image_topic>/compressed is '
+                    'subscribed (image_transport naming); read at start-up'),
+    'qos_reliability': ('best_effort', 'image subscription reliability: best_effort (sensor-data QoS) or reliable; '
+                        'read at start-up'),
+    'qos_depth': (5, 'image subscription queue depth; read at start-up'),
+    'output_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
+    'keyframe_interval': (10, 'the first image and every Nth after it are keyframes (the paper uses 10), >= 1'),
+    'backend': ('ssdlite', f"detector: {', '.join(ALL_BACKENDS)}; read at start-up"),
+    'score_threshold': (-1.0, 'least detection score; negative: the backend\'s default '
+                        f'({", ".join(f"{k} {v}" for k, v in DEFAULT_SCORE_THRESHOLDS.items())})'),
+    'max_detections': (100, 'most pedestrians per keyframe, >= 1'),
+    'classes': (['person'], 'class names kept (COCO names for fasterrcnn); [\'*\'] keeps every class'),
+    'tiling': (False, 'ssdlite: also detect on overlapping tiles and merge with NMS (finds smaller people, ~5x time)'),
+    'tile_grid': ([2, 2], 'ssdlite tiling: columns, rows; read at start-up'),
+    'tile_overlap': (0.25, 'ssdlite tiling: overlap of neighbouring tiles, in [0, 1); read at start-up'),
+    'model_path': ('', 'ssdlite: ONNX model file; empty: the model shipped with the package; read at start-up'),
+    'weights_path': ('', 'fasterrcnn: state-dict file; empty: torchvision\'s COCO weights (downloaded once, needs '
+                     'network); none: untrained; read at start-up'),
+    'device': ('cpu', 'fasterrcnn: cpu, cuda or cuda:<index>; read at start-up'),
+    'fasterrcnn_min_size': (800, 'fasterrcnn: shorter image side after its internal resize; read at start-up'),
+    'hog_scale': (1.05, 'hog: image pyramid step, > 1 (1.2 is ~3x faster and misses more); read at start-up'),
+    'hog_upscale': (1.0, 'hog: resize the image by this factor first (2 finds people under 100 px); read at '
+                    'start-up'),
+    'num_threads': (0, 'ssdlite / fasterrcnn: inference threads, 0: the runtime\'s default; read at start-up'),
+    'ground_truth_topic': ('/ground_truth/pedestrians', 'ground_truth backend: recorded PedestrianArrays; read at '
+                           'start-up'),
+    'ground_truth_wait': (1.0, 'ground_truth backend: seconds a keyframe waits for its array (and an array for '
+                          'its keyframe), >= 0'),
+    'no_publisher_warning_after': (3.0, 'warn when no publisher has matched the image topic for this many '
+                                   'seconds, > 0'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
+}
+_STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'output_topic', 'backend',
+                 'tile_grid', 'tile_overlap', 'model_path', 'weights_path', 'device', 'fasterrcnn_min_size',
+                 'hog_scale', 'hog_upscale', 'num_threads', 'ground_truth_topic', 'diagnostics_period')
+_WARN_PERIOD = 10.0  # seconds between repeated warnings of one kind
+
+
+def classes_filter(classes: list[str]) -> tuple[str, ...]:
+    """The ``classes`` parameter as a detector class filter: ``[]`` or ``['*']`` keep every class."""
+    names = tuple(str(c) for c in classes)
+    return () if names in ((), ('*',)) else names
+
+
+def validate_values(values: dict[str, Any]) -> None:
+    """Raise ConfigError naming the first invalid parameter value."""
+    v = values
+    if v['input_type'] not in ('raw', 'compressed'):
+        raise ConfigError(f"input_type must be raw or compressed, got {v['input_type']!r}")
+    if v['qos_reliability'] not in ('best_effort', 'reliable'):
+        raise ConfigError(f"qos_reliability must be best_effort or reliable, got {v['qos_reliability']!r}")
+    if v['qos_depth'] < 1:
+        raise ConfigError(f"qos_depth must be at least 1, got {v['qos_depth']}")
+    if v['keyframe_interval'] < 1:
+        raise ConfigError(f"keyframe_interval must be at least 1, got {v['keyframe_interval']}")
+    if v['backend'] not in ALL_BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(ALL_BACKENDS)}, got {v['backend']!r}")
+    if not math.isfinite(v['score_threshold']):
+        raise ConfigError(f"score_threshold must be finite, got {v['score_threshold']}")
+    if v['max_detections'] < 1:
+        raise ConfigError(f"max_detections must be at least 1, got {v['max_detections']}")
+    grid = list(v['tile_grid'])
+    if len(grid) != 2 or min(grid) < 1:
+        raise ConfigError(f'tile_grid must be two integers >= 1 (columns, rows), got {grid}')
+    if not 0.0 <= v['tile_overlap'] < 1.0:
+        raise ConfigError(f"tile_overlap must be in [0, 1), got {v['tile_overlap']}")
+    if v['device'] != 'cpu' and v['device'] != 'cuda' and not (
+            v['device'].startswith('cuda:') and v['device'][5:].isdigit()):
+        raise ConfigError(f"device must be cpu, cuda or cuda:<index>, got {v['device']!r}")
+    if v['fasterrcnn_min_size'] < 1:
+        raise ConfigError(f"fasterrcnn_min_size must be at least 1, got {v['fasterrcnn_min_size']}")
+    if not v['hog_scale'] > 1.0:
+        raise ConfigError(f"hog_scale must be > 1, got {v['hog_scale']}")
+    if not v['hog_upscale'] > 0.0:
+        raise ConfigError(f"hog_upscale must be > 0, got {v['hog_upscale']}")
+    if v['num_threads'] < 0:
+        raise ConfigError(f"num_threads must be >= 0, got {v['num_threads']}")
+    if not v['ground_truth_wait'] >= 0.0:
+        raise ConfigError(f"ground_truth_wait must be >= 0 seconds, got {v['ground_truth_wait']}")
+    if not v['no_publisher_warning_after'] > 0.0:
+        raise ConfigError(f"no_publisher_warning_after must be > 0 seconds, got {v['no_publisher_warning_after']}")
+    if not v['diagnostics_period'] > 0.0:
+        raise ConfigError(f"diagnostics_period must be > 0 seconds, got {v['diagnostics_period']}")
+
+
+def detector_params(values: dict[str, Any]) -> dict[str, Any]:
+    """Keyword arguments of ``make_detector`` for the configured backend."""
+    v = values
+    common = {'score_threshold': None if v['score_threshold'] < 0 else float(v['score_threshold']),
+              'classes': classes_filter(v['classes']), 'max_detections': int(v['max_detections'])}
+    if v['backend'] == 'ssdlite':
+        return {**common, 'model_path': v['model_path'], 'tiling': bool(v['tiling']),
+                'tile_grid': (int(v['tile_grid'][0]), int(v['tile_grid'][1])),
+                'tile_overlap': float(v['tile_overlap']), 'num_threads': int(v['num_threads'])}
+    if v['backend'] == 'hog':
+        return {**common, 'scale': float(v['hog_scale']), 'upscale': float(v['hog_upscale'])}
+    min_size = int(v['fasterrcnn_min_size'])
+    return {**common, 'weights_path': v['weights_path'], 'device': v['device'], 'min_size': min_size,
+            'max_size': max(1333, min_size), 'num_threads': int(v['num_threads'])}
+
+
+def stamp_ns(header: Header) -> int:
+    """Header stamp as integer nanoseconds (exact, for matching)."""
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+@dataclass(slots=True)
+class _Keyframe:
+    index: int
+    header: Header
+    width: int
+    height: int
+    image: np.ndarray | None
+    received: float  # monotonic
+
+
+class DetectorNode(Node):
+    """Camera images in, keyframe pedestrians out."""
+
+    def __init__(self) -> None:
+        super().__init__('detector_node')
+        for name, (default, description) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        validate_values(self._values)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+        v = self._values
+        self._backend = str(v['backend'])
+        self._detector: Detector | None = None
+        if self._backend != GROUND_TRUTH:
+            self._detector = make_detector(self._backend, **detector_params(v))
+
+        self._lock = threading.Lock()  # the counters below
+        self._detector_lock = threading.Lock()  # the detector's filter settings, changed by parameters
+        self._frames = 0
+        self._frames_at_last_report = 0
+        self._keyframes = 0
+        self._published = 0
+        self._dropped = 0
+        self._skipped_busy = 0
+        self._gt_missing = 0
+        self._detections_last = 0
+        self._detections_total = 0
+        self._latency_last_ms = 0.0
+        self._latency_total_ms = 0.0
+        self._detect_failures = 0
+        self._dropped_at_last_report = 0
+        self._skipped_at_last_report = 0
+        self._last_report = time.monotonic()
+        self._started = time.monotonic()
+        self._publisher_seen = False
+        self._incompatible = 0
+
+        if v['qos_reliability'] == 'reliable':
+            image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=ReliabilityPolicy.RELIABLE,
+                                   history=HistoryPolicy.KEEP_LAST)
+        else:
+            image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=qos_profile_sensor_data.reliability,
+                                   durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
+        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
+        if v['input_type'] == 'compressed':
+            self._image_topic = f"{v['image_topic'].rstrip('/')}/compressed"
+            self._image_sub = self.create_subscription(CompressedImage, self._image_topic, self._on_image,
+                                                       image_qos, event_callbacks=events)
+        else:
+            self._image_topic = v['image_topic']
+            self._image_sub = self.create_subscription(Image, self._image_topic, self._on_image, image_qos,
+                                                       event_callbacks=events)
+        self._pub = self.create_publisher(PedestrianArray, v['output_topic'], 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+
+        self._matcher: StampMatcher[PedestrianArray, _Keyframe] | None = None
+        self._queue: queue.Queue[_Keyframe | None] = queue.Queue(maxsize=1)
+        self._worker: threading.Thread | None = None
+        if self._backend == GROUND_TRUTH:
+            self._matcher = StampMatcher(float(v['ground_truth_wait']))
+            gt_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+            self.create_subscription(PedestrianArray, v['ground_truth_topic'], self._on_ground_truth, gt_qos)
+            self.create_timer(0.05, self._expire_ground_truth)
+        else:
+            self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
+            self._worker.start()
+        self.create_timer(float(v['diagnostics_period']), self._report)
+        source = (f"ground truth from {v['ground_truth_topic']}" if self._backend == GROUND_TRUTH
+                  else f'backend {self._backend}')
+        self.get_logger().info(f"detecting with {source} on {self._image_topic} ({v['qos_reliability']}), "
+                               f"keyframe every {v['keyframe_interval']} images, publishing {v['output_topic']}")
+
+    # ------------------------------------------------------------------ parameters
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        values = dict(self._values)
+        for p in params:
+            if p.name not in PARAMETERS:
+                continue
+            if p.name in _STARTUP_ONLY and p.value != self._values[p.name]:
+                return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
+            values[p.name] = p.value
+        try:
+            validate_values(values)
+        except (ConfigError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name in PARAMETERS:
+                self._values[p.name] = p.value
+        det = self._detector
+        if det is None:
+            return
+        params_now = detector_params(self._values)
+        with self._detector_lock:  # the worker reads these between detections
+            threshold = params_now['score_threshold']
+            det.score_threshold = DEFAULT_SCORE_THRESHOLDS[self._backend] if threshold is None else threshold  # type: ignore[attr-defined]
+            det.max_detections = params_now['max_detections']  # type: ignore[attr-defined]
+            det.classes = params_now['classes']  # type: ignore[attr-defined]
+            if self._backend == 'ssdlite':
+                det.tiling = params_now['tiling']  # type: ignore[attr-defined]
+
+    # ------------------------------------------------------------------ input
+
+    def _on_incompatible_qos(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
+        self._incompatible = int(info.total_count)
+        self.get_logger().warning(
+            f'a publisher on {self._image_topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
+            f'{info.total_count} so far); this node subscribes {self._values["qos_reliability"]}: set '
+            f'qos_reliability to match the camera', throttle_duration_sec=_WARN_PERIOD)
+
+    def _on_image(self, msg: Image | CompressedImage) -> None:
+        try:
+            image = image_from_msg(msg)
+        except ImageDecodeError as exc:
+            with self._lock:
+                self._dropped += 1
+                dropped = self._dropped
+            self.get_logger().warning(f'dropped an image on {self._image_topic} ({dropped} so far): {exc}',
+                                      throttle_duration_sec=_WARN_PERIOD)
+            return
+        with self._lock:
+            index = self._frames
+            self._frames += 1
+        if index % int(self._values['keyframe_interval']) != 0:
+            return
+        keyframe = _Keyframe(index, msg.header, int(image.shape[1]), int(image.shape[0]), image, time.monotonic())
+        with self._lock:
+            self._keyframes += 1
+        if self._matcher is not None:
+            keyframe.image = None
+            item = self._matcher.request(stamp_ns(msg.header), keyframe, time.monotonic())
+            if item is not None:
+                self._publish_ground_truth(keyframe, item)
+            return
+        try:
+            self._queue.put_nowait(keyframe)
+        except queue.Full:
+            with self._lock:
+                self._skipped_busy += 1
+                skipped = self._skipped_busy
+            self.get_logger().warning(
+                f'skipped keyframe {index}: the detector is still busy with an earlier one ({skipped} skipped so '
+                f'far); raise keyframe_interval or use a faster backend', throttle_duration_sec=_WARN_PERIOD)
+
+    # ------------------------------------------------------------------ detection
+
+    def _work(self) -> None:
+        assert self._detector is not None
+        while True:
+            keyframe = self._queue.get()
+            if keyframe is None:
+                return
+            assert keyframe.image is not None
+            start = time.perf_counter()
+            try:
+                with self._detector_lock:
+                    pedestrians = self._detector.detect(keyframe.image)
+            except ZoneGroupError as exc:
+                with self._lock:
+                    self._detect_failures += 1
+                self.get_logger().warning(f'detection failed on keyframe {keyframe.index}: {exc}',
+                                          throttle_duration_sec=_WARN_PERIOD)
+                continue
+            latency = 1000.0 * (time.perf_counter() - start)
+            frame = Frame(keyframe.index, pedestrians, keyframe.width, keyframe.height)
+            self._pub.publish(frame_to_msg(frame, keyframe.header))
+            with self._lock:
+                self._published += 1
+                self._detections_last = len(pedestrians)
+                self._detections_total += len(pedestrians)
+                self._latency_last_ms = latency
+                self._latency_total_ms += latency
+
+    def _on_ground_truth(self, msg: PedestrianArray) -> None:
+        assert self._matcher is not None
+        for keyframe, item in self._matcher.add_item(stamp_ns(msg.header), msg, time.monotonic()):
+            self._publish_ground_truth(keyframe, item)
+
+    def _publish_ground_truth(self, keyframe: _Keyframe, truth: PedestrianArray) -> None:
+        out = PedestrianArray(header=keyframe.header, image_width=keyframe.width, image_height=keyframe.height,
+                              pedestrians=list(truth.pedestrians))
+        self._pub.publish(out)
+        latency = 1000.0 * (time.monotonic() - keyframe.received)
+        with self._lock:
+            self._published += 1
+            self._detections_last = len(out.pedestrians)
+            self._detections_total += len(out.pedestrians)
+            self._latency_last_ms = latency
+            self._latency_total_ms += latency
+
+    def _expire_ground_truth(self) -> None:
+        assert self._matcher is not None
+        for keyframe in self._matcher.expire(time.monotonic()):
+            with self._lock:
+                self._gt_missing += 1
+                missing = self._gt_missing
+            stamp = keyframe.header.stamp
+            self.get_logger().warning(
+                f'no {self._values["ground_truth_topic"]} array with stamp {stamp.sec}.{stamp.nanosec:09d} within '
+                f'{self._values["ground_truth_wait"]} s of keyframe {keyframe.index}: nothing published for it '
+                f'({missing} so far)', throttle_duration_sec=_WARN_PERIOD)
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def _report(self) -> None:
+        now = time.monotonic()
+        publishers = self._image_sub.get_publisher_count()  # matched (QoS-compatible) publishers
+        if publishers:
+            self._publisher_seen = True
+        elif now - self._started >= float(self._values['no_publisher_warning_after']):
+            why = 'the publisher went away' if self._publisher_seen else 'none seen yet'
+            self.get_logger().warning(
+                f'no publisher on {self._image_topic} ({why}); check image_topic and input_type (this node '
+                f'subscribes {self._image_sub.msg_type.__name__})', throttle_duration_sec=_WARN_PERIOD)
+        with self._lock:
+            period = max(now - self._last_report, 1e-6)
+            rate = (self._frames - self._frames_at_last_report) / period
+            new_drops = self._dropped - self._dropped_at_last_report
+            new_skips = self._skipped_busy - self._skipped_at_last_report
+            self._frames_at_last_report = self._frames
+            self._dropped_at_last_report = self._dropped
+            self._skipped_at_last_report = self._skipped_busy
+            self._last_report = now
+            mean_det = self._detections_total / self._published if self._published else 0.0
+            mean_lat = self._latency_total_ms / self._published if self._published else 0.0
+            values = {
+                'backend': self._backend,
+                'image_topic': self._image_topic,
+                'image_publishers': str(publishers),
+                'input_rate_hz': f'{rate:.2f}',
+                'frames': str(self._frames),
+                'keyframes': str(self._keyframes),
+                'keyframes_published': str(self._published),
+                'detections_last_keyframe': str(self._detections_last),
+                'detections_per_keyframe': f'{mean_det:.2f}',
+                'dropped_images': str(self._dropped),
+                'skipped_keyframes_busy': str(self._skipped_busy),
+                'ground_truth_missing': str(self._gt_missing),
+                'detection_failures': str(self._detect_failures),
+                'incompatible_qos_publishers': str(self._incompatible),
+                'detect_latency_ms_last': f'{self._latency_last_ms:.1f}',
+                'detect_latency_ms_mean': f'{mean_lat:.1f}',
+            }
+        problems = []
+        if not publishers:
+            problems.append('no image publisher')
+        if new_drops:
+            problems.append(f'{new_drops} bad images dropped')
+        if new_skips:
+            problems.append(f'{new_skips} keyframes skipped (detector busy)')
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: detection', hardware_id=self._image_topic,
+            message='; '.join(problems) if problems else 'ok',
+            values=[KeyValue(key=k, value=val) for k, val in values.items()])
+        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=[status]))
+
+    def destroy_node(self) -> None:
+        """Stop the worker thread, then the node."""
+        if self._worker is not None:
+            while True:
+                try:
+                    self._queue.put_nowait(None)
+                    break
+                except queue.Full:
+                    try:
+                        self._queue.get_nowait()
+                    except queue.Empty:
+                        pass
+            self._worker.join(timeout=30.0)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the detector node until shut down."""
+    rclpy.init(args=args)
+    try:
+        node = DetectorNode()
+    except ZoneGroupError as exc:
+        print(f'detector_node: error: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        raise SystemExit(1) from exc
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
