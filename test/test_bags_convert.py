@@ -296,3 +296,20 @@ def test_cli_kitti_missing_labels(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert cli_main(['convert', 'kitti', '--images', str(images), '--out', str(tmp_path / 'bag'), '--quiet']) == 0
     got = read_back(tmp_path / 'bag')
     assert got[TOPIC_COMPRESSED][0][1].format == 'png'  # type: ignore[attr-defined]
+
+
+@pytest.mark.skipif(not (KITTI / 'label_02' / '0013.txt').is_file(), reason=f'KITTI 0013 labels not found under {KITTI}')
+def test_real_kitti_0013_labels_only(tmp_path: Path) -> None:
+    """KITTI 0013 has labels and calib but no frames here: a ground-truth-only bag at 10 fps."""
+    seq = open_kitti_sequence(None, KITTI / 'label_02' / '0013.txt', KITTI / 'calib' / '0013.txt')
+    with pytest.raises(DatasetError, match=r'0013: no frames to convert'):
+        convert_sequence(seq, tmp_path / 'none', progress=False)
+    stats = convert_sequence(seq, tmp_path / 'bag', include_frames_without_images=True, progress=False)
+    assert stats.messages == {TOPIC_COMPRESSED: 0, TOPIC_CAMERA_INFO: 340, TOPIC_GT_PEDESTRIANS: 340}
+    with BagReader(tmp_path / 'bag') as reader:
+        assert reader.end_ns == 33_900_000_000
+        types: dict[str, int] = {}
+        for m in reader.messages([TOPIC_GT_PEDESTRIANS]):
+            for p in reader.deserialize(m).pedestrians:  # type: ignore[attr-defined]
+                types[p.class_name] = types.get(p.class_name, 0) + 1
+    assert types['Pedestrian'] == 929 and types['Person'] == 167 and sum(types.values()) == 2410
