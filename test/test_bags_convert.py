@@ -313,3 +313,25 @@ def test_real_kitti_0013_labels_only(tmp_path: Path) -> None:
             for p in reader.deserialize(m).pedestrians:  # type: ignore[attr-defined]
                 types[p.class_name] = types.get(p.class_name, 0) + 1
     assert types['Pedestrian'] == 929 and types['Person'] == 167 and sum(types.values()) == 2410
+
+
+def test_mcap_is_valid_for_other_readers(tmp_path: Path) -> None:
+    """The MCAP file as the mcap library (not rosbags) sees it: ros2 profile, ros2msg schemas, cdr channels."""
+    from mcap.reader import make_reader
+
+    seq_dir = make_sequence(tmp_path, frames=3)
+    convert_sequence(open_mot_sequence(seq_dir), tmp_path / 'bag', labels=read_group_labels(seq_dir / 'groups.csv'),
+                     progress=False)
+    with (tmp_path / 'bag' / 'bag.mcap').open('rb') as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == 12
+        assert {s.name: s.encoding for s in summary.schemas.values()} == {
+            'sensor_msgs/msg/CompressedImage': 'ros2msg', 'sensor_msgs/msg/CameraInfo': 'ros2msg',
+            'zone_group_msgs/msg/PedestrianArray': 'ros2msg', 'zone_group_msgs/msg/GroupArray': 'ros2msg'}
+        assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
+        schema = next(s for s in summary.schemas.values() if s.name == 'zone_group_msgs/msg/GroupArray')
+        assert b'MSG: zone_group_msgs/Group' in schema.data and b'MSG: zone_group_msgs/ImageBox' in schema.data
+        assert sum(1 for _ in reader.iter_messages()) == 12
