@@ -1,0 +1,197 @@
+"""Grouping node: keyframe pedestrians in, keyframe groups out.
+
+Subscribes ``input_topic`` (default ``/pedestrians``, ``zone_group_msgs/PedestrianArray``) and publishes one
+``zone_group_msgs/GroupArray`` on ``output_topic`` (default ``/keyframe_groups``) for every message received: the
+header copied from the input, ``method`` set, ``keyframe`` true, the image size of the input (or of the
+``image_width`` / ``image_height`` parameters when the input has none) and one group per cluster found by
+:func:`zone_group_ros.core.groups.group_frame`. No pedestrians (or none left after filtering) gives an empty
+array, never silence. The tracker node subscribes this topic and publishes ``/pedestrian_groups`` every frame.
+
+Malformed pedestrians (NaN or infinite coordinates, non-positive sizes) are dropped from their message with a
+throttled warning and counted; the rest of the message is grouped. A message that cannot be grouped (image size
+needed but unknown) is answered with an empty array and a throttled warning, and counted.
+
+Every grouping parameter of :class:`~zone_group_ros.core.groups.GroupingParams` is a ROS parameter of the same
+name, with the same default; changes are validated as a whole and a bad value is refused with the reason.
+``/diagnostics`` carries message and drop counts and the grouping latency about once per ``diagnostics_period``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Header
+from zone_group_msgs.msg import GroupArray, PedestrianArray
+
+from zone_group_ros.core.filtering import split_valid
+from zone_group_ros.core.groups import METHODS, GroupingParams, group_frame
+from zone_group_ros.errors import ConfigError, ZoneGroupError
+from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
+
+#: Description of each grouping parameter (the defaults come from GroupingParams).
+GROUPING_DESCRIPTIONS: dict[str, str] = {
+    'method': f"clustering method: {', '.join(METHODS)}",
+    'pedestrian_classes': "class names kept (case-insensitive): COCO 'person', KITTI 'Pedestrian', MOT '1' "
+                          "('-1': class absent, as in MOT det.txt); [] keeps every class",
+    'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
+    'min_visibility': 'drop pedestrians whose known visibility is below this, in [0, 1]',
+    'horizon_ratio': 'far-away filter: drop foot lines above horizon_ratio x image height, in [0, 1); 0: off',
+    'eps_ratio': 'z-dbscan: epsilon = mean box width in the zone x eps_ratio, > 0',
+    'kmeans_k_min': 'kmeans: smallest k of the elbow window, >= 1',
+    'kmeans_k_max': 'kmeans: largest k of the elbow window, >= kmeans_k_min',
+    'zone_kmeans_k_min': 'z-kmeans: smallest k per zone, >= 1',
+    'zone_kmeans_k_max': 'z-kmeans: largest k per zone, >= zone_kmeans_k_min',
+    'grid_columns': 'grid: cells across the image, >= 1',
+    'grid_rows': 'grid: cells down the image, >= 1',
+    'zone_gap_ratio': 'zones: divider where the foot-line gap exceeds this x the mean box width, >= 0',
+    'min_zone_dividers': 'zones: fewer detected dividers than this selects fixed_zone_dividers, >= 0',
+    'fixed_zone_dividers': 'zones: fallback dividers as fractions of the image height, each in (0, 1)',
+    'image_width': 'image width used when the input carries none (0: unknown), >= 0',
+    'image_height': 'image height used when the input carries none (0: unknown), >= 0',
+}
+#: Node-only parameters: name -> (default, description). Read at start-up.
+NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
+    'input_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
+    'output_topic': ('/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up'),
+    'qos_depth': (10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
+}
+_WARN_PERIOD = 5.0  # seconds between repeated warnings of one kind
+
+
+class GroupingNode(Node):
+    """PedestrianArray in, GroupArray out, one for one."""
+
+    def __init__(self) -> None:
+        super().__init__('grouping_node')
+        defaults = GroupingParams().to_dict()
+        for name, value in defaults.items():
+            self.declare_parameter(name, value, ParameterDescriptor(description=GROUPING_DESCRIPTIONS[name]))
+        for name, (value, description) in NODE_PARAMETERS.items():
+            self.declare_parameter(name, value, ParameterDescriptor(description=description, read_only=True))
+        self._params = GroupingParams.from_mapping({n: self.get_parameter(n).value for n in defaults})
+        node_values = {n: self.get_parameter(n).value for n in NODE_PARAMETERS}
+        if node_values['qos_depth'] < 1:
+            raise ConfigError(f"qos_depth must be at least 1, got {node_values['qos_depth']}")
+        if not node_values['diagnostics_period'] > 0:
+            raise ConfigError(f"diagnostics_period must be > 0 seconds, got {node_values['diagnostics_period']}")
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+
+        self.messages_in = 0
+        self.messages_out = 0
+        self.dropped_pedestrians = 0
+        self.failed_messages = 0
+        self._groups_last = 0
+        self._latency_last_ms = 0.0
+        self._latency_total_ms = 0.0
+        self._problems_since_report = 0
+
+        depth = int(node_values['qos_depth'])
+        self._input_topic = str(node_values['input_topic'])
+        self._pub = self.create_publisher(GroupArray, str(node_values['output_topic']), depth)
+        self.create_subscription(PedestrianArray, self._input_topic, self._on_pedestrians, depth)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(float(node_values['diagnostics_period']), self._report)
+        self.get_logger().info(f"grouping {self._input_topic} with {self._params.method}, publishing "
+                               f"{node_values['output_topic']}")
+
+    # ------------------------------------------------------------------ parameters
+
+    def _candidate(self, params: list[Parameter]) -> GroupingParams:
+        changes = {p.name: p.value for p in params if p.name in GROUPING_DESCRIPTIONS}
+        return GroupingParams.from_mapping(changes, base=self._params)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            self._candidate(params)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, params: list[Parameter]) -> None:
+        self._params = self._candidate(params)
+
+    # ------------------------------------------------------------------ grouping
+
+    def _on_pedestrians(self, msg: PedestrianArray) -> None:
+        self.messages_in += 1
+        params = self._params
+        frame, problems = split_valid(frame_from_msg(msg, index=self.messages_in))
+        if problems:
+            self.dropped_pedestrians += len(problems)
+            self._problems_since_report += 1
+            self.get_logger().warning(
+                f'dropped {len(problems)} malformed pedestrian(s) of a message ({self.dropped_pedestrians} so far): '
+                f'{problems[0]}', throttle_duration_sec=_WARN_PERIOD)
+        start = time.perf_counter()
+        groups: tuple[Any, ...] = ()
+        try:
+            groups = group_frame(frame, params).groups
+        except ZoneGroupError as exc:
+            self.failed_messages += 1
+            self._problems_since_report += 1
+            self.get_logger().warning(f'could not group a message ({self.failed_messages} so far), publishing no '
+                                      f'groups: {exc}', throttle_duration_sec=_WARN_PERIOD)
+        self._latency_last_ms = (time.perf_counter() - start) * 1e3
+        self._latency_total_ms += self._latency_last_ms
+        self._groups_last = len(groups)
+        out = groups_to_msg(groups, msg.header, params.method, keyframe=True,
+                            image_width=msg.image_width or params.image_width,
+                            image_height=msg.image_height or params.image_height)
+        self._pub.publish(out)
+        self.messages_out += 1
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def _report(self) -> None:
+        mean = self._latency_total_ms / self.messages_in if self.messages_in else 0.0
+        values = {
+            'method': self._params.method,
+            'input_topic': self._input_topic,
+            'messages_in': str(self.messages_in),
+            'messages_out': str(self.messages_out),
+            'dropped_pedestrians': str(self.dropped_pedestrians),
+            'failed_messages': str(self.failed_messages),
+            'groups_last_message': str(self._groups_last),
+            'grouping_latency_ms_last': f'{self._latency_last_ms:.3f}',
+            'grouping_latency_ms_mean': f'{mean:.3f}',
+        }
+        problems, self._problems_since_report = self._problems_since_report, 0
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: grouping', hardware_id=self._input_topic,
+            message=f'{problems} message(s) with malformed or ungroupable input' if problems else 'ok',
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=[status]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the grouping node until shut down."""
+    rclpy.init(args=args)
+    try:
+        node = GroupingNode()
+    except ZoneGroupError as exc:
+        print(f'grouping_node: error: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        raise SystemExit(1) from exc
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
