@@ -15,6 +15,7 @@ from collections import OrderedDict
 from typing import Any
 
 import rclpy
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -118,18 +119,23 @@ class TrackerNode(Node):
         else:
             image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=qos_profile_sensor_data.reliability,
                                    durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
+        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
         if v['input_type'] == 'compressed':
             self._image_topic = f"{v['image_topic'].rstrip('/')}/compressed"
-            self.create_subscription(CompressedImage, self._image_topic, self._on_image, image_qos)
+            self.create_subscription(CompressedImage, self._image_topic, self._on_image, image_qos,
+                                     event_callbacks=events)
         else:
             self._image_topic = v['image_topic']
-            self.create_subscription(Image, self._image_topic, self._on_image, image_qos)
+            self.create_subscription(Image, self._image_topic, self._on_image, image_qos, event_callbacks=events)
         self.create_subscription(GroupArray, v['keyframe_groups_topic'], self._on_keyframe_groups, 10)
         self.create_subscription(PedestrianArray, v['pedestrians_topic'], self._on_pedestrians, 10)
         self._pub = self.create_publisher(GroupArray, v['output_topic'], 10)
         self._debug_pub = self.create_publisher(Image, f"{v['output_topic'].rstrip('/')}/debug_image",
                                                 qos_profile_sensor_data)
         self.create_timer(0.05, self._check_wait)
+        self._started = time.monotonic()
+        self._frames_seen = 0
+        self.create_timer(1.0, self._check_input)
         self.get_logger().info(
             f"tracking {v['tracker']} (scale {v['scale']}, threads {v['threads']}) on {self._image_topic} "
             f"with groups from {v['keyframe_groups_topic']}, publishing {v['output_topic']}")
@@ -158,7 +164,21 @@ class TrackerNode(Node):
 
     # ------------------------------------------------------------------ callbacks
 
+    def _on_incompatible_qos(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
+        self.get_logger().warning(
+            f'a publisher on {self._image_topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
+            f'{info.total_count} so far); this node subscribes {self._values["qos_reliability"]}: set '
+            f'qos_reliability to match the camera', throttle_duration_sec=5.0)
+
+    def _check_input(self) -> None:
+        """Warn (throttled) while no image has come and no publisher is on the image topic."""
+        if self._frames_seen == 0 and time.monotonic() - self._started > 3.0 \
+                and self.count_publishers(self._image_topic) == 0:
+            self.get_logger().warning(f'no publisher on {self._image_topic}; check image_topic and input_type',
+                                      throttle_duration_sec=10.0)
+
     def _on_image(self, msg: Image | CompressedImage) -> None:
+        self._frames_seen += 1
         try:
             image = image_from_msg(msg)
         except ImageDecodeError as exc:
