@@ -246,3 +246,37 @@ def test_compressed_input_and_track_individuals(processes: Processes) -> None:
         ex.shutdown()
         own.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_missing_keyframe_groups_are_waited_for_at_most_the_timeout(processes: Processes) -> None:
+    """No grouping node at all: every image still gets its message once keyframe_wait_timeout has passed."""
+    proc = processes.start(
+        [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50',
+         '-p', 'keyframe_interval:=4', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.5'],
+        ros_env(DOMAIN + 2))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN + 2)
+    own = rclpy.create_node('tracker_test_driver3', context=context)
+    ex = rclpy.executors.SingleThreadedExecutor(context=context)
+    ex.add_node(own)
+    try:
+        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        image_pub = own.create_publisher(Image, '/camera/image_raw', reliable)
+        received: list[GroupArray] = []
+        own.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)
+        assert spin_until(ex, lambda: image_pub.get_subscription_count() >= 1
+                          and own.count_publishers('/pedestrian_groups') >= 1, 60.0)
+        time.sleep(1.0)
+        for i in range(6):
+            image_pub.publish(image_msg(i))
+            spin_until(ex, lambda: False, 0.05)
+        assert spin_until(ex, lambda: len(received) >= 6, 60.0), f'only {len(received)} messages'
+        assert [m.header.stamp.nanosec for m in received] == [header(i).stamp.nanosec for i in range(6)]
+        assert not any(m.keyframe or m.groups for m in received)
+        proc.send_signal(2)
+        _, err = proc.communicate(timeout=30)
+        assert 'no groups for keyframe 0 after 0.5 s: tracking its frames with the previous groups' in err
+    finally:
+        ex.shutdown()
+        own.destroy_node()
+        rclpy.try_shutdown(context=context)
