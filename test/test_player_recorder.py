@@ -124,7 +124,7 @@ def test_bag_player_node_with_clock(tmp_path: Path, source_bag: Path, processes:
     node = subprocess.run(
         [PY, '-m', 'zone_group_ros.ros.bag_player_node', '--ros-args', '-p', f'bag:={source_bag}',
          '-p', 'rate:=2.0', '-p', 'clock:=true', '-p', 'topics:=[/camera/camera_info]',
-         '-p', 'wait_for_subscribers:=1', '-p', 'delay:=1.0'],
+         '-p', 'wait_for_subscribers:=1', '-p', 'delay:=3.0'],
         env=env, capture_output=True, text=True, timeout=TIMEOUT, check=False)
     assert node.returncode == 0, node.stderr
     assert 'played 20 messages' in node.stderr

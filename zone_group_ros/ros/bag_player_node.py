@@ -41,7 +41,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'rate': (1.0, 'playback speed factor, > 0 (2.0 plays twice as fast); can be changed while playing'),
     'loop': (False, 'start again from the beginning at the end of the bag'),
     'start': (0.0, 'seconds into the bag to start from, >= 0; read at start-up'),
-    'clock': (False, 'publish /clock (rosgraph_msgs/Clock) with the bag time; read at start-up'),
+    'clock': (False, 'publish /clock (rosgraph_msgs/Clock) with the bag time (held at the start time while '
+              'waiting for subscribers and during delay); read at start-up'),
     'clock_hz': (100.0, '/clock publishing rate while waiting between messages, > 0'),
     'qos_depth': (100, 'publisher queue depth, >= 1; read at start-up'),
     'delay': (0.0, 'seconds to wait before playing (after waiting for subscribers), >= 0; read at start-up'),
@@ -167,7 +168,22 @@ class BagPlayerNode(Node):
             msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
             self._clock_pub.publish(msg)
 
-    def _wait_for_subscribers(self) -> None:
+    def _hold_clock(self, seconds: float, bag_ns: int) -> bool:
+        """Wait ``seconds`` (publishing /clock at ``bag_ns`` if enabled); False if stopped meanwhile."""
+        if self._clock_pub is None:
+            return not self._stop.wait(seconds)
+        end = time.monotonic() + seconds
+        period = 1.0 / float(self._values['clock_hz'])
+        while not self._stop.is_set():
+            self._publish_clock(bag_ns)
+            left = end - time.monotonic()
+            if left <= 0:
+                return True
+            self._stop.wait(min(left, period))
+        return False
+
+    def _wait_for_subscribers(self, start_ns: int) -> None:
+        """Wait for ``wait_for_subscribers`` on every played topic; /clock holds the start time meanwhile."""
         need = int(self._values['wait_for_subscribers'])
         if need <= 0:
             return
@@ -180,7 +196,7 @@ class BagPlayerNode(Node):
                 self.get_logger().warning(f'playing although {", ".join(short)} have fewer than {need} subscribers '
                                           f'after {self._values["wait_timeout"]} s')
                 return
-            time.sleep(0.05)
+            self._hold_clock(0.05, start_ns)
 
     def _sleep_until(self, target_bag_ns: int, anchor: list[float]) -> bool:
         """Sleep until the wall time of ``target_bag_ns``; returns False if stopped. ``anchor`` = [wall, bag_ns]."""
@@ -206,10 +222,10 @@ class BagPlayerNode(Node):
 
     def _play(self) -> None:
         try:
-            self._wait_for_subscribers()
-            if self._values['delay'] > 0 and self._stop.wait(float(self._values['delay'])):
-                return
             start_ns = self.reader.start_ns + int(round(float(self._values['start']) * 1e9))
+            self._wait_for_subscribers(start_ns)
+            if self._values['delay'] > 0 and not self._hold_clock(float(self._values['delay']), start_ns):
+                return
             topics = list(self._topic_pubs)
             t0 = time.monotonic()
             while not self._stop.is_set():
