@@ -55,6 +55,15 @@ def play(env: dict[str, str], bag: Path, *extra: str) -> subprocess.CompletedPro
                           timeout=TIMEOUT, check=False)
 
 
+def partial_count(bag: Path) -> int:
+    """Messages readable so far in a bag being recorded (0 before the first flush)."""
+    try:
+        with BagReader(bag) as reader:
+            return reader.message_count
+    except Exception:  # noqa: BLE001  (not created or not flushed yet)
+        return 0
+
+
 def stop(proc: subprocess.Popen[str], sig: int = signal.SIGINT) -> tuple[str, str]:
     time.sleep(1.0)  # let the last messages arrive (reliable QoS; the player has already published them)
     proc.send_signal(sig)
@@ -100,7 +109,9 @@ def test_killed_recorder_leaves_a_playable_bag(tmp_path: Path, source_bag: Path,
     env = ros_env(132)
     rec = start_recorder(processes, env, tmp_path / 'rec', ['/ground_truth/pedestrians'])
     assert play(env, source_bag, '--rate', '10', '--topics', '/ground_truth/pedestrians').returncode == 0
-    time.sleep(2.5)  # more than the 1 s flush period
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and partial_count(tmp_path / 'rec') < 20:
+        time.sleep(0.5)  # the recorder flushes every second
     rec.kill()
     rec.communicate(timeout=30)
     assert not (tmp_path / 'rec' / 'metadata.yaml').exists()
@@ -208,14 +219,8 @@ def test_rosbag2_sqlite3_bag_plays_in_a_loop(tmp_path: Path, processes: Processe
     player = processes.start([PY, '-m', 'zone_group_ros.cli', 'play', str(tmp_path / 'sq'), '--loop', '--rate', '10',
                               '--wait-subscribers', '1', '--wait-timeout', '60'], env)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:  # the recorder flushes every second: watch its bag grow
-        time.sleep(1.0)
-        try:
-            with BagReader(tmp_path / 'rec') as partial:
-                if partial.message_count > 6:
-                    break
-        except Exception:  # noqa: BLE001  (not created or not flushed yet)
-            pass
+    while time.monotonic() < deadline and partial_count(tmp_path / 'rec') <= 6:
+        time.sleep(1.0)  # the recorder flushes every second: watch its bag grow
     player.send_signal(signal.SIGINT)
     player.communicate(timeout=30)
     stop(rec)
