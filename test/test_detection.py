@@ -12,7 +12,7 @@ from conftest import shared_data
 
 from zone_group_ros.core import detection
 from zone_group_ros.core.detection import (
-    BACKENDS, DEFAULT_SCORE_THRESHOLDS, Detector, HOGDetector, SSDLiteDetector, backend_parameters, check_image,
+    BACKENDS, DetectionCounts, evaluate_detector, match_detections, mot_truth_and_ignore, DEFAULT_SCORE_THRESHOLDS, Detector, HOGDetector, SSDLiteDetector, backend_parameters, check_image,
     default_ssdlite_model, make_detector, nms, shrink_box, tile_windows, to_pedestrians, touches_inner_edge,
 )
 from zone_group_ros.core.synth import WIDTH_RATIO, Look, PersonState, draw_person
@@ -353,3 +353,35 @@ def test_fasterrcnn_loads_a_state_dict_and_runs_on_a_frame(tmp_path: Path) -> No
         assert p.box.w > 0 and p.box.h > 0 and 0.0 <= p.score <= 1.0
     assert [p.score for p in peds] == sorted((p.score for p in peds), reverse=True)
     assert detection.FasterRCNNDetector.name == 'fasterrcnn'
+
+
+# --------------------------------------------------------------------------------------------------- evaluation
+
+def test_match_detections_optimal_and_ignored() -> None:
+    truth = [Box(0, 0, 10, 20), Box(8, 0, 10, 20)]
+    # one-to-one: det 0 goes to truth 1 (IoU 0.54), det 1 to truth 0 (0.9); det 2 lies on an ignore box
+    dets = [Box(5, 0, 10, 20), Box(0, 0, 9, 20), Box(100, 0, 10, 20), Box(200, 0, 10, 20)]
+    counts = match_detections(dets, truth, ignore=[Box(100, 1, 10, 20)])
+    assert counts == DetectionCounts(tp=2, fp=1, fn=0, ignored=1)
+    assert counts.recall == 1.0 and counts.precision == pytest.approx(2 / 3)
+    assert match_detections([], truth) == DetectionCounts(tp=0, fp=0, fn=2, ignored=0)
+    assert (DetectionCounts(1, 2, 3, 4) + DetectionCounts(1, 1, 1, 1)) == DetectionCounts(2, 3, 4, 5)
+    assert DetectionCounts().recall == 0.0 and DetectionCounts().precision == 0.0
+
+
+def test_mot_truth_and_ignore() -> None:
+    from zone_group_ros.core.types import Pedestrian
+
+    rows = [Pedestrian(1, Box(0, 0, 1, 1), 1.0, '1'), Pedestrian(2, Box(0, 0, 2, 2), 0.0, '1'),
+            Pedestrian(3, Box(0, 0, 3, 3), 1.0, '7'), Pedestrian(4, Box(0, 0, 4, 4), 1.0, '3'),
+            Pedestrian(5, Box(0, 0, 5, 5), 0.0, '8')]
+    truth, ignore = mot_truth_and_ignore(rows)
+    assert truth == [Box(0, 0, 1, 1)]
+    assert ignore == [Box(0, 0, 2, 2), Box(0, 0, 3, 3), Box(0, 0, 5, 5)]
+
+
+def test_evaluate_detector_scales_boxes_back() -> None:
+    image, truth = rendered_people()
+    run = evaluate_detector(make_detector('hog'), [(image, truth, [])], scale=0.5)
+    assert run.frames == 1 and len(run.milliseconds) == 1 and run.mean_ms > 0
+    assert run.counts.tp == 3 and run.counts.fn == 0

@@ -30,6 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'group': ('zone_group_ros.grouping_cli', 'group the pedestrians of a MOT/KITTI box file, frame by frame'),
     'evaluate': ('zone_group_ros.grouping_cli', 'score group labels against true ones (mean ARI, F1@2/3, F1@1)'),
     'bench': ('zone_group_ros.bench', 'run a benchmark (grouping, ...) or all of them'),
+    'detect': ('zone_group_ros.detect_cli', 'run a detector on MOT17 sequences or images: ms/frame, recall, precision'),
 }
 
 
