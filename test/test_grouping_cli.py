@@ -248,3 +248,59 @@ def test_real_kitti_0013_ground_truth(method: str, tmp_path: Path, capsys: pytes
     assert f'{expected} pedestrians' in printed
     if method in KITTI_GROUPS:
         assert f'in {KITTI_GROUPS[method]} groups, image 1242x375' in printed
+
+
+def test_bench_grouping_prints_the_table(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(['bench', 'grouping', '--sizes', '5,50', '--repeats', '4', '--methods', 'z-dbscan,grid',
+                     '--no-sklearn-baseline']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == 'group_frame latency, 4 frames per cell, ms (share of a 33.3 ms frame)'
+    assert 'N=5 median / p95' in lines[1] and 'N=50 median / p95' in lines[1]
+    assert [ln.split()[0] for ln in lines[2:4]] == ['z-dbscan', 'grid']
+    assert lines[4].startswith('target z-dbscan at 50 pedestrians: median ')
+    assert len(lines) == 5  # no kmeans row, so no kmeans target line
+
+
+def test_bench_grouping_unknown_method(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(['bench', 'grouping', '--methods', 'optics', '--repeats', '1']) == 2
+    assert 'unknown method(s): optics' in capsys.readouterr().out
+
+
+def test_bench_all_runs_every_registered_bench_with_defaults(monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+    import types
+
+    from zone_group_ros import bench
+
+    calls: list[tuple[str, int]] = []
+    for name, code in (('one', 0), ('two', 3)):
+        module = types.ModuleType(f'fake_bench_{name}')
+        module.add_arguments = lambda p: p.add_argument('--n', type=int, default=7)  # type: ignore[attr-defined]
+        module.run = lambda a, name=name, code=code: calls.append((name, a.n)) or code  # type: ignore[attr-defined]
+        monkeypatch.setitem(sys.modules, module.__name__, module)
+    monkeypatch.setattr(bench, 'BENCHES', {'one': ('fake_bench_one', 'first'), 'two': ('fake_bench_two', 'second')})
+    assert cli.main(['bench', 'all']) == 3
+    assert calls == [('one', 7), ('two', 7)]
+    assert capsys.readouterr().out.splitlines() == ['=== bench one ===', '=== bench two ===']
+    assert cli.main(['bench', 'one', '--n', '2']) == 0
+    assert calls[-1] == ('one', 2)
+
+
+@pytest.mark.parametrize('method', ['dbscan', 'z-dbscan'])
+def test_real_eth_ucy_zara01_with_human_group_labels(method: str, tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    scene = shared_data('eth-ucy-groups', 'UCY', 'zara01')
+    seq = tmp_path / 'zara01'
+    assert cli.main(['ethucy', str(scene), '--out', str(seq)]) == 0
+    config = tmp_path / 'overhead.yaml'  # an oblique surveillance view: no far-away filter
+    config.write_text('/grouping_node:\n  ros__parameters:\n    horizon_ratio: 0.0\n', encoding='utf-8')
+    out = tmp_path / 'labels.csv'
+    assert cli.main(['group', '--method', method, '--boxes', str(seq / 'gt' / 'gt.txt'), '--out', str(out),
+                     '--config', str(config)]) == 0
+    capsys.readouterr()
+    assert cli.main(['evaluate', '--pred', str(out), '--truth', str(seq / 'groups.csv')]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == 'frames compared: 866'
+    ari = float(printed[2].removeprefix('mean ARI: '))
+    assert 0.0 < ari <= 1.0

@@ -54,7 +54,10 @@ class GroupingParams:
         Far-away filter: drop foot lines above ``horizon_ratio * image height`` (paper: 0.5; 0 disables).
     eps_ratio
         Z-DBSCAN: epsilon = mean box width in the zone x eps_ratio. The paper uses "a ratio" without a value;
-        1.5 is our choice (centres of people walking side by side are about one to two box widths apart).
+        1.5 is our choice (centres of people walking side by side are about one to two box widths apart). On
+        two 60-frame synthetic street sequences (``zone-group synth`` seeds 0 and 1, human view) 1.5 scored the
+        best mean ARI (0.845, 0.979; 1.0 gave 0.537, 0.699; 2.0 gave 0.845, 0.962); on the overhead ETH/UCY
+        scenes 2.0 did better (seq_eth 0.617 vs 0.493), which suits their different geometry.
     kmeans_k_min, kmeans_k_max
         K-Means k window for the elbow (paper: 4..8 on MOT17-02).
     zone_kmeans_k_min, zone_kmeans_k_max
