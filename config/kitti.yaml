@@ -19,3 +19,20 @@
     fixed_zone_dividers: [0.6, 0.7, 0.85]
     image_width: 1242
     image_height: 375
+
+# Detector (zone_group_ros.ros.detector_node). Bags carry the dataset's JPEG/PNG images.
+/detector_node:
+  ros__parameters:
+    input_type: compressed        # subscribes /camera/image_raw/compressed
+    image_topic: /camera/image_raw
+    qos_reliability: best_effort  # sensor-data QoS; the bag player's reliable publisher matches it
+    keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
+    backend: ssdlite              # ssdlite (offline default) | hog | fasterrcnn (the paper's) | ground_truth
+    score_threshold: -1.0         # negative: the backend's default (ssdlite 0.3, fasterrcnn 0.5)
+    max_detections: 100
+    classes: ['person']
+    tiling: true                  # frame + 2x2 tiles: MOT17 recall 0.10 -> 0.22 at ~4x the time
+    weights_path: ''              # fasterrcnn: a state-dict file; '' downloads torchvision's COCO weights
+    device: cpu
+    ground_truth_topic: /ground_truth/pedestrians
+    ground_truth_wait: 1.0

@@ -19,3 +19,19 @@
     fixed_zone_dividers: [0.6, 0.7, 0.85]
     image_width: 0                # the synthetic sequences carry their size in seqinfo.ini / the messages
     image_height: 0
+
+# Detector (zone_group_ros.ros.detector_node): the rendered walkers are simple silhouettes that HOG finds and
+# SSDLite does not, so the synthetic scene uses hog (or ground_truth, the oracle). Bags carry JPEG images.
+/detector_node:
+  ros__parameters:
+    input_type: compressed        # subscribes /camera/image_raw/compressed
+    image_topic: /camera/image_raw
+    qos_reliability: best_effort  # sensor-data QoS; the bag player's reliable publisher matches it
+    keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
+    backend: hog                  # ssdlite | hog | fasterrcnn | ground_truth
+    score_threshold: -1.0         # negative: the backend's default (hog 0.3)
+    max_detections: 100
+    classes: ['person']
+    hog_scale: 1.05
+    ground_truth_topic: /ground_truth/pedestrians
+    ground_truth_wait: 1.0

@@ -311,3 +311,20 @@ def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> N
     assert proc.returncode == 1
     assert 'detector_node: error: backend must be one of fasterrcnn, hog, ssdlite, ground_truth, ' \
            "got 'yolo'" in err
+
+
+@pytest.mark.parametrize(('config', 'backend'), [('synthetic', 'hog'), ('mot17', 'ssdlite'), ('kitti', 'ssdlite')])
+def test_shipped_parameter_files_start_the_node(processes: Processes, config: str, backend: str) -> None:
+    from conftest import REPO
+
+    proc = processes.start([str(VENV_BIN / 'detector_node'), '--ros-args', '--params-file',
+                            str(REPO / 'config' / f'{config}.yaml')], ros_env(DOMAIN + 5))
+    deadline = time.monotonic() + 60.0
+    line = ''
+    while time.monotonic() < deadline and proc.poll() is None:
+        line = proc.stderr.readline()
+        if 'detecting with' in line:
+            break
+    assert f'detecting with backend {backend} on /camera/image_raw/compressed (best_effort), keyframe every 10 ' \
+           'images, publishing /pedestrians' in line, line
+    stop(proc)
