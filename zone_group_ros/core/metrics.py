@@ -156,7 +156,7 @@ def evaluate(pred: SequenceLabels, truth: SequenceLabels) -> Evaluation:
         if not ids:
             continue
         pedestrians += len(ids)
-        ari[frame] = float(adjusted_rand_score([truth[frame][i] for i in ids], [pred[frame][i] for i in ids]))  # = frame_ari
+        ari[frame] = float(adjusted_rand_score([truth[frame][i] for i in ids], [pred[frame][i] for i in ids]))
         g_pred, g_truth = groups_of(pred[frame], ids), groups_of(truth[frame], ids)
         n_pred[frame], n_truth[frame] = len(g_pred), len(g_truth)
         for threshold in tp:
