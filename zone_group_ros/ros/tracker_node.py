@@ -40,7 +40,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
                     'subscribed (image_transport naming); read at start-up'),
     'qos_reliability': ('best_effort', 'image subscription reliability: best_effort (sensor-data QoS) or reliable; '
                         'read at start-up'),
-    'qos_depth': (5, 'image subscription queue depth; read at start-up'),
+    'qos_depth': (30, 'image subscription queue depth; deeper than sensor-data QoS (5) so that images arriving while '
+                  'the tracker catches up after a keyframe are queued, not lost; read at start-up'),
     'keyframe_groups_topic': ('/keyframe_groups', 'groups of the grouping node (GroupArray); read at start-up'),
     'pedestrians_topic': ('/pedestrians', 'keyframe pedestrians, used for the member boxes in track_individuals '
                           'mode; read at start-up'),
@@ -53,7 +54,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'member_weight': (0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]'),
     'velocity_smoothing': (0.5, 'exponential smoothing factor of the image-plane velocity, in (0, 1]'),
     'buffer_size': (30, 'frames buffered for catching up; also the most frames held back waiting for keyframe groups'),
-    'keyframe_wait_timeout': (1.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
+    'keyframe_wait_timeout': (2.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
                               'the previous groups; 0 waits only for buffer_size frames'),
     'track_individuals': (False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
                           'comparison); needs the pedestrians topic'),
