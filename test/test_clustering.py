@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.sparse.csgraph import connected_components
 from sklearn.cluster import DBSCAN
 
-from zone_group_ros.core.clustering import (dbscan_elbow, dbscan_elbow_eps, dbscan_min_pts_1, elbow_index, grid_cells,
+from zone_group_ros.core.clustering import (dbscan_elbow, dbscan_elbow_eps, dbscan_min_pts_1, elbow_index, graph_components,
+                                            grid_cells,
                                             kmeans_elbow, kmeans_sse_curve, nearest_neighbour_distances,
                                             relabel_first_appearance, zone_dbscan, zone_kmeans)
 from zone_group_ros.errors import ConfigError, MissingImageSizeError
@@ -79,6 +81,26 @@ def test_dbscan_min_pts_1_equals_sklearn_dbscan() -> None:
         ours = dbscan_min_pts_1(pts, eps)
         theirs = relabel_first_appearance(DBSCAN(eps=eps, min_samples=1).fit(pts).labels_)
         assert ours.tolist() == theirs.tolist(), trial
+
+
+def test_graph_components_equal_scipy() -> None:
+    rng = np.random.default_rng(5)
+    for trial in range(30):
+        n = int(rng.integers(1, 80))
+        upper = rng.random((n, n)) < rng.uniform(0.0, 0.1)
+        adjacency = upper | upper.T | np.eye(n, dtype=bool)
+        ours = relabel_first_appearance(graph_components(adjacency))
+        theirs = relabel_first_appearance(connected_components(adjacency, directed=False)[1])
+        assert ours.tolist() == theirs.tolist(), trial
+
+
+def test_graph_components_long_chain_in_shuffled_order() -> None:
+    # A path through 200 nodes visited in random order: the worst case for label propagation.
+    order = np.random.default_rng(1).permutation(200)
+    adjacency = np.eye(200, dtype=bool)
+    adjacency[order[:-1], order[1:]] = adjacency[order[1:], order[:-1]] = True
+    assert graph_components(adjacency).tolist() == [0] * 200
+    assert graph_components(np.eye(3, dtype=bool)).tolist() == [0, 1, 2]
 
 
 def test_dbscan_edge_cases() -> None:

@@ -32,7 +32,6 @@ from functools import cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import cdist
 from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
@@ -161,9 +160,9 @@ def dbscan_min_pts_1(points: ArrayLike, eps: float) -> Labels:
     """DBSCAN with MinPts 1: the connected components of the graph linking points at most ``eps`` apart.
 
     With MinPts 1 every point is a core point, so DBSCAN reduces exactly to these components (the test suite
-    checks the equality against ``sklearn.cluster.DBSCAN(min_samples=1)``). We compute them with SciPy instead of
-    calling scikit-learn because the per-call overhead of ``DBSCAN.fit`` (about 1 ms) would alone exceed the
-    1 ms budget of Z-DBSCAN on a 50-pedestrian frame, where it runs once per zone.
+    checks the equality against ``sklearn.cluster.DBSCAN(min_samples=1)``). We do not call scikit-learn because
+    the per-call overhead of ``DBSCAN.fit`` (1-8 ms measured on two busy cores) would alone exceed the 1 ms
+    budget of Z-DBSCAN on a 50-pedestrian frame, where it runs once per zone.
     """
     pts = _points(points)
     if pts.shape[0] == 0:
@@ -171,8 +170,25 @@ def dbscan_min_pts_1(points: ArrayLike, eps: float) -> Labels:
     # The relative slack keeps a neighbour at exactly eps inside it: the elbow epsilon is one point's own
     # nearest-neighbour distance, which NearestNeighbors and cdist may round differently in the last bit.
     adjacency = cdist(pts, pts) <= eps * (1.0 + 1e-9)
-    _, labels = connected_components(adjacency, directed=False)
-    return relabel_first_appearance(labels)
+    return relabel_first_appearance(graph_components(adjacency))
+
+
+def graph_components(adjacency: NDArray[np.bool_]) -> NDArray[np.intp]:
+    """Connected components of a small symmetric boolean adjacency matrix (diagonal set): smallest member index.
+
+    Min-label propagation with pointer jumping, in NumPy. ``scipy.sparse.csgraph.connected_components`` gives the
+    same partition (the test suite checks it), but its input validation and sparse conversion cost about 0.3 ms
+    per call, most of the Z-DBSCAN budget, while a frame's graph has at most a few hundred nodes.
+    """
+    n = adjacency.shape[0]
+    labels = np.arange(n)
+    for _ in range(n):
+        new = np.where(adjacency, labels[None, :], n).min(axis=1)
+        new = new[new]  # pointer jumping: follow each label to its own label
+        if np.array_equal(new, labels):
+            break
+        labels = new
+    return labels
 
 
 def nearest_neighbour_distances(points: ArrayLike) -> NDArray[np.float64]:
@@ -264,8 +280,7 @@ def zone_dbscan(points: ArrayLike, widths: ArrayLike, zones: ArrayLike, eps_rati
     zone_eps = np.array([w[zone_of == i].mean() for i in range(zone_ids.size)]) * eps_ratio
     same_zone = zone_of[:, None] == zone_of[None, :]
     adjacency = same_zone & (cdist(pts, pts) <= zone_eps[zone_of][:, None])
-    _, labels = connected_components(adjacency, directed=False)
-    return relabel_first_appearance(labels)
+    return relabel_first_appearance(graph_components(adjacency))
 
 
 def zone_kmeans(points: ArrayLike, zones: ArrayLike, k_min: int, k_max: int) -> Labels:
