@@ -4,9 +4,10 @@ Frames come from a small seeded street model (a level 1920x1080 camera at 1.6 m 
 horizon at the image centre; groups of 1 to 4 people at depths of 4 to 30 m and lateral positions of -10 to 10 m),
 so boxes shrink with depth as in the paper's human-view scenes. Each repeat groups a different frame. The whole
 ``group_frame`` call is timed (validation, filtering, zones, clustering, group boxes). Printed per method and
-size: median and p95 latency and the median as a share of a 33.3 ms (30 fps) frame; then the targets of the
-grouping issue (Z-DBSCAN at 50 pedestrians under 1 ms median, K-Means with its elbow search under 20 ms) and,
-for comparison, Z-DBSCAN with scikit-learn's ``DBSCAN`` per zone instead of the connected-components form.
+size: median and p95 wall-clock latency and the median as a share of a 33.3 ms (30 fps) frame; then the targets
+of the grouping issue (Z-DBSCAN at 50 pedestrians under 1 ms median, K-Means with its elbow search under 20 ms),
+each with the median process CPU time, which waiting for a busy shared CPU does not inflate; and, for
+comparison, Z-DBSCAN with scikit-learn's ``DBSCAN`` per zone instead of the connected-components form.
 """
 
 from __future__ import annotations
@@ -49,14 +50,17 @@ def street_frame(n: int, rng: Any, index: int = 0) -> Any:
     return Frame(index, pedestrians, width, height)
 
 
-def _time(call: Any, frames: list[Any]) -> list[float]:
+def _time(call: Any, frames: list[Any], cpu: list[float] | None = None) -> list[float]:
+    """Wall-clock ms per call; the process CPU ms per call are appended to ``cpu`` when given."""
     for frame in frames[:3]:  # warm-up: imports, caches
         call(frame)
     times = []
     for frame in frames:
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         call(frame)
         times.append((time.perf_counter() - start) * 1e3)
+        if cpu is not None:
+            cpu.append((time.process_time() - start_cpu) * 1e3)
     return times
 
 
@@ -103,15 +107,18 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     frames = {n: [street_frame(n, rng, i) for i in range(args.repeats)] for n in sizes}
     medians: dict[tuple[str, int], float] = {}
+    cpu_medians: dict[tuple[str, int], float] = {}
     print(f'group_frame latency, {args.repeats} frames per cell, ms (share of a {FRAME_MS:.1f} ms frame)')
     print(f"{'method':<10}" + ''.join(f'{f"N={n} median / p95":>28}' for n in sizes) + f"{'groups@N=50':>13}")
     for method in methods:
         cells = []
         groups_50 = ''
         for n in sizes:
-            times = _time(lambda f, m=method: group_frame(f, params, method=m), frames[n])
+            cpu: list[float] = []
+            times = _time(lambda f, m=method: group_frame(f, params, method=m), frames[n], cpu)
             median, p95 = float(np.median(times)), float(np.percentile(times, 95))
             medians[(method, n)] = median
+            cpu_medians[(method, n)] = float(np.median(cpu))
             cells.append(f'{median:8.3f} / {p95:8.3f} ({median / FRAME_MS:6.1%})')
             if n == TARGET_SIZE:
                 groups_50 = f'{np.mean([len(group_frame(f, params, method=method).groups) for f in frames[n]]):.1f}'
@@ -128,5 +135,7 @@ def run(args: argparse.Namespace) -> int:
         if (method, TARGET_SIZE) in medians:
             got = medians[(method, TARGET_SIZE)]
             verdict = 'met' if got < target else 'MISSED'
-            print(f'target {method} at {TARGET_SIZE} pedestrians: median {got:.3f} ms < {target:g} ms: {verdict}')
+            print(f'target {method} at {TARGET_SIZE} pedestrians: median {got:.3f} ms < {target:g} ms: {verdict} '
+                  f'(process CPU time median {cpu_medians[(method, TARGET_SIZE)]:.3f} ms; wall time above it '
+                  'means waiting for a shared CPU)')
     return 0
