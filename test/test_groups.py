@@ -182,3 +182,21 @@ def test_shipped_configs(name: str, method: str, columns: int, rows: int, classe
     assert (params.method, params.grid_columns, params.grid_rows) == (method, columns, rows)
     assert params.pedestrian_classes == classes
     assert params.horizon_ratio == 0.5
+
+
+def test_mot17_02_first_frame_kmeans_elbow_is_six_as_in_the_paper() -> None:
+    from conftest import shared_data
+
+    from zone_group_ros.core.clustering import elbow_index, kmeans_sse_curve
+    from zone_group_ros.core.datasets import read_mot_boxes
+    from zone_group_ros.core.groups import foot_points
+
+    gt = shared_data('mot17', 'MOT17-02-FRCNN', 'gt', 'gt.txt')
+    params = GroupingParams.from_yaml(REPO / 'config' / 'mot17.yaml')
+    frame = read_mot_boxes(gt, 1920, 1080)[1]
+    result = group_frame(frame, params, method='kmeans')
+    assert len(result.pedestrians) == 17
+    # Paper, Section V.F and Fig. 10: window k = 4..8 on the first MOT17-02 frame, elbow at k = 6.
+    ks, sse, _ = kmeans_sse_curve(foot_points(result.pedestrians), 4, 8)
+    assert ks[elbow_index(sse)] == 6
+    assert len(result.groups) == 6
