@@ -33,7 +33,7 @@ def test_detect_on_a_sequence_prints_recall_and_precision(tmp_path: Path, capsys
     assert main(['detect', '--backend', 'hog', '--size', '480x270', str(seq)]) == 0
     out = capsys.readouterr().out.splitlines()
     assert len(out) == 2
-    assert re.match(r'^SEQ-01 +hog +480x270 +frames +2 +ms/frame mean +\d+\.\d median +\d+\.\d +dets/frame +\d+\.\d '
+    assert re.match(r'^SEQ-01 +hog@1.05 +480x270 +frames +2 +ms/frame mean +\d+\.\d median +\d+\.\d +dets/frame +\d+\.\d '
                     r'+recall 1\.000 +precision \d\.\d{3}$', out[0]), out[0]
     assert re.match(r'^total: frames 2 +ms/frame mean \d+\.\d median \d+\.\d +tp 6 fp \d+ fn 0 ignored \d+ +'
                     r'recall 1\.000 +precision \d\.\d{3}$', out[1]), out[1]

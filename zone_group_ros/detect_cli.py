@@ -54,6 +54,14 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
     return params
 
 
+def _label(args: argparse.Namespace) -> str:
+    if args.backend == 'ssdlite' and args.tiling:
+        return 'ssdlite+tiles'
+    if args.backend == 'hog':
+        return f'hog@{args.hog_scale:g}'
+    return str(args.backend)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``zone-group detect``; returns the exit code."""
     import cv2
@@ -92,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
             total = total + result.counts
             times.extend(result.milliseconds)
             size = f'{round(seq.width * scale)}x{round(seq.height * scale)}'
-            print(f'{seq.name:16s} {args.backend}{" tiled" if args.tiling else ""} {size:>9s}  frames '
+            print(f'{seq.name:16s} {_label(args)} {size:>9s}  frames '
                   f'{result.frames:4d}  ms/frame mean {result.mean_ms:7.1f} median {result.median_ms:7.1f}  '
                   f'dets/frame {result.detections / max(result.frames, 1):5.1f}  recall {result.counts.recall:.3f}  '
                   f'precision {result.counts.precision:.3f}', flush=True)

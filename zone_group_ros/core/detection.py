@@ -194,7 +194,10 @@ class SSDLiteDetector:
     tiling
         Also run on ``tile_grid`` overlapping tiles (one batched call) and merge with NMS (``nms_iou``).
     num_threads
-        onnxruntime intra-op threads; 0: onnxruntime's default (all cores).
+        onnxruntime intra-op threads; 0: onnxruntime's default (one per core). The default 1 is as fast as two
+        on an idle 2-core machine for this small 300x300 model and faster on a busy one (measured: 26 ms vs 49-73
+        ms a frame with other work running), and it leaves the other core to the tracker. Idle worker threads
+        do not spin (``session.intra_op.allow_spinning`` 0) for the same reason.
     """
 
     name = 'ssdlite'
@@ -202,7 +205,7 @@ class SSDLiteDetector:
     def __init__(self, *, model_path: str | Path = '', score_threshold: float = DEFAULT_SCORE_THRESHOLDS['ssdlite'],
                  classes: Sequence[str] = ('person',), max_detections: int = 100, tiling: bool = False,
                  tile_grid: tuple[int, int] = (2, 2), tile_overlap: float = 0.25, nms_iou: float = 0.5,
-                 num_threads: int = 0) -> None:
+                 num_threads: int = 1) -> None:
         self.classes = _check_common(score_threshold, classes, max_detections)
         _check_iou('nms_iou', nms_iou)
         tile_windows(100, 100, tile_grid, tile_overlap)  # validates grid and overlap
@@ -222,6 +225,7 @@ class SSDLiteDetector:
         options = ort.SessionOptions()
         if num_threads:
             options.intra_op_num_threads = num_threads
+        options.add_session_config_entry('session.intra_op.allow_spinning', '0')
         try:
             self._session = ort.InferenceSession(str(self.model_path), sess_options=options,
                                                  providers=['CPUExecutionProvider'])

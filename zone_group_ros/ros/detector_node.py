@@ -71,7 +71,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'hog_scale': (1.05, 'hog: image pyramid step, > 1 (1.2 is ~3x faster and misses more); read at start-up'),
     'hog_upscale': (1.0, 'hog: resize the image by this factor first (2 finds people under 100 px); read at '
                     'start-up'),
-    'num_threads': (0, 'ssdlite / fasterrcnn: inference threads, 0: the runtime\'s default; read at start-up'),
+    'num_threads': (1, 'ssdlite: onnxruntime threads, 0: one per core; 1 leaves a core to the tracker and is '
+                    'as fast for this small model; read at start-up (fasterrcnn uses torch\'s default)'),
     'ground_truth_topic': ('/ground_truth/pedestrians', 'ground_truth backend: recorded PedestrianArrays; read at '
                            'start-up'),
     'ground_truth_wait': (1.0, 'ground_truth backend: seconds a keyframe waits for its array (and an array for '
@@ -146,7 +147,7 @@ def detector_params(values: dict[str, Any]) -> dict[str, Any]:
         return {**common, 'scale': float(v['hog_scale']), 'upscale': float(v['hog_upscale'])}
     min_size = int(v['fasterrcnn_min_size'])
     return {**common, 'weights_path': v['weights_path'], 'device': v['device'], 'min_size': min_size,
-            'max_size': max(1333, min_size), 'num_threads': int(v['num_threads'])}
+            'max_size': max(1333, min_size)}
 
 
 def stamp_ns(header: Header) -> int:
