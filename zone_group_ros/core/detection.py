@@ -194,10 +194,10 @@ class SSDLiteDetector:
     tiling
         Also run on ``tile_grid`` overlapping tiles (one batched call) and merge with NMS (``nms_iou``).
     num_threads
-        onnxruntime intra-op threads; 0: onnxruntime's default (one per core). The default 1 is as fast as two
-        on an idle 2-core machine for this small 300x300 model and faster on a busy one (measured: 26 ms vs 49-73
-        ms a frame with other work running), and it leaves the other core to the tracker. Idle worker threads
-        do not spin (``session.intra_op.allow_spinning`` 0) for the same reason.
+        onnxruntime intra-op threads; 0: onnxruntime's default (one per core). The default 1 was faster than
+        two on this 2-core machine while other work ran (median 26 ms vs 49-73 ms a 300x300 inference), and it
+        leaves the other core to the tracker. Idle worker threads do not spin
+        (``session.intra_op.allow_spinning`` 0) for the same reason.
     """
 
     name = 'ssdlite'
