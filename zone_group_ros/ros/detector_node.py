@@ -258,6 +258,8 @@ class DetectorNode(Node):
         for p in params:
             if p.name in PARAMETERS:
                 self._values[p.name] = p.value
+        if self._matcher is not None:
+            self._matcher.window = float(self._values['ground_truth_wait'])
         det = self._detector
         if det is None:
             return
