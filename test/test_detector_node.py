@@ -328,3 +328,32 @@ def test_shipped_parameter_files_start_the_node(processes: Processes, config: st
     assert f'detecting with backend {backend} on /camera/image_raw/compressed (best_effort), keyframe every 10 ' \
            'images, publishing /pedestrians' in line, line
     stop(proc)
+
+
+@pytest.mark.parametrize('driver', [DOMAIN + 6], indirect=True)
+def test_keyframes_arriving_while_busy_are_skipped_and_counted(processes: Processes, driver: Driver) -> None:
+    """keyframe_interval 1 and a burst of images: HOG (~0.1 s an image here) cannot keep up; every frame is
+    counted, each keyframe is either published or skipped, and the node keeps going."""
+    proc = start_node(processes, DOMAIN + 6, 'backend:=hog', 'keyframe_interval:=1', 'qos_reliability:=reliable',
+                      'qos_depth:=50', 'diagnostics_period:=0.5')
+    pub = driver.node.create_publisher(Image, '/camera/image_raw', RELIABLE)
+    driver.wait_for_node(pub, proc)
+    n_frames = 12
+    for i in range(n_frames):
+        pub.publish(raw_msg(i, people_image()))
+
+    def settled() -> bool:
+        if not driver.diagnostics:
+            return False
+        d = driver.last_diagnostics()
+        return d['frames'] == str(n_frames) and \
+            int(d['keyframes_published']) + int(d['skipped_keyframes_busy']) == n_frames
+    assert driver.spin_until(settled, 90.0), driver.last_diagnostics() if driver.diagnostics else 'no diagnostics'
+    diag = driver.last_diagnostics()
+    assert int(diag['skipped_keyframes_busy']) >= 1
+    assert driver.spin_until(lambda: len(driver.pedestrians) == int(diag['keyframes_published']), 30.0)
+    assert stamp(driver.pedestrians[0]) == stamp(raw_msg(0, people_image()))  # the first is never skipped
+    assert proc.poll() is None, 'the node died'
+    _, err = stop(proc)
+    assert 'the detector is still busy with an earlier one (1 skipped so far); raise keyframe_interval or use a ' \
+           'faster backend' in err

@@ -237,7 +237,7 @@ class SSDLiteDetector:
     def _infer(self, crops: list[NDArray[np.uint8]]) -> list[tuple[FloatArray, FloatArray, NDArray[np.int64]]]:
         """Run the model on BGR crops in one batch; per crop: normalised y1x1y2x2 boxes, scores, class ids."""
         size = (SSDLITE_INPUT_SIZE, SSDLITE_INPUT_SIZE)
-        # Resize with OpenCV first: the graph's own resize of a full-HD frame is ~10x slower.
+        # Resize with OpenCV first: the graph's own resize of a full-HD frame costs more than the network itself.
         batch = np.stack([cv2.cvtColor(cv2.resize(c, size, interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB)
                           for c in crops])
         boxes, scores, class_ids, counts = self._session.run(self._outputs, {self._input: batch})
