@@ -183,7 +183,7 @@ class DetectorNode(Node):
             self._detector = make_detector(self._backend, **detector_params(v))
 
         self._lock = threading.Lock()  # the counters below
-        self._detector_lock = threading.Lock()  # the detector's filter settings, changed by parameters
+        self._new_filter: dict[str, Any] | None = None  # filter settings for the worker to apply next
         self._frames = 0
         self._frames_at_last_report = 0
         self._keyframes = 0
@@ -260,17 +260,24 @@ class DetectorNode(Node):
                 self._values[p.name] = p.value
         if self._matcher is not None:
             self._matcher.window = float(self._values['ground_truth_wait'])
-        det = self._detector
-        if det is None:
-            return
-        params_now = detector_params(self._values)
-        with self._detector_lock:  # the worker reads these between detections
+        if self._detector is not None:
+            # Handed to the worker, which applies it before its next detection: the executor thread never waits
+            # for a detection to finish (it must keep counting frames).
+            params_now = detector_params(self._values)
             threshold = params_now['score_threshold']
-            det.score_threshold = DEFAULT_SCORE_THRESHOLDS[self._backend] if threshold is None else threshold  # type: ignore[attr-defined]
-            det.max_detections = params_now['max_detections']  # type: ignore[attr-defined]
-            det.classes = params_now['classes']  # type: ignore[attr-defined]
+            new = {'score_threshold': DEFAULT_SCORE_THRESHOLDS[self._backend] if threshold is None else threshold,
+                   'max_detections': params_now['max_detections'], 'classes': params_now['classes']}
             if self._backend == 'ssdlite':
-                det.tiling = params_now['tiling']  # type: ignore[attr-defined]
+                new['tiling'] = params_now['tiling']
+            with self._lock:
+                self._new_filter = new
+
+    def _apply_new_filter(self) -> None:
+        with self._lock:
+            new, self._new_filter = self._new_filter, None
+        if new is not None:
+            for name, value in new.items():
+                setattr(self._detector, name, value)
 
     # ------------------------------------------------------------------ input
 
@@ -326,8 +333,8 @@ class DetectorNode(Node):
             assert keyframe.image is not None
             start = time.perf_counter()
             try:
-                with self._detector_lock:
-                    pedestrians = self._detector.detect(keyframe.image)
+                self._apply_new_filter()
+                pedestrians = self._detector.detect(keyframe.image)
             except ZoneGroupError as exc:
                 with self._lock:
                     self._detect_failures += 1
