@@ -36,3 +36,17 @@
     device: cpu
     ground_truth_topic: /ground_truth/pedestrians
     ground_truth_wait: 1.0
+
+# Tracker (zone_group_ros.ros.tracker_node): one /pedestrian_groups message per image.
+/tracker_node:
+  ros__parameters:
+    input_type: compressed        # subscribes /camera/image_raw/compressed, like the detector
+    image_topic: /camera/image_raw
+    qos_reliability: best_effort
+    qos_depth: 30                 # absorbs the catch-up burst after each keyframe
+    keyframe_interval: 10         # must equal the detector's
+    tracker: csrt                 # the paper's tracker; kcf is ~5x faster
+    scale: 0.5                    # track on a half-size frame: keeps up with 10 fps on 2 cores (see README)
+    threads: 2                    # update the group trackers of a frame in parallel
+    max_misses: 3
+    keyframe_wait_timeout: 2.0

@@ -42,20 +42,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _config_path(explicit: Path | None) -> Path:
+    """The given file, else the source tree's config/synthetic.yaml, else the installed share/ copy."""
     if explicit is not None:
         return explicit
+    if (REPO_CONFIG / 'synthetic.yaml').is_file():
+        return REPO_CONFIG / 'synthetic.yaml'
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        from ament_index_python.packages import get_package_share_directory
 
-        try:
-            shared = Path(get_package_share_directory('zone_group_ros')) / 'config' / 'synthetic.yaml'
-            if shared.is_file():
-                return shared
-        except PackageNotFoundError:
-            pass
-    except ImportError:
-        pass
-    return REPO_CONFIG / 'synthetic.yaml'
+        return Path(get_package_share_directory('zone_group_ros')) / 'config' / 'synthetic.yaml'
+    except Exception as exc:  # noqa: BLE001 - PackageNotFoundError, or no AMENT_PREFIX_PATH at all
+        raise ZoneGroupError(f'config/synthetic.yaml not found ({exc}); pass --config') from exc
 
 
 def _venv(name: str) -> str:
@@ -156,10 +153,11 @@ def read_recording(record: Path, fps: float, first_frame: int) -> tuple[list[Any
                     Pedestrian(int(p.id), Box(p.box.x, p.box.y, p.box.width, p.box.height), float(p.score))
                     for p in msg.pedestrians], int(msg.image_width), int(msg.image_height))
                 continue
-            methods.append(msg.method)
+            if msg.method:
+                methods.append(msg.method)
             outputs.append(OutputFrame(frame, bool(msg.keyframe), tuple(
                 OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
-                            Box(g.box.x, g.box.y, g.box.width, g.box.height))
+                            Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))
                 for g in msg.groups)))
     return outputs, detections, methods
 
@@ -223,7 +221,7 @@ def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -
         for frame_no, path in sorted(seq.images.items()):
             image = cv2.imread(str(path), cv2.IMREAD_COLOR)
             o = by_frame.get(frame_no)
-            groups = [Group(g.id, g.box, g.member_ids) for g in o.groups] if o else []
+            groups = [Group(g.id, g.box, g.member_ids, g.zone) for g in o.groups] if o else []
             kind = 'keyframe' if o and o.keyframe else ('tracked' if o else 'no output')
             drawn = draw_groups(image, groups, horizon_ratio=0.5, caption=f'frame {frame_no}  {kind}')
             writer.write(drawn)

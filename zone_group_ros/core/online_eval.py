@@ -30,6 +30,7 @@ class OutputGroup:
     id: int
     member_ids: tuple[int, ...]
     box: Box
+    zone: int = -1
 
 
 @dataclass(frozen=True)

@@ -50,8 +50,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
                              '(0: do not wait); read at start-up'),
     'wait_timeout': (30.0, 'give up waiting for subscribers after this many seconds and play anyway, > 0'),
 }
+WAIT_TOPICS_DESCRIPTION = ('topics whose subscribers wait_for_subscribers counts (empty: every played topic); '
+                           'read at start-up')
 TOPICS_DESCRIPTION = 'topics to play (empty: all topics of the bag); read at start-up'
-_STARTUP_ONLY = ('bag', 'start', 'clock', 'qos_depth', 'delay', 'wait_for_subscribers', 'topics')
+_STARTUP_ONLY = ('bag', 'start', 'clock', 'qos_depth', 'delay', 'wait_for_subscribers', 'topics', 'wait_topics')
 
 
 def validate_values(values: dict[str, Any]) -> None:
@@ -100,6 +102,10 @@ class BagPlayerNode(Node):
         self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
         self._values['topics'] = list(self.get_parameter_or(
             'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
+        self.declare_parameter('wait_topics', Parameter.Type.STRING_ARRAY,
+                               ParameterDescriptor(description=WAIT_TOPICS_DESCRIPTION))
+        self._wait_topics: list[str] = list(self.get_parameter_or(
+            'wait_topics', Parameter('wait_topics', Parameter.Type.STRING_ARRAY, [])).value or [])
         validate_values(self._values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -189,7 +195,8 @@ class BagPlayerNode(Node):
             return
         deadline = time.monotonic() + float(self._values['wait_timeout'])
         while not self._stop.is_set():
-            short = [t for t, p in self._topic_pubs.items() if p.get_subscription_count() < need]
+            waited = [t for t in self._wait_topics if t in self._topic_pubs] or list(self._topic_pubs)
+            short = [t for t in waited if self._topic_pubs[t].get_subscription_count() < need]
             if not short:
                 return
             if time.monotonic() > deadline:

@@ -111,8 +111,9 @@ class Pipeline:
                                             start_new_session=True)
 
     def dead(self) -> list[str]:
-        """Names of processes that exited without being asked to."""
-        return [n for n, p in self.procs.items() if p.poll() is not None and n not in self.stopping]
+        """Names of processes that exited without being asked to (the player ending on its own is normal)."""
+        return [n for n, p in self.procs.items()
+                if p.poll() is not None and n not in self.stopping and not (n == 'player' and p.returncode == 0)]
 
     def tail(self, name: str, lines: int = 15) -> str:
         path = self.log_dir / f'{name}.log'
@@ -142,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the pipeline; returns 0 when everything ran and stopped cleanly."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import CompressedImage, Image
     from zone_group_msgs.msg import GroupArray, PedestrianArray
 
@@ -177,7 +178,9 @@ def run(args: argparse.Namespace) -> int:
 
     reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
     image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
-    monitor.create_subscription(image_type, args.image_topic, on_image, qos_profile_sensor_data)
+    # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
+    sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
+    monitor.create_subscription(image_type, args.image_topic, on_image, sensor)
     monitor.create_subscription(PedestrianArray, '/pedestrians',
                                 lambda m: stats.pedestrians.setdefault(stamp_ns(m), time.monotonic()), reliable)
     monitor.create_subscription(GroupArray, '/keyframe_groups',
@@ -218,7 +221,11 @@ def run(args: argparse.Namespace) -> int:
             from tqdm import tqdm
 
             bar = tqdm(total=expected or None, desc='frames', unit='frame', file=sys.stderr)
-        pipe.start('player', _venv_command('zone-group') + ['play', str(args.bag), '--rate', str(args.rate)])
+        # The player waits until the detector, the tracker and this monitor subscribe to the images, so that no
+        # frame is published before the pipeline can receive it.
+        pipe.start('player', _venv_command('zone-group') + ['play', str(args.bag), '--rate', str(args.rate),
+                                                             '--wait-subscribers', '3', '--wait-topics',
+                                                             args.image_topic, '--wait-timeout', '60'])
         while pipe.procs['player'].poll() is None:
             spin_for(0.2)
             if bar is not None:

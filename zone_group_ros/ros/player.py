@@ -18,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--delay', type=float, default=0.0, metavar='S', help='wait S seconds before playing')
     parser.add_argument('--wait-subscribers', type=int, default=0, metavar='N',
                         help='wait until every played topic has N subscribers (default 0: do not wait)')
+    parser.add_argument('--wait-topics', nargs='+', default=[], metavar='TOPIC',
+                        help='count --wait-subscribers on these topics only (default: every played topic)')
     parser.add_argument('--wait-timeout', type=float, default=30.0, metavar='S',
                         help='play anyway after waiting S seconds for subscribers (default 30)')
     parser.add_argument('--qos-depth', type=int, default=100, help='publisher queue depth (default 100)')
@@ -39,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
         Parameter('wait_for_subscribers', value=int(args.wait_subscribers)),
         Parameter('wait_timeout', value=float(args.wait_timeout)),
     ]
+    if args.wait_topics:
+        overrides.append(Parameter('wait_topics', Parameter.Type.STRING_ARRAY, list(args.wait_topics)))
     if args.topics:
         overrides.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
     rclpy.init()
