@@ -31,6 +31,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'evaluate': ('zone_group_ros.grouping_cli', 'score group labels against true ones (mean ARI, F1@2/3, F1@1)'),
     'bench': ('zone_group_ros.bench', 'run a benchmark (grouping, ...) or all of them'),
     'detect': ('zone_group_ros.detect_cli', 'run a detector on MOT17 sequences or images: ms/frame, recall, precision'),
+    'label-groups': ('zone_group_ros.label_groups_cli', 'propose frame,id,group labels from ground-truth trajectories'),
 }
 
 
