@@ -3,7 +3,7 @@
 /grouping_node:
   ros__parameters:
     method: z-dbscan
-    pedestrian_classes: ['Pedestrian']   # KITTI label type (Person_sitting, Cyclist, DontCare are left out)
+    pedestrian_classes: ['Pedestrian', 'person']   # KITTI label type (Person_sitting, Cyclist, DontCare left out); person: detectors
     require_consider: true
     min_visibility: 0.0
     horizon_ratio: 0.5            # paper: foot line above half the image height -> too far away

@@ -3,7 +3,7 @@
 /grouping_node:
   ros__parameters:
     method: z-dbscan              # kmeans | dbscan | grid | z-kmeans | z-dbscan (the paper's best)
-    pedestrian_classes: ['1', '-1']   # MOT ground truth class 1 (pedestrian); -1: class absent (det.txt)
+    pedestrian_classes: ['1', '-1', 'person']   # MOT gt class 1; -1: class absent (det.txt); person: detectors
     require_consider: true        # drop gt rows with the consider flag 0
     min_visibility: 0.0           # keep every visible fraction
     horizon_ratio: 0.5            # paper: drop pedestrians whose foot line is above half the image height
