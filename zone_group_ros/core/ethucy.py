@@ -511,8 +511,8 @@ def convert_scene(scene_dir: Path, homography: str = 'auto', height_m: float = P
         labels.setdefault(n, {})[pid] = group_of[pid]
     return SceneConversion(name=scene_dir.name, frames=frames, labels=labels, world_to_image=m,
                            homography_source=source, width=width, height=height, first_source_frame=first,
-                           source_step=step,
-                           source_frames={n: f for f, n in mot_of_src.items()}, dropped_outside=dropped, inside_fraction=float(inside.mean()))
+                           source_step=step, source_frames={n: f for f, n in mot_of_src.items()},
+                           dropped_outside=dropped, inside_fraction=float(inside.mean()))
 
 
 def write_mot_sequence(conv: SceneConversion, out_dir: Path, reference: Path | None = None,

@@ -15,9 +15,10 @@ without camera calibration):
 
 A pair is *linked* in frame ``t`` when, over the frames both are visible within a window of ``window_s``
 seconds centred on ``t`` (0: their whole co-visible time), there are at least ``min_overlap_s`` seconds of such
-frames and they are close in at least ``min_close_fraction`` of them: a sustained proximity, not a crossing. Each frame's groups are the
-connected components of the linked pairs; the group id is the smallest member id, which keeps ids stable while
-the pair linkage lasts (and makes a singleton's group id its own id).
+frames and they are close in at least ``min_close_fraction`` of them: a sustained proximity, not a crossing.
+Each frame's groups are the connected components of the linked pairs, split by average linkage where a chain
+of neighbours would otherwise merge a crowd (``min_link_fraction``); the group id is the smallest member id,
+which keeps ids stable while the pair linkage lasts (and makes a singleton's group id its own id).
 
 Calibration (:data:`DEFAULT_PARAMS`): a grid search on the three ETH/UCY scenes converted by
 :mod:`zone_group_ros.core.ethucy` (synthetic boxes, human labels), scored by the mean per-frame adjusted Rand
