@@ -10,7 +10,7 @@ import pytest
 
 from zone_group_ros.cli import main as cli_main
 from zone_group_ros.core import ethucy
-from zone_group_ros.core.datasets import read_group_labels, read_mot_boxes, read_seqinfo
+from zone_group_ros.core.datasets import open_mot_sequence, read_group_labels, read_mot_boxes, read_seqinfo
 from zone_group_ros.errors import DatasetError
 
 DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data' / 'eth-ucy-groups'
@@ -178,6 +178,9 @@ def test_convert_scene_boxes_and_group_labels(tmp_path: Path) -> None:
     assert read_group_labels(out / 'groups.csv') == conv.labels
     assert (out / 'frames.csv').read_text(encoding='utf-8') == 'frame,source_frame\n1,10\n2,20\n3,30\n'
     assert (out / 'reference.png').is_file()
+    seq = open_mot_sequence(out)  # the evaluation's reader opens it: img1/ holds the reference frame only
+    assert (list(seq.images), seq.missing_frames, seq.width) == ([1], (2, 3), 320)
+    assert [f.ids() for f in seq.boxes.values()] == [[1, 2, 3], [1, 2], [3]]
 
 
 def test_convert_scene_auto_falls_back_to_spline_fit(tmp_path: Path) -> None:

@@ -4,7 +4,8 @@
     zone-group ethucy ../shared/data/eth-ucy-groups --out out/ethucy      # every scene below, OUT/<scene>/
 
 Each output folder holds ``gt/gt.txt`` (synthetic boxes), ``seqinfo.ini``, ``groups.csv`` (``frame,id,group``,
-the human groups; everyone else a singleton), ``frames.csv``, ``homography.txt`` and ``reference.png``. See
+the human groups; everyone else a singleton), ``frames.csv``, ``homography.txt``, ``reference.png`` and
+``img1/000001.png`` (the same reference frame, the only image: the videos are not in the data). See
 :mod:`zone_group_ros.core.ethucy` for the homography conventions and the box model.
 """
 

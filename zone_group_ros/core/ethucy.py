@@ -520,8 +520,10 @@ def write_mot_sequence(conv: SceneConversion, out_dir: Path, reference: Path | N
     """Write ``out_dir/gt/gt.txt``, ``seqinfo.ini``, ``groups.csv`` (``frame,id,group``), ``homography.txt``
     and ``frames.csv`` (``frame,source_frame``: MOT frame number -> frame of the original video).
 
-    ``reference`` (the scene's one real frame) is copied to ``out_dir/reference.png``; there is no ``img1/``
-    since the videos are not part of the data. ``seqinfo.ini`` records the source frame mapping
+    ``reference`` (the scene's one real frame) is copied to ``out_dir/reference.png`` and, so that MOT
+    sequence readers (which need at least one image) open the folder, to ``img1/000001.png``. That is the only
+    image: the videos are not part of the data, and the reference frame is not frame 1 of the video
+    (``seqinfo.ini`` says so in ``imgNote``); use it as a background, never as input to a detector. ``seqinfo.ini`` records the source frame mapping
     (``sourceFirstFrame``, ``sourceFrameStep``) and where the homography came from.
     """
     from zone_group_ros.core.datasets import write_group_labels, write_mot_boxes  # noqa: PLC0415
@@ -543,11 +545,14 @@ def write_mot_sequence(conv: SceneConversion, out_dir: Path, reference: Path | N
         'imWidth': str(conv.width), 'imHeight': str(conv.height), 'imExt': '.png',
         'sourceFirstFrame': str(conv.first_source_frame), 'sourceFrameStep': str(conv.source_step),
         'homography': conv.homography_source,
+        'imgNote': 'img1 holds only the scene reference frame as 000001.png, not video frames',
     }
     with (out_dir / 'seqinfo.ini').open('w', encoding='utf-8') as fh:
         ini.write(fh)
     if reference is not None:
         shutil.copyfile(reference, out_dir / 'reference.png')
+        (out_dir / 'img1').mkdir(exist_ok=True)
+        shutil.copyfile(reference, out_dir / 'img1' / '000001.png')
 
 
 def group_sizes(labels: Mapping[int, Mapping[int, int]]) -> Counter[int]:
