@@ -41,10 +41,12 @@ def test_split_valid_keeps_good_rows_and_reports_bad_ones() -> None:
     assert problems == ['frame 2, row 1 (id 2): x is nan']
 
 
-def test_class_filter_is_case_insensitive_and_covers_coco_mot_kitti() -> None:
+def test_class_filter_is_exact_and_covers_coco_mot_kitti() -> None:
+    # KITTI's 'Person' is a sitting person: it must not pass as COCO's 'person'.
     peds = [ped(1, cls='person'), ped(2, cls='Pedestrian'), ped(3, cls='1'), ped(4, cls='-1'), ped(5, cls='Car'),
-            ped(6, cls='7'), ped(7, cls='DontCare'), ped(8, cls='Cyclist')]
-    assert keep_mask(peds, FilterRules(horizon_ratio=0.0), 0) == [True, True, True, True, False, False, False, False]
+            ped(6, cls='7'), ped(7, cls='DontCare'), ped(8, cls='Cyclist'), ped(9, cls='Person'),
+            ped(10, cls='PEDESTRIAN')]
+    assert keep_mask(peds, FilterRules(horizon_ratio=0.0), 0) == [True, True, True, True] + [False] * 6
 
 
 def test_empty_class_list_keeps_every_class() -> None:

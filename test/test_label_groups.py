@@ -167,7 +167,9 @@ def test_real_sequences_group_sizes(fmt: str, rel: str, tmp_path: Path, capsys: 
     sizes = lg.group_size_counts(labels)
     assert max(sizes) <= 10  # chains are split; no crowd-sized "groups"
     assert 2 in sizes and sizes[1] > 0
-    assert len(labels) == (600 if fmt == 'mot' else 303)
+    # frames holding a pedestrian: MOT17-02 all 600; KITTI 0013 261 with a 'Pedestrian' row (awk count; 'Person',
+    # KITTI's sitting people, are not pedestrians)
+    assert len(labels) == (600 if fmt == 'mot' else 261)
 
 
 def test_calibration_on_zara01_human_labels() -> None:

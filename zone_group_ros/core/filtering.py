@@ -18,10 +18,10 @@ from dataclasses import dataclass
 from zone_group_ros.core.types import Frame, Pedestrian
 from zone_group_ros.errors import InvalidBoxError, MissingImageSizeError
 
-#: Class names accepted as pedestrians by default: COCO ``person`` (detectors), ``pedestrian`` (KITTI, compared
-#: case-insensitively), MOT ground-truth class ``1`` and ``-1`` (class absent, as in MOT det.txt, whose rows are
-#: all pedestrians).
-DEFAULT_PEDESTRIAN_CLASSES: tuple[str, ...] = ('person', 'pedestrian', '1', '-1')
+#: Class names accepted as pedestrians by default: COCO ``person`` (detectors), KITTI ``Pedestrian``, MOT
+#: ground-truth class ``1`` and ``-1`` (class absent, as in MOT det.txt, whose rows are all pedestrians).
+#: Names are compared exactly: KITTI's ``Person`` (a sitting person) must not pass as COCO's ``person``.
+DEFAULT_PEDESTRIAN_CLASSES: tuple[str, ...] = ('person', 'Pedestrian', '1', '-1')
 
 
 def box_problem(pedestrian: Pedestrian) -> str | None:
@@ -101,7 +101,7 @@ class FilterRules:
     Attributes
     ----------
     pedestrian_classes
-        Class names kept, compared case-insensitively. Empty: keep every class.
+        Class names kept, compared exactly (case matters). Empty: keep every class.
     require_consider
         Drop pedestrians whose score is exactly 0: MOT ground truth stores its *consider* flag (0/1) in the
         confidence column, and 0 marks boxes the benchmark ignores.
@@ -139,7 +139,7 @@ def keep_mask(pedestrians: Sequence[Pedestrian], rules: FilterRules, image_heigh
     MissingImageSizeError
         When the far-away filter is enabled, there are pedestrians, and ``image_height`` is not positive.
     """
-    classes: Collection[str] = {c.lower() for c in rules.pedestrian_classes}
+    classes: Collection[str] = set(rules.pedestrian_classes)
     if pedestrians and rules.horizon_ratio > 0 and image_height <= 0:
         raise MissingImageSizeError(
             f'the far-away filter (horizon_ratio {rules.horizon_ratio}) needs the image height, which is unknown; '
@@ -147,7 +147,7 @@ def keep_mask(pedestrians: Sequence[Pedestrian], rules: FilterRules, image_heigh
     horizon = rules.horizon_ratio * image_height
     mask: list[bool] = []
     for p in pedestrians:
-        keep = (not classes or p.class_name.lower() in classes)
+        keep = (not classes or p.class_name in classes)
         keep = keep and not (rules.require_consider and p.score == 0)
         keep = keep and not (p.visibility >= 0 and p.visibility < rules.min_visibility)
         keep = keep and not (rules.horizon_ratio > 0 and p.box.y2 < horizon)

@@ -39,7 +39,7 @@ from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
     'method': f"clustering method: {', '.join(METHODS)}",
-    'pedestrian_classes': "class names kept (case-insensitive): COCO 'person', KITTI 'Pedestrian', MOT '1' "
+    'pedestrian_classes': "class names kept (exact match): COCO 'person', KITTI 'Pedestrian', MOT '1' "
                           "('-1': class absent, as in MOT det.txt); [] keeps every class",
     'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
     'min_visibility': 'drop pedestrians whose known visibility is below this, in [0, 1]',
