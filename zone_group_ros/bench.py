@@ -14,6 +14,7 @@ import importlib
 BENCHES: dict[str, tuple[str, str]] = {
     'grouping': ('zone_group_ros.bench_grouping', 'grouping latency per method and pedestrian count'),
     'tracking': ('zone_group_ros.bench_tracking', 'tracking time per frame, groups vs individuals, csrt/kcf, full/0.5'),
+    'pipeline': ('zone_group_ros.bench_pipeline', 'detect + group + track ms per 10-frame window, groups vs individuals, per method (Table 5)'),
     'bags': ('zone_group_ros.bags.bench', 'converter and player throughput on a 600-frame 1080p synthetic sequence'),
 }
 
