@@ -222,10 +222,12 @@ def run(args: argparse.Namespace) -> int:
 
             bar = tqdm(total=expected or None, desc='frames', unit='frame', file=sys.stderr)
         # The player waits until the detector, the tracker and this monitor subscribe to the images, so that no
-        # frame is published before the pipeline can receive it.
+        # frame is published before the pipeline can receive it, then a second more: DDS discovery is not
+        # symmetric, and a best-effort reader that the writer has matched may not have matched the writer yet.
         pipe.start('player', _venv_command('zone-group') + ['play', str(args.bag), '--rate', str(args.rate),
                                                              '--wait-subscribers', '3', '--wait-topics',
-                                                             args.image_topic, '--wait-timeout', '60'])
+                                                             args.image_topic, '--wait-timeout', '60',
+                                                             '--delay', '1.0'])
         while pipe.procs['player'].poll() is None:
             spin_for(0.2)
             if bar is not None:
