@@ -41,6 +41,14 @@ def test_registered_in_bench() -> None:
     assert BENCHES['pipeline'][0] == 'zone_group_ros.bench_pipeline'
 
 
+def test_detector_settings_come_from_the_pipeline_configs() -> None:
+    assert bench.detector_kwargs('synthetic.yaml', 'hog') == {
+        'score_threshold': None, 'max_detections': 100, 'classes': ('person',), 'scale': 1.05}
+    assert bench.detector_kwargs('mot17.yaml', 'ssdlite')['tiling'] is True
+    assert bench.detector_kwargs('mot17.yaml', 'hog') == {}  # the config is for another backend: defaults
+    assert bench.detector_kwargs('no-such.yaml', 'hog') == {}
+
+
 def test_synthetic_windows_have_ground_truth_on_their_keyframes_only() -> None:
     windows = bench.synthetic_windows(windows=2, frames=3, width=320, height=200)
     assert [len(w) for w in windows] == [3, 3]
@@ -57,7 +65,7 @@ def test_tiny_run_on_ground_truth_boxes_writes_the_json(tmp_path: Path) -> None:
     assert code == 0
     report = json.loads(out.read_text(encoding='utf-8'))
     assert report['bench'] == 'pipeline'
-    assert report['settings'] == {'frames': 4, 'windows': 1, 'repeats': 1, 'tracker': 'kcf', 'scale': 1.0,
+    assert report['settings'] == {'frames': 4, 'windows': 1, 'repeats': 1, 'tracker': 'kcf', 'scale': 0.5,
                                   'threads': 1, 'size': [320, 180], 'boxes': 'gt', 'methods': ['z-dbscan']}
     assert list(report['scenes']) == ['synthetic']
     scene = report['scenes']['synthetic']

@@ -23,7 +23,9 @@ Scenes
 ``--boxes gt`` replaces the detector with the ground-truth boxes of the keyframe (detection time 0) to isolate the
 tracking part; the grouping then also drops boxes less than 25% visible (as ``bench tracking`` does), so hidden
 people are not tracked. The grouping parameters are read from ``config/synthetic.yaml`` and ``config/mot17.yaml``
-(the pipeline's), or are the defaults when those files are absent.
+(the pipeline's), or are the defaults when those files are absent; so are the detector settings (HOG pyramid
+step 1.05 on the synthetic scene, SSDLite with 2x2 tiling on MOT17). The tracker runs on the frame scaled by
+``--scale`` (0.5 by default, as the tracker node in those configs).
 
 JSON (``--json FILE``)
 ----------------------
@@ -62,6 +64,7 @@ from zone_group_ros.core.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.core.types import Frame
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
+CONFIGS = {'synthetic': 'synthetic.yaml', 'MOT17': 'mot17.yaml'}  # the pipeline's parameter files
 GT_MIN_VISIBILITY = 0.25  # --boxes gt: as in bench tracking, people hidden by more than 3/4 are not tracked
 
 
@@ -129,6 +132,38 @@ def grouping_params(config_name: str, gt_boxes: bool) -> GroupingParams:
     path = CONFIG_DIR / config_name
     params = GroupingParams.from_yaml(path) if path.is_file() else GroupingParams()
     return dataclasses.replace(params, min_visibility=GT_MIN_VISIBILITY) if gt_boxes else params
+
+
+def detector_kwargs(config_name: str, backend: str) -> dict[str, Any]:
+    """``make_detector`` keywords from the ``/detector_node`` section of ``config/<config_name>``.
+
+    The settings are used only when that section names the same backend (else the backend's defaults). The node's
+    parameter names are mapped here rather than through ``ros.detector_node.detector_params``, which would pull
+    rclpy into a core benchmark.
+    """
+    import yaml
+
+    from zone_group_ros.core.detection import backend_parameters
+
+    path = CONFIG_DIR / config_name
+    data = yaml.safe_load(path.read_text(encoding='utf-8')) if path.is_file() else None
+    section = (data or {}).get('/detector_node', {}) or {}
+    values = section.get('ros__parameters', {}) or {}
+    if values.get('backend') != backend:
+        return {}
+    renamed = {'hog_scale': 'scale', 'hog_upscale': 'upscale'}
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        name = renamed.get(key, key)
+        if name in backend_parameters(backend) and name not in ('model_path', 'weights_path', 'device'):
+            kwargs[name] = value
+    if 'score_threshold' in kwargs and float(kwargs['score_threshold']) < 0:
+        kwargs['score_threshold'] = None  # negative: the backend's default
+    if 'classes' in kwargs:
+        kwargs['classes'] = tuple(str(c) for c in kwargs['classes'])
+    if 'tile_grid' in kwargs:
+        kwargs['tile_grid'] = tuple(int(v) for v in kwargs['tile_grid'])
+    return kwargs
 
 
 def synthetic_windows(windows: int, frames: int, width: int, height: int, seed: int = 0) -> list[list[BenchFrame]]:
@@ -254,12 +289,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--frames', type=int, default=10, help="frames per window (default 10, the paper's: "
                         'detect on 1, track 9)')
     parser.add_argument('--windows', type=int, default=3, help='synthetic windows (default 3)')
-    parser.add_argument('--repeats', type=int, default=3, help='times every window is run (default 3; the '
-                        'paper ran 5 tests, fewer keep the default run under 3 minutes on 2 cores)')
+    parser.add_argument('--repeats', type=int, default=2, help='times every window is run (default 2; the '
+                        'paper ran 5 tests, fewer keep the default run near 3 minutes on 2 cores)')
     parser.add_argument('--tracker', choices=('csrt', 'kcf'), default='csrt', help="visual tracker (default csrt, "
                         "the paper's)")
-    parser.add_argument('--scale', type=float, default=1.0, help='track on frames resized by this factor '
-                        '(default 1.0)')
+    parser.add_argument('--scale', type=float, default=0.5, help='track on frames resized by this factor '
+                        "(default 0.5, the tracker node's setting in config/*.yaml; 1.0 is about 1.5x slower)")
     parser.add_argument('--threads', type=int, default=1, help='tracker threads (default 1)')
     parser.add_argument('--methods', default='all', help=f"comma-separated, or all (default: {','.join(METHODS)})")
     parser.add_argument('--size', default='960x540', help='synthetic frame size; MOT frames wider than its width '
@@ -284,7 +319,8 @@ def _describe_detector(detector: Any) -> str:
     if name == 'hog':
         return f'hog (OpenCV HOG + linear SVM, pyramid scale {detector.scale}, upscale {detector.upscale})'
     if name == 'ssdlite':
-        return f'ssdlite (SSDLite-MobileNetV2 ONNX, onnxruntime CPU, model {detector.model_path.name})'
+        tiles = f'frame + {detector.tile_grid[0]}x{detector.tile_grid[1]} tiles' if detector.tiling else 'no tiling'
+        return (f'ssdlite (SSDLite-MobileNetV2 ONNX, onnxruntime CPU, model {detector.model_path.name}, {tiles})')
     return str(name)
 
 
@@ -329,7 +365,8 @@ def run(args: Any) -> int:
         'scale': args.scale, 'threads': args.threads, 'size': [width, height], 'boxes': args.boxes,
         'methods': list(methods)}, 'scenes': {}}
     for scene in scenes:
-        detector = None if scene.detector == 'gt' else make_detector(scene.detector)
+        detector = None if scene.detector == 'gt' else make_detector(
+            scene.detector, **detector_kwargs(CONFIGS[scene.name], scene.detector))
         h, w = scene.windows[0][0].image.shape[:2]
         print(f'\n{scene.name}: detector {_describe_detector(detector)}; {len(scene.windows)} window(s), '
               f'{scene.note}; frames {w}x{h}', flush=True)
