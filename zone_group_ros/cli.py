@@ -17,6 +17,7 @@ from zone_group_ros.errors import ZoneGroupError
 
 # name -> (module, one-line help). Order is the order shown by --help.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    'report': ('zone_group_ros.report', 'regenerate docs/results.md: every method on every dataset at hand, next to the paper'),
     'demo': ('zone_group_ros.demo', 'the whole pipeline on the synthetic scene: video, contact sheet, scores'),
     'evaluate-sequence': ('zone_group_ros.evaluate_sequence_cli', 'score every grouping method on a sequence against group labels, with plots'),
     'launch': ('zone_group_ros.ros.launcher', 'start detector, grouping and tracker nodes (+ player, recorder)'),
