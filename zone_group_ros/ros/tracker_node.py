@@ -47,8 +47,9 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
                           'mode; read at start-up'),
     'output_topic': ('/pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up'),
     'tracker': ('csrt', 'visual tracker: csrt (the paper\'s) or kcf (faster); new trackers use it'),
-    'scale': (1.0, 'track on the image resized by this factor, in (0, 1]; new trackers use it'),
-    'threads': (1, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL)'),
+    'scale': (0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it (0.5 by default so '
+              'that CSRT keeps up with a 10 fps camera on two cores; 1.0 is the paper\'s full-resolution tracking)'),
+    'threads': (2, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL)'),
     'max_misses': (3, 'retire a group id after this many keyframes in a row without a match'),
     'min_match_score': (0.3, 'least member_weight * Jaccard + (1 - member_weight) * IoU that keeps a group id'),
     'member_weight': (0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]'),
