@@ -37,8 +37,17 @@ def _check_invariants(record: dict[str, float]) -> None:
     assert all(record[k] >= 0 for k in FIELDS)
 
 
-def test_registered_in_bench() -> None:
+def test_registered_in_bench_and_run_through_the_cli(capsys: pytest.CaptureFixture[str]) -> None:
+    from zone_group_ros.cli import main
+
     assert BENCHES['pipeline'][0] == 'zone_group_ros.bench_pipeline'
+    assert main(['bench', 'pipeline', '--frames', '3', '--windows', '1', '--repeats', '1', '--size', '320x180',
+                 '--tracker', 'kcf', '--methods', 'grid', '--boxes', 'gt', '--no-mot']) == 0
+    out = capsys.readouterr().out
+    assert 'synthetic: detector ground-truth boxes (no detector, detection time 0); 1 window(s)' in out
+    assert out.splitlines()[-2].split()[0] == 'grid'
+    assert main(['bench', 'pipeline', '--methods', 'optics']) == 1
+    assert 'zone-group bench: error: unknown method(s) optics' in capsys.readouterr().err
 
 
 def test_detector_settings_come_from_the_pipeline_configs() -> None:
