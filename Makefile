@@ -1,7 +1,9 @@
 # The two commands of the README: `make demo` (the main job) and `make test`. Both set up .venv first.
 VENV ?= .venv
 PY := $(VENV)/bin/python
-PYTEST_ARGS ?=
+# Three workers: most tests wait on DDS discovery and child processes rather than compute, so they overlap well on
+# two cores (the suite takes about half the time of a serial run). Files stay whole on one worker.
+PYTEST_ARGS ?= -n 3 --dist loadfile
 
 .PHONY: setup demo test bench lock clean
 

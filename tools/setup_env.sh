@@ -31,7 +31,9 @@ fi
 req_hash=$(hash_of requirements.txt requirements.lock)
 if [ "$(cat "$venv/.stamp-requirements" 2>/dev/null)" != "$req_hash" ]; then
   say "installing pinned dependencies (first run: about 2 minutes)"
-  "$venv/bin/python" -m pip install --disable-pip-version-check -q -r requirements.txt -c requirements.lock
+  # (this machine's pip configuration names local indexes that lack some packages: pip warns for each; hide those)
+  "$venv/bin/python" -m pip install --disable-pip-version-check -q -r requirements.txt -c requirements.lock \
+    2> >(grep -v 'is ignored: it is neither a file nor a directory' >&2)
   echo "$req_hash" > "$venv/.stamp-requirements"
   rm -f "$venv/.stamp-msgs"   # a fresh ROS install needs the CMake fix and the message build again
 else
