@@ -167,7 +167,7 @@ def test_play_errors(tmp_path: Path, source_bag: Path) -> None:
         result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', *argv], env=ros_env(135),
                                 capture_output=True, text=True, timeout=TIMEOUT, check=False)
         assert result.returncode == 1, argv
-        assert f'zone-group play: error: ' in result.stderr and message in result.stderr, result.stderr
+        assert 'zone-group play: error: ' in result.stderr and message in result.stderr, result.stderr
 
 
 def test_player_parameter_validation() -> None:

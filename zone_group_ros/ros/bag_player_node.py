@@ -15,7 +15,6 @@ raise ``qos_depth`` or lower ``rate`` when every message matters.
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -25,12 +24,12 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
+from zone_group_ros.ros.node_base import check_parameter_change, run_node
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
 from zone_group_ros.ros.msg_dict import message_class
@@ -147,18 +146,7 @@ class BagPlayerNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        values = dict(self._values)
-        for p in params:
-            if p.name not in values:
-                continue
-            if p.name in _STARTUP_ONLY and p.value != self._values[p.name]:
-                return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
-            values[p.name] = p.value
-        try:
-            validate_values(values)
-        except (ConfigError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+        return check_parameter_change(params, self._values, _STARTUP_ONLY, validate_values)
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         for p in params:
@@ -278,24 +266,15 @@ class BagPlayerNode(Node):
         super().destroy_node()
 
 
+def _spin_until_played(node: BagPlayerNode) -> None:
+    rclpy.spin_until_future_complete(node, node.done)
+    if node.done.done() and node.done.exception() is not None:
+        raise node.done.exception()  # type: ignore[misc]
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the player node until the bag has played (or forever with ``loop``), or until shut down."""
-    rclpy.init(args=args)
-    try:
-        node = BagPlayerNode()
-    except ZoneGroupError as exc:
-        print(f'bag_player_node: error: {exc}', file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(1) from None
-    try:
-        rclpy.spin_until_future_complete(node, node.done)
-        if node.done.done() and node.done.exception() is not None:
-            raise node.done.exception()  # type: ignore[misc]
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('bag_player_node', BagPlayerNode, args, spin=_spin_until_played)  # type: ignore[arg-type]
 
 
 if __name__ == '__main__':

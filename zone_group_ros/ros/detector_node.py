@@ -17,18 +17,15 @@ from __future__ import annotations
 
 import math
 import queue
-import sys
 import threading
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -40,6 +37,7 @@ from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, De
 from zone_group_ros.core.stamp_match import StampMatcher
 from zone_group_ros.core.types import Frame
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
+from zone_group_ros.ros.node_base import check_parameter_change, run_node
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 
 GROUND_TRUTH = 'ground_truth'
@@ -241,18 +239,7 @@ class DetectorNode(Node):
     # ------------------------------------------------------------------ parameters
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        values = dict(self._values)
-        for p in params:
-            if p.name not in PARAMETERS:
-                continue
-            if p.name in _STARTUP_ONLY and p.value != self._values[p.name]:
-                return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
-            values[p.name] = p.value
-        try:
-            validate_values(values)
-        except (ConfigError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+        return check_parameter_change(params, self._values, _STARTUP_ONLY, validate_values)
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         for p in params:
@@ -454,20 +441,7 @@ class DetectorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the detector node until shut down."""
-    rclpy.init(args=args)
-    try:
-        node = DetectorNode()
-    except ZoneGroupError as exc:
-        print(f'detector_node: error: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        raise SystemExit(1) from exc
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('detector_node', DetectorNode, args)
 
 
 if __name__ == '__main__':

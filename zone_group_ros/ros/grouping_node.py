@@ -18,14 +18,11 @@ name, with the same default; changes are validated as a whole and a bad value is
 
 from __future__ import annotations
 
-import sys
 import time
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Header
@@ -34,6 +31,7 @@ from zone_group_msgs.msg import GroupArray, PedestrianArray
 from zone_group_ros.core.filtering import split_valid
 from zone_group_ros.core.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.errors import ConfigError, ZoneGroupError
+from zone_group_ros.ros.node_base import run_node
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
@@ -177,20 +175,7 @@ class GroupingNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the grouping node until shut down."""
-    rclpy.init(args=args)
-    try:
-        node = GroupingNode()
-    except ZoneGroupError as exc:
-        print(f'grouping_node: error: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        raise SystemExit(1) from exc
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('grouping_node', GroupingNode, args)
 
 
 if __name__ == '__main__':

@@ -14,9 +14,7 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-import rclpy
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -29,6 +27,7 @@ from zone_group_ros.core.draw import draw_groups
 from zone_group_ros.core.tracking import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.core.types import Group, Pedestrian
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
+from zone_group_ros.ros.node_base import check_parameter_change, run_node
 from zone_group_ros.ros.conversions import (
     frame_from_msg, groups_from_msg, image_from_msg, image_to_msg, stamp_to_sec, tracked_frame_to_msg,
 )
@@ -145,18 +144,7 @@ class TrackerNode(Node):
     # ------------------------------------------------------------------ parameters
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        values = dict(self._values)
-        for p in params:
-            if p.name not in PARAMETERS:
-                continue
-            if p.name in _STARTUP_ONLY and p.value != self._values[p.name]:
-                return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
-            values[p.name] = p.value
-        try:
-            validate_values(values)
-        except (ConfigError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+        return check_parameter_change(params, self._values, _STARTUP_ONLY, validate_values)
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         for p in params:
@@ -266,15 +254,7 @@ class TrackerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the tracker node until shut down."""
-    rclpy.init(args=args)
-    node = TrackerNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('tracker_node', TrackerNode, args)
 
 
 if __name__ == '__main__':

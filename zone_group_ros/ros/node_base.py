@@ -1,0 +1,54 @@
+"""What every node of the package does the same way: refuse bad parameter changes, and run until shut down."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Collection, Mapping
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from zone_group_ros.errors import ConfigError, ZoneGroupError
+
+
+def check_parameter_change(params: list[Parameter], current: Mapping[str, Any], startup_only: Collection[str],
+                           validate: Callable[[dict[str, Any]], None]) -> SetParametersResult:
+    """Accept a parameter change only if the values after it validate and no start-up-only value changes.
+
+    Parameters not in ``current`` (declared elsewhere, e.g. ``use_sim_time``) pass through untouched.
+    """
+    values = dict(current)
+    for p in params:
+        if p.name not in values:
+            continue
+        if p.name in startup_only and p.value != current[p.name]:
+            return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
+        values[p.name] = p.value
+    try:
+        validate(values)
+    except (ConfigError, TypeError) as exc:
+        return SetParametersResult(successful=False, reason=str(exc))
+    return SetParametersResult(successful=True)
+
+
+def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
+             spin: Callable[[Node], None] = rclpy.spin) -> None:
+    """The Jazzy main loop: init, build the node (a ZoneGroupError exits 1 with its message), spin, shut down."""
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except ZoneGroupError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        raise SystemExit(1) from None
+    try:
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
