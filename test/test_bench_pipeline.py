@@ -55,7 +55,9 @@ def test_detector_settings_come_from_the_pipeline_configs() -> None:
         'score_threshold': None, 'max_detections': 100, 'classes': ('person',), 'scale': 1.05}
     assert bench.detector_kwargs('mot17.yaml', 'ssdlite')['tiling'] is True
     assert bench.detector_kwargs('mot17.yaml', 'hog') == {}  # the config is for another backend: defaults
-    assert bench.detector_kwargs('no-such.yaml', 'hog') == {}
+    # a missing config is an error, not a silent fall-back to other settings
+    with pytest.raises(ConfigError, match='config/no-such.yaml not found'):
+        bench.detector_kwargs('no-such.yaml', 'hog')
 
 
 def test_synthetic_windows_have_ground_truth_on_their_keyframes_only() -> None:

@@ -34,3 +34,14 @@ def test_bench_table_shows_the_saving() -> None:
     lines = render_bench(bench)
     row = next(line for line in lines if line.startswith('| synthetic | z-dbscan |'))
     assert row.endswith('| 50.0% |')
+
+
+def test_shipped_configs_are_found_and_a_missing_one_is_named() -> None:
+    import pytest
+
+    from zone_group_ros.config_files import find_config
+    from zone_group_ros.errors import ConfigError
+
+    assert find_config('synthetic.yaml').read_text().startswith('#')
+    with pytest.raises(ConfigError, match='config/nope.yaml not found in '):
+        find_config('nope.yaml')

@@ -63,7 +63,6 @@ from zone_group_ros.bench_tracking import DEFAULT_MOT, BenchFrame, mot_scene
 from zone_group_ros.core.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.core.types import Frame
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
 CONFIGS = {'synthetic': 'synthetic.yaml', 'MOT17': 'mot17.yaml'}  # the pipeline's parameter files
 GT_MIN_VISIBILITY = 0.25  # --boxes gt: as in bench tracking, people hidden by more than 3/4 are not tracked
 
@@ -126,11 +125,12 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def grouping_params(config_name: str, gt_boxes: bool) -> GroupingParams:
-    """The pipeline's grouping parameters from ``config/<config_name>`` (defaults when absent)."""
+    """The pipeline's grouping parameters from the shipped ``config/<config_name>``."""
     import dataclasses
 
-    path = CONFIG_DIR / config_name
-    params = GroupingParams.from_yaml(path) if path.is_file() else GroupingParams()
+    from zone_group_ros.config_files import find_config
+
+    params = GroupingParams.from_yaml(find_config(config_name))
     return dataclasses.replace(params, min_visibility=GT_MIN_VISIBILITY) if gt_boxes else params
 
 
@@ -143,10 +143,10 @@ def detector_kwargs(config_name: str, backend: str) -> dict[str, Any]:
     """
     import yaml
 
+    from zone_group_ros.config_files import find_config
     from zone_group_ros.core.detection import backend_parameters
 
-    path = CONFIG_DIR / config_name
-    data = yaml.safe_load(path.read_text(encoding='utf-8')) if path.is_file() else None
+    data = yaml.safe_load(find_config(config_name).read_text(encoding='utf-8'))
     section = (data or {}).get('/detector_node', {}) or {}
     values = section.get('ros__parameters', {}) or {}
     if values.get('backend') != backend:

@@ -25,9 +25,6 @@ import yaml
 
 from zone_group_ros.errors import ZoneGroupError
 
-REPO_CONFIG = Path(__file__).resolve().parents[1] / 'config'
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``zone-group demo``."""
     parser.add_argument('--out', type=Path, default=Path('out/demo'), help='output folder (default out/demo)')
@@ -42,17 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _config_path(explicit: Path | None) -> Path:
-    """The given file, else the source tree's config/synthetic.yaml, else the installed share/ copy."""
-    if explicit is not None:
-        return explicit
-    if (REPO_CONFIG / 'synthetic.yaml').is_file():
-        return REPO_CONFIG / 'synthetic.yaml'
-    try:
-        from ament_index_python.packages import get_package_share_directory
+    """The given file, else the shipped config/synthetic.yaml."""
+    from zone_group_ros.config_files import find_config
 
-        return Path(get_package_share_directory('zone_group_ros')) / 'config' / 'synthetic.yaml'
-    except Exception as exc:  # noqa: BLE001 - PackageNotFoundError, or no AMENT_PREFIX_PATH at all
-        raise ZoneGroupError(f'config/synthetic.yaml not found ({exc}); pass --config') from exc
+    return explicit if explicit is not None else find_config('synthetic.yaml')
 
 
 def _venv(name: str) -> str:
