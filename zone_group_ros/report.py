@@ -212,7 +212,14 @@ def render_bench(bench: dict[str, Any]) -> list[str]:
             saved = f'{100.0 * (ti - tg) / ti:.1f}%' if ti else '-'
             out.append(f'| {scene} | {method} | {r["detect_ms"]:.0f} | {r["group_ms"]:.1f} | '
                        f'{r["track_ms_individuals"]:.0f} | {r["track_ms_groups"]:.0f} | {ti:.0f} | {tg:.0f} | {saved} |')
-    out += ['', 'The paper reports 4.5%-14.1% less total time with groups (Table 5).', '']
+    settings = bench.get('settings', {})
+    if settings:
+        out += ['', f"Tracker {settings.get('tracker')} at scale {settings.get('scale')}, {settings.get('threads')} "
+                    f"thread(s), {settings.get('repeats')} repeat(s), boxes from {settings.get('boxes')}."]
+    for scene, entry in (bench.get('scenes') or {}).items():
+        if isinstance(entry, dict) and 'note' in entry:
+            out.append(f"- {scene}: detector {entry.get('detector')}, {entry['note']}.")
+    out += ['', 'The paper reports 4.5%-14.1% less total time with groups (Table 5; five tests per method).', '']
     return out
 
 
