@@ -25,10 +25,10 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import PedestrianArray
@@ -37,7 +37,7 @@ from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, De
 from zone_group_ros.core.stamp_match import StampMatcher
 from zone_group_ros.core.types import Frame
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.node_base import check_parameter_change, run_node
+from zone_group_ros.ros.node_base import check_parameter_change, run_node, subscribe_images
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 
 GROUND_TRUTH = 'ground_truth'
@@ -201,21 +201,7 @@ class DetectorNode(Node):
         self._publisher_seen = False
         self._incompatible = 0
 
-        if v['qos_reliability'] == 'reliable':
-            image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=ReliabilityPolicy.RELIABLE,
-                                   history=HistoryPolicy.KEEP_LAST)
-        else:
-            image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=qos_profile_sensor_data.reliability,
-                                   durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
-        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
-        if v['input_type'] == 'compressed':
-            self._image_topic = f"{v['image_topic'].rstrip('/')}/compressed"
-            self._image_sub = self.create_subscription(CompressedImage, self._image_topic, self._on_image,
-                                                       image_qos, event_callbacks=events)
-        else:
-            self._image_topic = v['image_topic']
-            self._image_sub = self.create_subscription(Image, self._image_topic, self._on_image, image_qos,
-                                                       event_callbacks=events)
+        self._image_topic, self._image_sub = subscribe_images(self, v, self._on_image, self._on_incompatible_qos)
         self._pub = self.create_publisher(PedestrianArray, v['output_topic'], 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 

@@ -10,7 +10,11 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import CompressedImage, Image
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
 
@@ -33,6 +37,30 @@ def check_parameter_change(params: list[Parameter], current: Mapping[str, Any], 
     except (ConfigError, TypeError) as exc:
         return SetParametersResult(successful=False, reason=str(exc))
     return SetParametersResult(successful=True)
+
+
+def image_qos(reliability: str, depth: int) -> QoSProfile:
+    """Camera subscription QoS: ``best_effort`` is the sensor-data profile (with the given depth), else reliable."""
+    if reliability == 'reliable':
+        return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+    return QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
+                      durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
+
+
+def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[Any], None],
+                     on_incompatible_qos: Callable[[Any], None]) -> tuple[str, Subscription]:
+    """Subscribe the camera as the ``input_type`` / ``image_topic`` / ``qos_*`` parameters say.
+
+    ``compressed`` subscribes ``<image_topic>/compressed`` (image_transport's naming). Returns the topic and the
+    subscription.
+    """
+    qos = image_qos(str(values['qos_reliability']), int(values['qos_depth']))
+    events = SubscriptionEventCallbacks(incompatible_qos=on_incompatible_qos)
+    if values['input_type'] == 'compressed':
+        topic = f"{str(values['image_topic']).rstrip('/')}/compressed"
+        return topic, node.create_subscription(CompressedImage, topic, callback, qos, event_callbacks=events)
+    topic = str(values['image_topic'])
+    return topic, node.create_subscription(Image, topic, callback, qos, event_callbacks=events)
 
 
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,

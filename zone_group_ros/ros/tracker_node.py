@@ -14,10 +14,10 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
@@ -27,7 +27,7 @@ from zone_group_ros.core.draw import draw_groups
 from zone_group_ros.core.tracking import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.core.types import Group, Pedestrian
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
-from zone_group_ros.ros.node_base import check_parameter_change, run_node
+from zone_group_ros.ros.node_base import check_parameter_change, run_node, subscribe_images
 from zone_group_ros.ros.conversions import (
     frame_from_msg, groups_from_msg, image_from_msg, image_to_msg, stamp_to_sec, tracked_frame_to_msg,
 )
@@ -114,20 +114,7 @@ class TrackerNode(Node):
         self.dropped_images = 0
 
         v = self._values
-        if v['qos_reliability'] == 'reliable':
-            image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=ReliabilityPolicy.RELIABLE,
-                                   history=HistoryPolicy.KEEP_LAST)
-        else:
-            image_qos = QoSProfile(depth=int(v['qos_depth']), reliability=qos_profile_sensor_data.reliability,
-                                   durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
-        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
-        if v['input_type'] == 'compressed':
-            self._image_topic = f"{v['image_topic'].rstrip('/')}/compressed"
-            self.create_subscription(CompressedImage, self._image_topic, self._on_image, image_qos,
-                                     event_callbacks=events)
-        else:
-            self._image_topic = v['image_topic']
-            self.create_subscription(Image, self._image_topic, self._on_image, image_qos, event_callbacks=events)
+        self._image_topic, _ = subscribe_images(self, v, self._on_image, self._on_incompatible_qos)
         self.create_subscription(GroupArray, v['keyframe_groups_topic'], self._on_keyframe_groups, 10)
         self.create_subscription(PedestrianArray, v['pedestrians_topic'], self._on_pedestrians, 10)
         self._pub = self.create_publisher(GroupArray, v['output_topic'], 10)
