@@ -31,7 +31,7 @@ import configparser
 import csv
 import math
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -207,6 +207,25 @@ def _int(value: str, path: Path, line_no: int, column: str) -> int:
     return int(out)
 
 
+def _rows(path: Path, split: Callable[[str], list[str]]) -> Iterator[tuple[int, list[str]]]:
+    """(line number, columns) of every non-blank line of a box file; DatasetError if the file is missing."""
+    if not path.is_file():
+        raise DatasetError(f'{path}: file not found')
+    with path.open(encoding='utf-8') as fh:
+        for line_no, line in enumerate(fh, start=1):
+            text = line.strip()
+            if text:
+                yield line_no, split(text)
+
+
+def _add(frames: dict[int, Frame], frame_no: int, pedestrian: Pedestrian, width: int, height: int) -> None:
+    """Append a pedestrian to its frame, creating the frame on first use."""
+    frame = frames.get(frame_no)
+    if frame is None:
+        frame = frames[frame_no] = Frame(index=frame_no, image_width=width, image_height=height)
+    frame.pedestrians.append(pedestrian)
+
+
 def read_mot_boxes(path: Path, image_width: int = 0, image_height: int = 0) -> dict[int, Frame]:
     """Read a MOTChallenge ``gt.txt`` or ``det.txt``.
 
@@ -231,40 +250,30 @@ def read_mot_boxes(path: Path, image_width: int = 0, image_height: int = 0) -> d
         non-positive box size or an unknown class; the message names the file and the line number.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
     frames: dict[int, Frame] = {}
-    with path.open(encoding='utf-8') as fh:
-        for line_no, line in enumerate(fh, start=1):
-            text = line.strip()
-            if not text:
-                continue
-            cols = [c for c in re.split(r'[,\s]+', text) if c]
-            if len(cols) not in (7, 8, 9, 10):
-                raise DatasetError(
-                    f'{path}:{line_no}: expected 7 to 10 comma-separated columns '
-                    f'(frame,id,x,y,w,h,conf[,class,visibility]), got {len(cols)}')
-            frame_no = _int(cols[0], path, line_no, 'frame')
-            if frame_no < 1:
-                raise DatasetError(f'{path}:{line_no}: frame {frame_no} is below 1 (MOT frames are 1-based)')
-            track_id = _int(cols[1], path, line_no, 'id')
-            x, y, w, h = (_float(cols[i], path, line_no, name) for i, name in zip(range(2, 6), 'xywh'))
-            if w <= 0 or h <= 0:
-                raise DatasetError(f'{path}:{line_no}: box size {w:g}x{h:g} is not positive')
-            conf = _float(cols[6], path, line_no, 'conf')
-            cls = -1
-            vis = -1.0
-            if len(cols) in (8, 9):  # MOT16/17 gt; a 10-column row carries world coordinates instead
-                cls = _int(cols[7], path, line_no, 'class')
-                if cls != -1 and cls not in MOT_CLASSES:
-                    raise DatasetError(f'{path}:{line_no}: unknown MOT class {cls} (known: -1, 1-13)')
-                if len(cols) == 9:
-                    vis = _float(cols[8], path, line_no, 'visibility')
-            frame = frames.get(frame_no)
-            if frame is None:
-                frame = frames[frame_no] = Frame(index=frame_no, image_width=image_width, image_height=image_height)
-            frame.pedestrians.append(Pedestrian(id=track_id, box=Box(x, y, w, h), score=conf,
-                                                class_name=str(cls), visibility=vis))
+    for line_no, cols in _rows(path, lambda text: [c for c in re.split(r'[,\s]+', text) if c]):
+        if len(cols) not in (7, 8, 9, 10):
+            raise DatasetError(
+                f'{path}:{line_no}: expected 7 to 10 comma-separated columns '
+                f'(frame,id,x,y,w,h,conf[,class,visibility]), got {len(cols)}')
+        frame_no = _int(cols[0], path, line_no, 'frame')
+        if frame_no < 1:
+            raise DatasetError(f'{path}:{line_no}: frame {frame_no} is below 1 (MOT frames are 1-based)')
+        track_id = _int(cols[1], path, line_no, 'id')
+        x, y, w, h = (_float(cols[i], path, line_no, name) for i, name in zip(range(2, 6), 'xywh'))
+        if w <= 0 or h <= 0:
+            raise DatasetError(f'{path}:{line_no}: box size {w:g}x{h:g} is not positive')
+        conf = _float(cols[6], path, line_no, 'conf')
+        cls = -1
+        vis = -1.0
+        if len(cols) in (8, 9):  # MOT16/17 gt; a 10-column row carries world coordinates instead
+            cls = _int(cols[7], path, line_no, 'class')
+            if cls != -1 and cls not in MOT_CLASSES:
+                raise DatasetError(f'{path}:{line_no}: unknown MOT class {cls} (known: -1, 1-13)')
+            if len(cols) == 9:
+                vis = _float(cols[8], path, line_no, 'visibility')
+        _add(frames, frame_no, Pedestrian(id=track_id, box=Box(x, y, w, h), score=conf, class_name=str(cls),
+                                          visibility=vis), image_width, image_height)
     return dict(sorted(frames.items()))
 
 
@@ -353,34 +362,25 @@ def read_kitti_boxes(path: Path, image_width: int = 0, image_height: int = 0) ->
         If the file is missing or a line is malformed (column count, non-number, unknown type, x2 <= x1).
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
     frames: dict[int, Frame] = {}
-    with path.open(encoding='utf-8') as fh:
-        for line_no, line in enumerate(fh, start=1):
-            cols = line.split()
-            if not cols:
-                continue
-            if len(cols) not in (17, 18):  # 18: result files with a score column
-                raise DatasetError(f'{path}:{line_no}: expected 17 space-separated columns '
-                                   f'(frame track_id type ... rotation_y), got {len(cols)}')
-            frame_no = _int(cols[0], path, line_no, 'frame')
-            if frame_no < 0:
-                raise DatasetError(f'{path}:{line_no}: frame {frame_no} is negative')
-            track_id = _int(cols[1], path, line_no, 'track_id')
-            kind = cols[2]
-            if kind not in KITTI_TYPES:
-                raise DatasetError(f'{path}:{line_no}: unknown KITTI type {kind!r} '
-                                   f'(known: {", ".join(sorted(KITTI_TYPES))})')
-            x1, y1, x2, y2 = (_float(cols[i], path, line_no, name)
-                              for i, name in zip(range(6, 10), ('x1', 'y1', 'x2', 'y2')))
-            if x2 <= x1 or y2 <= y1:
-                raise DatasetError(f'{path}:{line_no}: box ({x1:g}, {y1:g}, {x2:g}, {y2:g}) has x2 <= x1 or y2 <= y1')
-            frame = frames.get(frame_no)
-            if frame is None:
-                frame = frames[frame_no] = Frame(index=frame_no, image_width=image_width, image_height=image_height)
-            frame.pedestrians.append(Pedestrian(id=track_id, box=Box(x1, y1, x2 - x1, y2 - y1), score=1.0,
-                                                class_name=kind, visibility=-1.0))
+    for line_no, cols in _rows(path, str.split):
+        if len(cols) not in (17, 18):  # 18: result files with a score column
+            raise DatasetError(f'{path}:{line_no}: expected 17 space-separated columns '
+                               f'(frame track_id type ... rotation_y), got {len(cols)}')
+        frame_no = _int(cols[0], path, line_no, 'frame')
+        if frame_no < 0:
+            raise DatasetError(f'{path}:{line_no}: frame {frame_no} is negative')
+        track_id = _int(cols[1], path, line_no, 'track_id')
+        kind = cols[2]
+        if kind not in KITTI_TYPES:
+            raise DatasetError(f'{path}:{line_no}: unknown KITTI type {kind!r} '
+                               f'(known: {", ".join(sorted(KITTI_TYPES))})')
+        x1, y1, x2, y2 = (_float(cols[i], path, line_no, name)
+                          for i, name in zip(range(6, 10), ('x1', 'y1', 'x2', 'y2')))
+        if x2 <= x1 or y2 <= y1:
+            raise DatasetError(f'{path}:{line_no}: box ({x1:g}, {y1:g}, {x2:g}, {y2:g}) has x2 <= x1 or y2 <= y1')
+        _add(frames, frame_no, Pedestrian(id=track_id, box=Box(x1, y1, x2 - x1, y2 - y1), score=1.0,
+                                          class_name=kind, visibility=-1.0), image_width, image_height)
     return dict(sorted(frames.items()))
 
 
