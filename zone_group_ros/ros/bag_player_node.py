@@ -29,7 +29,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from zone_group_ros.ros.node_base import check_parameter_change, run_node
+from zone_group_ros.ros.node_base import check_parameter_change, declare_parameter_table, run_node
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
 from zone_group_ros.ros.msg_dict import message_class
@@ -95,10 +95,9 @@ class BagPlayerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('bag_player', **kwargs)
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(description=TOPICS_DESCRIPTION))
-        self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self._values = declare_parameter_table(self, PARAMETERS)
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
+                               ParameterDescriptor(description=TOPICS_DESCRIPTION))
         self._values['topics'] = list(self.get_parameter_or(
             'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
         self.declare_parameter('wait_topics', Parameter.Type.STRING_ARRAY,

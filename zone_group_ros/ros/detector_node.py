@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -37,7 +37,7 @@ from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, De
 from zone_group_ros.core.stamp_match import StampMatcher
 from zone_group_ros.core.types import Frame
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.node_base import check_parameter_change, run_node, subscribe_images
+from zone_group_ros.ros.node_base import check_parameter_change, declare_parameter_table, run_node, subscribe_images
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 
 GROUND_TRUTH = 'ground_truth'
@@ -168,9 +168,7 @@ class DetectorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('detector_node')
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self._values = declare_parameter_table(self, PARAMETERS)
         validate_values(self._values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)

@@ -7,9 +7,9 @@ from collections.abc import Callable, Collection, Mapping
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -17,6 +17,13 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
+
+
+def declare_parameter_table(node: Node, table: Mapping[str, tuple[Any, str]]) -> dict[str, Any]:
+    """Declare ``{name: (default, description)}`` on the node and return the values it starts with."""
+    for name, (default, description) in table.items():
+        node.declare_parameter(name, default, ParameterDescriptor(description=description))
+    return {name: node.get_parameter(name).value for name in table}
 
 
 def check_parameter_change(params: list[Parameter], current: Mapping[str, Any], startup_only: Collection[str],

@@ -18,7 +18,7 @@ from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
@@ -27,7 +27,7 @@ from zone_group_ros.core.draw import draw_groups
 from zone_group_ros.core.tracking import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.core.types import Group, Pedestrian
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
-from zone_group_ros.ros.node_base import check_parameter_change, run_node, subscribe_images
+from zone_group_ros.ros.node_base import check_parameter_change, declare_parameter_table, run_node, subscribe_images
 from zone_group_ros.ros.conversions import (
     frame_from_msg, groups_from_msg, image_from_msg, image_to_msg, stamp_to_sec, tracked_frame_to_msg,
 )
@@ -101,9 +101,7 @@ class TrackerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('tracker_node')
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self._values = declare_parameter_table(self, PARAMETERS)
         validate_values(self._values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
