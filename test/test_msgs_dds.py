@@ -60,3 +60,16 @@ def _close(got: object, want: object) -> bool:
         return True
     assert got == want, (got, want)
     return True
+
+
+def test_best_effort_echo_hears_a_best_effort_publisher(processes: Processes) -> None:
+    # A camera driver publishes best effort; a reliable echo would not match it (incompatible QoS).
+    env = ros_env(105)
+    values = json.dumps(CASES['zone_group_msgs/msg/ImageBox'])
+    echo = processes.start([str(VENV_BIN / 'zone-group'), 'topic', 'echo', '/be', 'zone_group_msgs/msg/ImageBox',
+                            '--qos', 'best_effort', '--count', '1', '--timeout', '60'], env)
+    processes.start([str(VENV_BIN / 'zone-group'), 'topic', 'pub', '/be', 'zone_group_msgs/msg/ImageBox', values,
+                     '--qos', 'best_effort', '--count', '20', '--rate', '5', '--wait-timeout', '60'], env)
+    out, err = echo.communicate(timeout=90)
+    assert echo.returncode == 0, err
+    assert _close(json.loads(out.strip().splitlines()[-1]), CASES['zone_group_msgs/msg/ImageBox'])

@@ -18,8 +18,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     echo.add_argument('topic')
     echo.add_argument('type', help='message type, e.g. zone_group_msgs/msg/GroupArray')
     echo.add_argument('--count', type=int, default=0, help='exit after N messages (0: run until Ctrl-C)')
-    echo.add_argument('--timeout', type=float, default=0.0, help='exit with code 1 after S seconds without all messages')
-    echo.add_argument('--reliable', action='store_true', help='reliable QoS (default: sensor-data best effort is NOT used; reliable depth 100)')
+    echo.add_argument('--timeout', type=float, default=0.0,
+                      help='exit with code 1 after S seconds without all messages')
+    echo.add_argument('--qos', choices=['reliable', 'best_effort'], default='reliable',
+                      help='subscription reliability, depth 100 (default reliable; best_effort also hears '
+                           'sensor-data publishers such as camera drivers)')
     lst = sub.add_parser('list', help='print the topics seen on the graph with their types')
     lst.add_argument('--wait', type=float, default=2.0, help='seconds to let discovery run before listing')
     lst.add_argument('--expect', action='append', default=[],
@@ -34,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     pub.add_argument('--wait-subscribers', type=int, default=1,
                      help='wait until this many subscribers are matched before publishing (0: do not wait)')
     pub.add_argument('--wait-timeout', type=float, default=30.0, help='give up waiting for subscribers after S seconds')
+    pub.add_argument('--qos', choices=['reliable', 'best_effort'], default='reliable',
+                     help='publisher reliability, depth 100 (default reliable)')
 
 
 def _list_topics(node: object, args: argparse.Namespace) -> int:
@@ -64,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
     from zone_group_ros.ros.msg_dict import dict_to_message, message_class, message_to_dict
 
     cls = message_class(args.type) if args.topic_command != 'list' else None
-    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    best_effort = getattr(args, 'qos', '') == 'best_effort'
+    reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
+    qos = QoSProfile(depth=100, reliability=reliability)
     rclpy.init()
     node = rclpy.create_node(f'zone_group_topic_{args.topic_command}')
     try:
@@ -100,8 +107,8 @@ def run(args: argparse.Namespace) -> int:
         while publisher.get_subscription_count() < args.wait_subscribers:
             rclpy.spin_once(node, timeout_sec=0.1)
             if time.monotonic() > deadline:
-                print(f'topic pub: no {args.wait_subscribers} subscriber(s) on {args.topic} after {args.wait_timeout} s',
-                      file=sys.stderr)
+                print(f'topic pub: no {args.wait_subscribers} subscriber(s) on {args.topic} '
+                      f'after {args.wait_timeout} s', file=sys.stderr)
                 return 1
         for i in range(args.count):
             publisher.publish(msg)
