@@ -25,7 +25,8 @@
   ros__parameters:
     input_type: compressed        # subscribes /camera/image_raw/compressed
     image_topic: /camera/image_raw
-    qos_reliability: best_effort  # sensor-data QoS; the bag player's reliable publisher matches it
+    qos_reliability: reliable     # replays lose no image (the bag player publishes reliable); best_effort for a
+                                  # sensor-data camera driver
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
     backend: ssdlite              # ssdlite (offline default) | hog | fasterrcnn (the paper's) | ground_truth
     score_threshold: -1.0         # negative: the backend's default (ssdlite 0.3, fasterrcnn 0.5)
@@ -42,7 +43,7 @@
   ros__parameters:
     input_type: compressed        # subscribes /camera/image_raw/compressed, like the detector
     image_topic: /camera/image_raw
-    qos_reliability: best_effort
+    qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's
     tracker: csrt                 # the paper's tracker; kcf is ~5x faster

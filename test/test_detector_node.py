@@ -324,7 +324,8 @@ def test_shipped_parameter_files_start_the_node(processes: Processes, config: st
         line = proc.stderr.readline()
         if 'detecting with' in line:
             break
-    assert f'detecting with backend {backend} on /camera/image_raw/compressed (best_effort), keyframe every 10 ' \
+    # The shipped files are for bag replays: reliable, so that a loaded machine loses no image.
+    assert f'detecting with backend {backend} on /camera/image_raw/compressed (reliable), keyframe every 10 ' \
            'images, publishing /pedestrians' in line, line
     stop(proc)
 

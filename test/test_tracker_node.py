@@ -280,3 +280,11 @@ def test_missing_keyframe_groups_are_waited_for_at_most_the_timeout(processes: P
         ex.shutdown()
         own.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> None:
+    proc = processes.start([str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'output_qos_depth:=0'],
+                           ros_env(DOMAIN + 3))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert 'tracker_node: error: output_qos_depth must be at least 1, got 0' in err

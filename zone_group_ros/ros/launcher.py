@@ -263,6 +263,12 @@ def run(args: argparse.Namespace) -> int:
         if died and code == 0:
             print(f'zone-group launch: error: {", ".join(died)} died', file=sys.stderr)
             code = 1
+        if code == 0 and expected and stats.groups_count < expected:
+            # Reported, not fatal: a live-camera user may run best-effort QoS on purpose.
+            print(f'zone-group launch: warning: {expected - stats.groups_count} of {expected} images got no '
+                  f'/pedestrian_groups message within --drain-timeout; with best-effort image QoS a loaded '
+                  f'machine drops frames (the shipped configs use reliable); see the node logs in {pipe.log_dir}',
+                  file=sys.stderr)
         if args.stats is not None:
             args.stats.parent.mkdir(parents=True, exist_ok=True)
             args.stats.write_text(json.dumps({'expected_frames': expected, **stats.summary()}, indent=2))

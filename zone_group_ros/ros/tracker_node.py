@@ -45,6 +45,9 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'pedestrians_topic': ('/pedestrians', 'keyframe pedestrians, used for the member boxes in track_individuals '
                           'mode; read at start-up'),
     'output_topic': ('/pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up'),
+    'output_qos_depth': (100, 'output publisher queue depth (reliable, keep-last); the frames held back for a '
+                         'keyframe go out in one burst, and a reliable subscriber loses any that fall out of this '
+                         'queue before it acknowledges them, so keep it above buffer_size; read at start-up'),
     'tracker': ('csrt', 'visual tracker: csrt (the paper\'s) or kcf (faster); new trackers use it'),
     'scale': (0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it (0.5 by default so '
               'that CSRT keeps up with a 10 fps camera on two cores; 1.0 is the paper\'s full-resolution tracking)'),
@@ -70,7 +73,7 @@ _TRACKING_FIELDS = {
     'track_individuals': 'track_individuals', 'keyframe_interval': 'keyframe_interval',
 }
 _STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'keyframe_groups_topic',
-                 'pedestrians_topic', 'output_topic')
+                 'pedestrians_topic', 'output_topic', 'output_qos_depth')
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
 
 
@@ -89,6 +92,8 @@ def validate_values(values: dict[str, Any]) -> None:
         raise ConfigError(f"qos_reliability must be best_effort or reliable, got {values['qos_reliability']!r}")
     if values['qos_depth'] < 1:
         raise ConfigError(f"qos_depth must be at least 1, got {values['qos_depth']}")
+    if values['output_qos_depth'] < 1:
+        raise ConfigError(f"output_qos_depth must be at least 1, got {values['output_qos_depth']}")
     if values['keyframe_wait_timeout'] < 0:
         raise ConfigError(f"keyframe_wait_timeout must be 0 or more seconds, got {values['keyframe_wait_timeout']}")
     if not 0.0 <= values['horizon_ratio'] <= 1.0:
@@ -115,7 +120,7 @@ class TrackerNode(Node):
         self._image_topic, _ = subscribe_images(self, v, self._on_image, self._on_incompatible_qos)
         self.create_subscription(GroupArray, v['keyframe_groups_topic'], self._on_keyframe_groups, 10)
         self.create_subscription(PedestrianArray, v['pedestrians_topic'], self._on_pedestrians, 10)
-        self._pub = self.create_publisher(GroupArray, v['output_topic'], 10)
+        self._pub = self.create_publisher(GroupArray, v['output_topic'], int(v['output_qos_depth']))
         self._debug_pub = self.create_publisher(Image, f"{v['output_topic'].rstrip('/')}/debug_image",
                                                 qos_profile_sensor_data)
         self.create_timer(0.05, self._check_wait)
