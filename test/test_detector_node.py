@@ -22,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
@@ -32,7 +33,7 @@ from zone_group_ros.core.images import encode_compressed  # noqa: E402
 from zone_group_ros.core.synth import WIDTH_RATIO, Look, PersonState, draw_person  # noqa: E402
 from zone_group_ros.core.types import Box  # noqa: E402
 
-DOMAIN = 150  # this file uses 150-155
+DOMAIN = 150  # this file uses 150-157
 W, H = 480, 270
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -357,3 +358,21 @@ def test_keyframes_arriving_while_busy_are_skipped_and_counted(processes: Proces
     _, err = stop(proc)
     assert 'the detector is still busy with an earlier one (1 skipped so far); raise keyframe_interval or use a ' \
            'faster backend' in err
+
+
+@pytest.mark.parametrize('driver', [DOMAIN + 7], indirect=True)
+def test_sigint_during_a_detection_still_publishes_it(processes: Processes, driver: Driver) -> None:
+    """Ctrl-C right after a keyframe: the node finishes the detection in flight and waits until it is
+    acknowledged before it exits (rclpy's own handler would shut the context down and lose it)."""
+    proc = start_node(processes, DOMAIN + 7, 'backend:=hog', 'keyframe_interval:=1', 'qos_reliability:=reliable',
+                      'qos_depth:=50')
+    pub = driver.node.create_publisher(Image, '/camera/image_raw', RELIABLE)
+    driver.wait_for_node(pub, proc)
+    pub.publish(raw_msg(0, people_image()))
+    assert pub.wait_for_all_acked(Duration(seconds=10.0))  # in the node's queue, maybe not yet taken
+    proc.send_signal(signal.SIGINT)
+    assert driver.spin_until(lambda: len(driver.pedestrians) >= 1, 30.0), stop(proc)[1][-2000:]
+    assert stamp(driver.pedestrians[0]) == stamp(raw_msg(0, people_image()))
+    assert len(driver.pedestrians[0].pedestrians) >= 1
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err[-2000:]

@@ -255,3 +255,33 @@ def test_player_parameters_at_run_time(source_bag: Path, monkeypatch: pytest.Mon
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_sigint_right_after_a_burst_records_all_of_it(tmp_path: Path, processes: Processes) -> None:
+    """Messages the recorder's DDS reader has acknowledged but not yet taken are still written after SIGINT."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    env = ros_env(138)
+    rec = start_recorder(processes, env, tmp_path / 'rec', ['/burst'])
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=138)
+    node = rclpy.create_node('burst_publisher', context=context)
+    try:
+        pub = node.create_publisher(String, '/burst', QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
+        deadline = time.monotonic() + TIMEOUT
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert pub.get_subscription_count() >= 1, 'the recorder did not subscribe /burst'
+        for i in range(100):
+            pub.publish(String(data=f'message {i} ' + 'x' * 500_000))  # big enough to keep the recorder busy
+        assert pub.wait_for_all_acked(Duration(seconds=30.0))
+        rec.send_signal(signal.SIGINT)  # at once, not stop(): nothing is given time to be taken
+        _, err = rec.communicate(timeout=30)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert rec.returncode == 0, err[-2000:]
+    assert len(payloads(tmp_path / 'rec').get('/burst', [])) == 100, err[-2000:]

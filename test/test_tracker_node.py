@@ -288,3 +288,38 @@ def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> N
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     assert 'tracker_node: error: output_qos_depth must be at least 1, got 0' in err
+
+
+def test_frames_held_for_a_keyframe_are_published_at_shutdown(processes: Processes) -> None:
+    """SIGINT while every frame waits for keyframe groups that never come (keyframe_wait_timeout 0): the node
+    tracks them with the groups it has (none) and publishes one message per image before it exits."""
+    proc = processes.start(
+        [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50',
+         '-p', 'keyframe_interval:=100', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.0'],
+        ros_env(DOMAIN + 4))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN + 4)
+    own = rclpy.create_node('tracker_test_driver5', context=context)
+    ex = rclpy.executors.SingleThreadedExecutor(context=context)
+    ex.add_node(own)
+    try:
+        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        image_pub = own.create_publisher(Image, '/camera/image_raw', reliable)
+        received: list[GroupArray] = []
+        own.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)
+        assert spin_until(ex, lambda: image_pub.get_subscription_count() >= 1
+                          and own.count_publishers('/pedestrian_groups') >= 1, 60.0)
+        time.sleep(1.0)
+        for i in range(5):
+            image_pub.publish(image_msg(i))
+        assert image_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0))
+        assert not spin_until(ex, lambda: len(received) > 0, 1.0)  # held: frame 0 is a keyframe
+        proc.send_signal(2)
+        assert spin_until(ex, lambda: len(received) >= 5, 30.0), f'only {len(received)} messages'
+        assert [m.header.stamp.nanosec for m in received] == [header(i).stamp.nanosec for i in range(5)]
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err[-2000:]
+    finally:
+        ex.shutdown()
+        own.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -258,6 +257,11 @@ class BagPlayerNode(Node):
         if self._thread.is_alive():
             self._thread.join(timeout=5.0)
 
+    def finish(self) -> None:
+        """At shutdown (``run_node``): a playback failure is raised, not lost in the playback thread."""
+        if self.done.done() and self.done.exception() is not None:
+            raise self.done.exception()  # type: ignore[misc]
+
     def destroy_node(self) -> None:
         """Stop playback, close the bag, destroy the node."""
         self.stop()
@@ -265,15 +269,9 @@ class BagPlayerNode(Node):
         super().destroy_node()
 
 
-def _spin_until_played(node: BagPlayerNode) -> None:
-    rclpy.spin_until_future_complete(node, node.done)
-    if node.done.done() and node.done.exception() is not None:
-        raise node.done.exception()  # type: ignore[misc]
-
-
 def main(args: list[str] | None = None) -> None:
     """Run the player node until the bag has played (or forever with ``loop``), or until shut down."""
-    run_node('bag_player_node', BagPlayerNode, args, spin=_spin_until_played)  # type: ignore[arg-type]
+    run_node('bag_player_node', BagPlayerNode, args, done=lambda node: node.done.done())  # type: ignore[attr-defined]
 
 
 if __name__ == '__main__':

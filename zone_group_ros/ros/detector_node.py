@@ -407,10 +407,25 @@ class DetectorNode(Node):
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
                                                status=[status]))
 
+    def finish(self) -> None:
+        """At shutdown (``run_node``): let the worker publish the detection in flight and the keyframe queued
+        behind it, then stop it."""
+        if self._worker is not None and self._worker.is_alive():
+            try:
+                self._queue.put(None, timeout=30.0)
+            except queue.Full:
+                self._stop_worker()  # the worker is stuck: drop the queued keyframe
+            else:
+                self._worker.join(timeout=30.0)
+
     def destroy_node(self) -> None:
         """Stop the worker thread, then the node."""
-        if self._worker is not None:
-            while True:
+        self._stop_worker()
+        super().destroy_node()
+
+    def _stop_worker(self) -> None:
+        if self._worker is not None and self._worker.is_alive():
+            while True:  # a keyframe still queued is dropped to make room for the stop mark
                 try:
                     self._queue.put_nowait(None)
                     break
@@ -420,7 +435,6 @@ class DetectorNode(Node):
                     except queue.Empty:
                         pass
             self._worker.join(timeout=30.0)
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -1,18 +1,31 @@
-"""What every node of the package does the same way: refuse bad parameter changes, and run until shut down."""
+"""What every node of the package does the same way: refuse bad parameter changes, and run until shut down.
+
+Shutting down loses nothing. rclpy's own SIGINT handler shuts the context down at once, after which a node can
+neither publish nor wait for acknowledgements: the frames a tracker holds, a detection in flight, the last
+messages not yet acknowledged by a recorder, would be lost. So ``init_ros`` turns SIGINT / SIGTERM into a
+request that ``spin_node`` sees; it then takes what has already arrived, lets the node finish (its optional
+``finish()``), waits until reliable subscribers acknowledged what was published, and only then returns. A
+second signal stops at once.
+"""
 
 from __future__ import annotations
 
+import signal
 import sys
+import time
 from collections.abc import Callable, Collection, Mapping
+from types import FrameType
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
 
@@ -70,10 +83,91 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
     return topic, node.create_subscription(Image, topic, callback, qos, event_callbacks=events)
 
 
+#: seconds, at shutdown: the drain ends when no message came for DRAIN_QUIET, or after DRAIN_LIMIT; then at
+#: most ACK_TIMEOUT for reliable subscribers' acknowledgements
+DRAIN_QUIET = 0.1
+DRAIN_LIMIT = 5.0
+ACK_TIMEOUT = 3.0
+_SYSTEM_TOPICS = ('/rosout', '/parameter_events')
+
+
+class ShutdownRequest:
+    """SIGINT and SIGTERM set ``requested`` (checked by ``spin_node``); a second signal raises KeyboardInterrupt."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+
+def init_ros(args: list[str] | None = None) -> ShutdownRequest:
+    """``rclpy.init`` without rclpy's signal handlers; SIGINT / SIGTERM become a ShutdownRequest."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return ShutdownRequest()
+
+
+def flush_publishers(node: Node, timeout: float = ACK_TIMEOUT) -> list[str]:
+    """Wait, at most ``timeout`` seconds in all, until reliable subscribers acknowledged everything the node's
+    publishers sent; return the topics still unacknowledged (best-effort publishers never wait)."""
+    deadline = time.monotonic() + timeout
+    late = []
+    for pub in list(node.publishers):
+        if pub.topic_name in _SYSTEM_TOPICS:
+            continue
+        if not pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic()))):
+            late.append(pub.topic_name)
+    return late
+
+
+def _drain(executor: SingleThreadedExecutor) -> None:
+    """Run the callbacks of what has already arrived, until no message has come for DRAIN_QUIET seconds (timers
+    run meanwhile but do not count), at most DRAIN_LIMIT seconds. The executor's public custom-executor hook,
+    ``wait_for_ready_callbacks``, is used because ``spin_once`` does not say whether it ran anything."""
+    end = time.monotonic() + DRAIN_LIMIT
+    last_message = time.monotonic()
+    while time.monotonic() - last_message < DRAIN_QUIET and time.monotonic() < end:
+        try:
+            handler, entity, _ = executor.wait_for_ready_callbacks(timeout_sec=DRAIN_QUIET)
+        except (TimeoutException, ShutdownException):
+            return
+        handler()
+        if handler.exception() is not None:
+            raise handler.exception()  # type: ignore[misc]
+        if isinstance(entity, Subscription):
+            last_message = time.monotonic()
+
+
+def spin_node(node: Node, stop: ShutdownRequest, done: Callable[[], bool] | None = None) -> None:
+    """Spin until ``done()`` or a shutdown request; then drain, ``node.finish()`` if it has one, and flush."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.requested and rclpy.ok() and not (done is not None and done()):
+            executor.spin_once(timeout_sec=0.1)  # returns at once when there is work; wakes to see a signal
+        if not rclpy.ok():
+            return
+        _drain(executor)
+        finish = getattr(node, 'finish', None)
+        if callable(finish):
+            finish()
+        late = flush_publishers(node)
+        if late:
+            node.get_logger().warning(f'shutting down before every subscriber acknowledged {", ".join(late)} '
+                                      f'(waited {ACK_TIMEOUT} s)')
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
-             spin: Callable[[Node], None] = rclpy.spin) -> None:
-    """The Jazzy main loop: init, build the node (a ZoneGroupError exits 1 with its message), spin, shut down."""
-    rclpy.init(args=args)
+             done: Callable[[Node], bool] | None = None) -> None:
+    """The main loop of every node: init, build the node (a ZoneGroupError exits 1 with its message), spin until
+    ``done(node)`` or SIGINT / SIGTERM, shut down without losing what was published (see the module docstring)."""
+    stop = init_ros(args)
     try:
         node = factory()
     except ZoneGroupError as exc:
@@ -81,7 +175,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         rclpy.try_shutdown()
         raise SystemExit(1) from None
     try:
-        spin(node)
+        spin_node(node, stop, (lambda: done(node)) if done is not None else None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

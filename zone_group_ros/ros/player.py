@@ -32,6 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter  # noqa: PLC0415
 
     from zone_group_ros.ros.bag_player_node import BagPlayerNode  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import init_ros, spin_node  # noqa: PLC0415
 
     overrides = [
         Parameter('bag', value=str(args.bag)), Parameter('rate', value=float(args.rate)),
@@ -45,14 +46,12 @@ def run(args: argparse.Namespace) -> int:
         overrides.append(Parameter('wait_topics', Parameter.Type.STRING_ARRAY, list(args.wait_topics)))
     if args.topics:
         overrides.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
-    rclpy.init()
+    stop = init_ros()
     node = None
     try:
         node = BagPlayerNode(parameter_overrides=overrides)
-        rclpy.spin_until_future_complete(node, node.done)
+        spin_node(node, stop, node.done.done)  # raises what failed the playback (BagPlayerNode.finish)
         if node.done.done():
-            if node.done.exception() is not None:
-                raise node.done.exception()  # type: ignore[misc]
             s = node.stats
             counts = ', '.join(f'{t} {n}' for t, n in node.topic_counts.items())
             print(f'played {s.messages} messages ({counts}); {s.bytes / 1e6:.1f} MB in {s.seconds:.2f} s, '

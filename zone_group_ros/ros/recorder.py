@@ -186,11 +186,13 @@ def run(args: argparse.Namespace) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
 
-    rclpy.init()
+    from zone_group_ros.ros.node_base import init_ros, spin_node  # noqa: PLC0415
+
+    stop = init_ros()
     node = None
     try:
         node = _make_node_class()(parameter_overrides=_overrides(args))
-        rclpy.spin_until_future_complete(node, node.done)
+        spin_node(node, stop, node.done.done)  # on SIGINT / SIGTERM, what has arrived is still written
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -207,10 +209,12 @@ def main(args: list[str] | None = None) -> None:
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
 
-    rclpy.init(args=args)
+    from zone_group_ros.ros.node_base import init_ros, spin_node  # noqa: PLC0415
+
+    stop = init_ros(args)
     node = _make_node_class()()
     try:
-        rclpy.spin_until_future_complete(node, node.done)
+        spin_node(node, stop, node.done.done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

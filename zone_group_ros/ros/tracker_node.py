@@ -236,6 +236,11 @@ class TrackerNode(Node):
                                         lost_ids=frame.lost_ids, caption=caption)
                 self._debug_pub.publish(image_to_msg(annotated, header))
 
+    def finish(self) -> None:
+        """At shutdown (``run_node``): the frames still held for a keyframe's groups are tracked with the
+        previous groups and published, so that every image received gets its message."""
+        self._publish(self._tracker.release_pending())
+
     def destroy_node(self) -> None:
         """Stop the tracker threads, then the node."""
         self._tracker.close()
