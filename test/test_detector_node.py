@@ -371,6 +371,7 @@ def test_sigint_during_a_detection_still_publishes_it(processes: Processes, driv
     pub.publish(raw_msg(0, people_image()))
     assert pub.wait_for_all_acked(Duration(seconds=10.0))  # in the node's queue, maybe not yet taken
     proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGINT)  # Ctrl-C under ros2 launch arrives twice (terminal and launch): one request
     assert driver.spin_until(lambda: len(driver.pedestrians) >= 1, 30.0), stop(proc)[1][-2000:]
     assert stamp(driver.pedestrians[0]) == stamp(raw_msg(0, people_image()))
     assert len(driver.pedestrians[0].pedestrians) >= 1

@@ -5,7 +5,7 @@ neither publish nor wait for acknowledgements: the frames a tracker holds, a det
 messages not yet acknowledged by a recorder, would be lost. So ``init_ros`` turns SIGINT / SIGTERM into a
 request that ``spin_node`` sees; it then takes what has already arrived, lets the node finish (its optional
 ``finish()``), waits until reliable subscribers acknowledged what was published, and only then returns. A
-second signal stops at once.
+second signal (a second after the first) stops at once.
 """
 
 from __future__ import annotations
@@ -92,17 +92,24 @@ _SYSTEM_TOPICS = ('/rosout', '/parameter_events')
 
 
 class ShutdownRequest:
-    """SIGINT and SIGTERM set ``requested`` (checked by ``spin_node``); a second signal raises KeyboardInterrupt."""
+    """SIGINT and SIGTERM set ``requested`` (checked by ``spin_node``); a signal more than REPEAT_GRACE seconds
+    after the first raises KeyboardInterrupt. Ctrl-C under ``ros2 launch`` reaches a node twice at once (from
+    the terminal's process group and from launch itself): that counts as one request."""
+
+    REPEAT_GRACE = 1.0
 
     def __init__(self) -> None:
         self.requested = False
+        self._first = 0.0
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        if self.requested:
+        now = time.monotonic()
+        if not self.requested:
+            self.requested, self._first = True, now
+        elif now - self._first > self.REPEAT_GRACE:
             raise KeyboardInterrupt
-        self.requested = True
 
 
 def init_ros(args: list[str] | None = None) -> ShutdownRequest:
