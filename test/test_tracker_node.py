@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -71,11 +72,12 @@ def groups_msg(k: int, reverse: bool) -> GroupArray:
                       groups=groups)
 
 
-@pytest.fixture
-def driver() -> Iterator[object]:
+@contextmanager
+def own_node(domain: int, name: str) -> Iterator[tuple[object, object]]:
+    """The test's own node and executor, on a private context on ``domain``."""
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN)
-    node = rclpy.create_node('tracker_test_driver', context=context)
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node(name, context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
@@ -84,6 +86,24 @@ def driver() -> Iterator[object]:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def driver() -> Iterator[object]:
+    with own_node(DOMAIN, 'tracker_test_driver') as pair:
+        yield pair
+
+
+def start_images_and_output(own: object, ex: object) -> tuple[object, list[GroupArray]]:
+    """Reliable image publisher and /pedestrian_groups subscription, once the tracker node is matched."""
+    reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    image_pub = own.create_publisher(Image, '/camera/image_raw', reliable)  # type: ignore[attr-defined]
+    received: list[GroupArray] = []
+    own.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)  # type: ignore[attr-defined]
+    assert spin_until(ex, lambda: image_pub.get_subscription_count() >= 1
+                      and own.count_publishers('/pedestrian_groups') >= 1, 60.0)  # type: ignore[attr-defined]
+    time.sleep(1.0)
+    return image_pub, received
 
 
 def spin_until(executor: object, cond: Callable[[], bool], timeout: float) -> bool:
@@ -188,12 +208,7 @@ def test_compressed_input_and_track_individuals(processes: Processes) -> None:
          '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50', '-p', f'keyframe_interval:={interval}',
          '-p', 'tracker:=kcf', '-p', 'track_individuals:=true', '-p', 'keyframe_wait_timeout:=60.0'],
         ros_env(DOMAIN + 1))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN + 1)
-    own = rclpy.create_node('tracker_test_driver2', context=context)
-    ex = rclpy.executors.SingleThreadedExecutor(context=context)
-    ex.add_node(own)
-    try:
+    with own_node(DOMAIN + 1, 'tracker_test_driver2') as (own, ex):
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         image_pub = own.create_publisher(CompressedImage, '/cam/compressed', reliable)
         groups_pub = own.create_publisher(GroupArray, '/keyframe_groups', 10)
@@ -242,10 +257,6 @@ def test_compressed_input_and_track_individuals(processes: Processes) -> None:
         (ax, _, _, _), (bx, _, bw, _) = truth_boxes(2)
         assert abs(box.x - min(ax, bx)) < 6 and abs(box.x + box.width - (bx + bw)) < 6
         assert proc.poll() is None
-    finally:
-        ex.shutdown()
-        own.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def test_missing_keyframe_groups_are_waited_for_at_most_the_timeout(processes: Processes) -> None:
@@ -254,19 +265,8 @@ def test_missing_keyframe_groups_are_waited_for_at_most_the_timeout(processes: P
         [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50',
          '-p', 'keyframe_interval:=4', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.5'],
         ros_env(DOMAIN + 2))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN + 2)
-    own = rclpy.create_node('tracker_test_driver3', context=context)
-    ex = rclpy.executors.SingleThreadedExecutor(context=context)
-    ex.add_node(own)
-    try:
-        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        image_pub = own.create_publisher(Image, '/camera/image_raw', reliable)
-        received: list[GroupArray] = []
-        own.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)
-        assert spin_until(ex, lambda: image_pub.get_subscription_count() >= 1
-                          and own.count_publishers('/pedestrian_groups') >= 1, 60.0)
-        time.sleep(1.0)
+    with own_node(DOMAIN + 2, 'tracker_test_driver3') as (own, ex):
+        image_pub, received = start_images_and_output(own, ex)
         for i in range(6):
             image_pub.publish(image_msg(i))
             spin_until(ex, lambda: False, 0.05)
@@ -276,10 +276,6 @@ def test_missing_keyframe_groups_are_waited_for_at_most_the_timeout(processes: P
         proc.send_signal(2)
         _, err = proc.communicate(timeout=30)
         assert 'no groups for keyframe 0 after 0.5 s: tracking its frames with the previous groups' in err
-    finally:
-        ex.shutdown()
-        own.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> None:
@@ -297,19 +293,8 @@ def test_frames_held_for_a_keyframe_are_published_at_shutdown(processes: Process
         [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50',
          '-p', 'keyframe_interval:=100', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.0'],
         ros_env(DOMAIN + 4))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN + 4)
-    own = rclpy.create_node('tracker_test_driver5', context=context)
-    ex = rclpy.executors.SingleThreadedExecutor(context=context)
-    ex.add_node(own)
-    try:
-        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        image_pub = own.create_publisher(Image, '/camera/image_raw', reliable)
-        received: list[GroupArray] = []
-        own.create_subscription(GroupArray, '/pedestrian_groups', received.append, reliable)
-        assert spin_until(ex, lambda: image_pub.get_subscription_count() >= 1
-                          and own.count_publishers('/pedestrian_groups') >= 1, 60.0)
-        time.sleep(1.0)
+    with own_node(DOMAIN + 4, 'tracker_test_driver5') as (own, ex):
+        image_pub, received = start_images_and_output(own, ex)
         for i in range(5):
             image_pub.publish(image_msg(i))
         assert image_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0))
@@ -319,7 +304,3 @@ def test_frames_held_for_a_keyframe_are_published_at_shutdown(processes: Process
         assert [m.header.stamp.nanosec for m in received] == [header(i).stamp.nanosec for i in range(5)]
         _, err = proc.communicate(timeout=30)
         assert proc.returncode == 0, err[-2000:]
-    finally:
-        ex.shutdown()
-        own.destroy_node()
-        rclpy.try_shutdown(context=context)
