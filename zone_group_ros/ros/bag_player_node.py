@@ -21,14 +21,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from zone_group_ros.ros.node_base import check_parameter_change, declare_parameter_table, run_node
+from zone_group_ros.ros.node_base import declare_parameter_table, run_node, watch_parameters
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
 from zone_group_ros.ros.msg_dict import message_class
@@ -104,8 +104,7 @@ class BagPlayerNode(Node):
         self._wait_topics: list[str] = list(self.get_parameter_or(
             'wait_topics', Parameter('wait_topics', Parameter.Type.STRING_ARRAY, [])).value or [])
         validate_values(self._values)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
 
         self.reader = BagReader(Path(self._values['bag']))
         for warning in self.reader.warnings:
@@ -143,15 +142,9 @@ class BagPlayerNode(Node):
         self._thread.start()
 
     # ------------------------------------------------------------------ parameters
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        return check_parameter_change(params, self._values, _STARTUP_ONLY, validate_values)
-
     def _after_set_parameters(self, params: list[Parameter]) -> None:
-        for p in params:
-            if p.name in self._values:
-                self._values[p.name] = p.value
-                if p.name == 'rate':
-                    self._rate_changed.set()
+        if any(p.name == 'rate' for p in params):
+            self._rate_changed.set()
 
     # ------------------------------------------------------------------ playback
     def _publish_clock(self, bag_ns: int) -> None:

@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -37,7 +36,7 @@ from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, De
 from zone_group_ros.core.stamp_match import StampMatcher
 from zone_group_ros.core.types import Frame
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.node_base import check_parameter_change, declare_parameter_table, run_node, subscribe_images
+from zone_group_ros.ros.node_base import declare_parameter_table, run_node, subscribe_images, watch_parameters
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 
 GROUND_TRUTH = 'ground_truth'
@@ -170,8 +169,7 @@ class DetectorNode(Node):
         super().__init__('detector_node')
         self._values = declare_parameter_table(self, PARAMETERS)
         validate_values(self._values)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
         v = self._values
         self._backend = str(v['backend'])
         self._detector: Detector | None = None
@@ -222,13 +220,7 @@ class DetectorNode(Node):
 
     # ------------------------------------------------------------------ parameters
 
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        return check_parameter_change(params, self._values, _STARTUP_ONLY, validate_values)
-
     def _after_set_parameters(self, params: list[Parameter]) -> None:
-        for p in params:
-            if p.name in PARAMETERS:
-                self._values[p.name] = p.value
         if self._matcher is not None:
             self._matcher.window = float(self._values['ground_truth_wait'])
         if self._detector is not None:
@@ -253,11 +245,7 @@ class DetectorNode(Node):
     # ------------------------------------------------------------------ input
 
     def _on_incompatible_qos(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
-        self._incompatible = int(info.total_count)
-        self.get_logger().warning(
-            f'a publisher on {self._image_topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
-            f'{info.total_count} so far); this node subscribes {self._values["qos_reliability"]}: set '
-            f'qos_reliability to match the camera', throttle_duration_sec=_WARN_PERIOD)
+        self._incompatible = int(info.total_count)  # reported in /diagnostics; subscribe_images warns
 
     def _on_image(self, msg: Image | CompressedImage) -> None:
         try:

@@ -67,20 +67,47 @@ def image_qos(reliability: str, depth: int) -> QoSProfile:
                       durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
 
 
+def watch_parameters(node: Node, values: dict[str, Any], startup_only: Collection[str],
+                     validate: Callable[[dict[str, Any]], None],
+                     on_change: Callable[[list[Parameter]], None] | None = None) -> None:
+    """Refuse invalid changes (``check_parameter_change``); after an accepted one, update ``values`` in place,
+    then call ``on_change(params)`` if given."""
+    node.add_on_set_parameters_callback(lambda params: check_parameter_change(params, values, startup_only, validate))
+
+    def after(params: list[Parameter]) -> None:
+        for p in params:
+            if p.name in values:
+                values[p.name] = p.value
+        if on_change is not None:
+            on_change(params)
+
+    node.add_post_set_parameters_callback(after)
+
+
 def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[Any], None],
-                     on_incompatible_qos: Callable[[Any], None]) -> tuple[str, Subscription]:
+                     on_incompatible_qos: Callable[[Any], None] | None = None) -> tuple[str, Subscription]:
     """Subscribe the camera as the ``input_type`` / ``image_topic`` / ``qos_*`` parameters say.
 
-    ``compressed`` subscribes ``<image_topic>/compressed`` (image_transport's naming). Returns the topic and the
-    subscription.
+    ``compressed`` subscribes ``<image_topic>/compressed`` (image_transport's naming). A publisher with
+    incompatible QoS is warned about (throttled, with the fix), then ``on_incompatible_qos(info)`` is called if
+    given. Returns the topic and the subscription.
     """
-    qos = image_qos(str(values['qos_reliability']), int(values['qos_depth']))
-    events = SubscriptionEventCallbacks(incompatible_qos=on_incompatible_qos)
-    if values['input_type'] == 'compressed':
-        topic = f"{str(values['image_topic']).rstrip('/')}/compressed"
-        return topic, node.create_subscription(CompressedImage, topic, callback, qos, event_callbacks=events)
-    topic = str(values['image_topic'])
-    return topic, node.create_subscription(Image, topic, callback, qos, event_callbacks=events)
+    reliability = str(values['qos_reliability'])
+    qos = image_qos(reliability, int(values['qos_depth']))
+    compressed = values['input_type'] == 'compressed'
+    topic = f"{str(values['image_topic']).rstrip('/')}/compressed" if compressed else str(values['image_topic'])
+
+    def incompatible(info: Any) -> None:
+        node.get_logger().warning(
+            f'a publisher on {topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
+            f'{info.total_count} so far); this node subscribes {reliability}: set qos_reliability to match the '
+            f'camera', throttle_duration_sec=5.0)
+        if on_incompatible_qos is not None:
+            on_incompatible_qos(info)
+
+    events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
+    return topic, node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
+                                           event_callbacks=events)
 
 
 #: seconds, at shutdown: the drain ends when no message came for DRAIN_QUIET, or after DRAIN_LIMIT; then at

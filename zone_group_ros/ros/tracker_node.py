@@ -14,11 +14,9 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
-from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
@@ -27,7 +25,7 @@ from zone_group_ros.core.draw import draw_groups
 from zone_group_ros.core.tracking import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.core.types import Group, Pedestrian
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
-from zone_group_ros.ros.node_base import check_parameter_change, declare_parameter_table, run_node, subscribe_images
+from zone_group_ros.ros.node_base import declare_parameter_table, run_node, subscribe_images, watch_parameters
 from zone_group_ros.ros.conversions import (
     frame_from_msg, groups_from_msg, image_from_msg, image_to_msg, stamp_to_sec, tracked_frame_to_msg,
 )
@@ -108,8 +106,7 @@ class TrackerNode(Node):
         super().__init__('tracker_node')
         self._values = declare_parameter_table(self, PARAMETERS)
         validate_values(self._values)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
         self._tracker = GroupTracker(tracking_config(self._values))
         self._pedestrians: OrderedDict[float, list[Pedestrian]] = OrderedDict()
         self._groups_waiting: OrderedDict[float, tuple[list[Group], str]] = OrderedDict()
@@ -117,7 +114,7 @@ class TrackerNode(Node):
         self.dropped_images = 0
 
         v = self._values
-        self._image_topic, _ = subscribe_images(self, v, self._on_image, self._on_incompatible_qos)
+        self._image_topic, _ = subscribe_images(self, v, self._on_image)
         self.create_subscription(GroupArray, v['keyframe_groups_topic'], self._on_keyframe_groups, 10)
         self.create_subscription(PedestrianArray, v['pedestrians_topic'], self._on_pedestrians, 10)
         self._pub = self.create_publisher(GroupArray, v['output_topic'], int(v['output_qos_depth']))
@@ -133,22 +130,10 @@ class TrackerNode(Node):
 
     # ------------------------------------------------------------------ parameters
 
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        return check_parameter_change(params, self._values, _STARTUP_ONLY, validate_values)
-
     def _after_set_parameters(self, params: list[Parameter]) -> None:
-        for p in params:
-            if p.name in PARAMETERS:
-                self._values[p.name] = p.value
         self._publish(self._tracker.reconfigure(tracking_config(self._values)))
 
     # ------------------------------------------------------------------ callbacks
-
-    def _on_incompatible_qos(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
-        self.get_logger().warning(
-            f'a publisher on {self._image_topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
-            f'{info.total_count} so far); this node subscribes {self._values["qos_reliability"]}: set '
-            f'qos_reliability to match the camera', throttle_duration_sec=5.0)
 
     def _check_input(self) -> None:
         """Warn (throttled) while no image has come and no publisher is on the image topic."""
