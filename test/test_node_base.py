@@ -1,4 +1,4 @@
-"""The shutdown request of every node (zone_group_ros.ros.node_base): signals in this very process."""
+"""zone_group_ros.ros.node_base in this process: the shutdown request (real signals) and the camera parameters."""
 
 from __future__ import annotations
 
@@ -37,3 +37,18 @@ def test_a_later_repeat_stops_at_once(request_: ShutdownRequest, monkeypatch: py
     assert request_.requested
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), signal.SIGINT)  # Python runs the handler before the next statement
+
+
+@pytest.mark.parametrize(('change', 'reason'), [
+    ({'input_type': 'h264'}, "input_type must be raw or compressed, got 'h264'"),
+    ({'qos_reliability': 'maybe'}, "qos_reliability must be best_effort or reliable, got 'maybe'"),
+    ({'qos_depth': 0}, 'qos_depth must be at least 1, got 0'),
+])
+def test_camera_parameters_are_validated(change: dict[str, object], reason: str) -> None:
+    from zone_group_ros.errors import ConfigError
+    from zone_group_ros.ros.node_base import validate_camera_values
+
+    good = {'input_type': 'compressed', 'qos_reliability': 'reliable', 'qos_depth': 5}
+    validate_camera_values(good)
+    with pytest.raises(ConfigError, match=reason):
+        validate_camera_values(good | change)

@@ -36,7 +36,9 @@ from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, De
 from zone_group_ros.core.stamp_match import StampMatcher
 from zone_group_ros.core.types import Frame
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.node_base import declare_parameter_table, run_node, subscribe_images, watch_parameters
+from zone_group_ros.ros.node_base import (
+    declare_parameter_table, run_node, subscribe_images, validate_camera_values, watch_parameters,
+)
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 
 GROUND_TRUTH = 'ground_truth'
@@ -93,12 +95,7 @@ def classes_filter(classes: list[str]) -> tuple[str, ...]:
 def validate_values(values: dict[str, Any]) -> None:
     """Raise ConfigError naming the first invalid parameter value."""
     v = values
-    if v['input_type'] not in ('raw', 'compressed'):
-        raise ConfigError(f"input_type must be raw or compressed, got {v['input_type']!r}")
-    if v['qos_reliability'] not in ('best_effort', 'reliable'):
-        raise ConfigError(f"qos_reliability must be best_effort or reliable, got {v['qos_reliability']!r}")
-    if v['qos_depth'] < 1:
-        raise ConfigError(f"qos_depth must be at least 1, got {v['qos_depth']}")
+    validate_camera_values(v)
     if v['keyframe_interval'] < 1:
         raise ConfigError(f"keyframe_interval must be at least 1, got {v['keyframe_interval']}")
     if v['backend'] not in ALL_BACKENDS:

@@ -84,6 +84,16 @@ def watch_parameters(node: Node, values: dict[str, Any], startup_only: Collectio
     node.add_post_set_parameters_callback(after)
 
 
+def validate_camera_values(values: Mapping[str, Any]) -> None:
+    """Raise ConfigError for a bad ``input_type`` / ``qos_reliability`` / ``qos_depth`` (see subscribe_images)."""
+    if values['input_type'] not in ('raw', 'compressed'):
+        raise ConfigError(f"input_type must be raw or compressed, got {values['input_type']!r}")
+    if values['qos_reliability'] not in ('best_effort', 'reliable'):
+        raise ConfigError(f"qos_reliability must be best_effort or reliable, got {values['qos_reliability']!r}")
+    if values['qos_depth'] < 1:
+        raise ConfigError(f"qos_depth must be at least 1, got {values['qos_depth']}")
+
+
 def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[Any], None],
                      on_incompatible_qos: Callable[[Any], None] | None = None) -> tuple[str, Subscription]:
     """Subscribe the camera as the ``input_type`` / ``image_topic`` / ``qos_*`` parameters say.

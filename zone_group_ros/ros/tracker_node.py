@@ -25,7 +25,9 @@ from zone_group_ros.core.draw import draw_groups
 from zone_group_ros.core.tracking import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.core.types import Group, Pedestrian
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
-from zone_group_ros.ros.node_base import declare_parameter_table, run_node, subscribe_images, watch_parameters
+from zone_group_ros.ros.node_base import (
+    declare_parameter_table, run_node, subscribe_images, validate_camera_values, watch_parameters,
+)
 from zone_group_ros.ros.conversions import (
     frame_from_msg, groups_from_msg, image_from_msg, image_to_msg, stamp_to_sec, tracked_frame_to_msg,
 )
@@ -84,12 +86,7 @@ def tracking_config(values: dict[str, Any]) -> TrackingConfig:
 
 def validate_values(values: dict[str, Any]) -> None:
     """Raise ConfigError naming the first invalid parameter value."""
-    if values['input_type'] not in ('raw', 'compressed'):
-        raise ConfigError(f"input_type must be raw or compressed, got {values['input_type']!r}")
-    if values['qos_reliability'] not in ('best_effort', 'reliable'):
-        raise ConfigError(f"qos_reliability must be best_effort or reliable, got {values['qos_reliability']!r}")
-    if values['qos_depth'] < 1:
-        raise ConfigError(f"qos_depth must be at least 1, got {values['qos_depth']}")
+    validate_camera_values(values)
     if values['output_qos_depth'] < 1:
         raise ConfigError(f"output_qos_depth must be at least 1, got {values['output_qos_depth']}")
     if values['keyframe_wait_timeout'] < 0:
