@@ -26,11 +26,11 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'zone-group = zone_group_ros.cli:main',
+            'zone-group = zone_group_ros.cli.main:main',
             'grouping_node = zone_group_ros.ros.grouping_node:main',
             'detector_node = zone_group_ros.ros.detector_node:main',
             'tracker_node = zone_group_ros.ros.tracker_node:main',
-            'bag_player_node = zone_group_ros.ros.bag_player_node:main',
+            'bag_player_node = zone_group_ros.ros.tools.bag_player_node:main',
         ],
     },
 )

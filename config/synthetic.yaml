@@ -1,4 +1,4 @@
-# Parameters for the synthetic street scenes (zone_group_ros.core.synth): MOT-format ground truth (class 1) and
+# Parameters for the synthetic street scenes (zone_group_ros.datasets.synth_scene): MOT-format ground truth (class 1) and
 # detector output (COCO person) on the rendered images. The horizon of the synthetic camera is the image centre.
 /grouping_node:
   ros__parameters:

@@ -18,15 +18,15 @@ from zone_group_ros.bags.convert import (
     parse_frame_range,
 )
 from zone_group_ros.bags.reader import BagReader
-from zone_group_ros.cli import main as cli_main
-from zone_group_ros.core.datasets import (
+from zone_group_ros.cli.main import main as cli_main
+from zone_group_ros.datasets.readers import (
     open_kitti_sequence,
     open_mot_sequence,
     read_group_labels,
     write_group_labels,
 )
-from zone_group_ros.core.types import Box, Frame, Pedestrian
 from zone_group_ros.errors import BagError, DatasetError
+from zone_group_ros.types import Box, Frame, Pedestrian
 
 DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data'
 MOT17_02 = DATA / 'mot17' / 'MOT17-02-FRCNN'
@@ -125,7 +125,7 @@ def test_round_trip_fixture_sequence(tmp_path: Path) -> None:
 
 
 def test_round_trip_synthetic_sequence(tmp_path: Path) -> None:
-    synth = pytest.importorskip('zone_group_ros.core.synth', reason='synthetic scene generator not available')
+    synth = pytest.importorskip('zone_group_ros.datasets.synth', reason='synthetic scene generator not available')
     seq_dir = tmp_path / 'synth'
     synth.generate_sequence(seq_dir, synth.SynthConfig(frames=12, width=320, height=240, seed=7))
     assert cli_main(['convert', 'mot17', str(seq_dir), '--out', str(tmp_path / 'bag'), '--quiet']) == 0

@@ -11,7 +11,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.bags.typestore import find_msg_file, make_typestore
 from zone_group_ros.bags.writer import BagWriter
-from zone_group_ros.cli import main as cli_main
+from zone_group_ros.cli.main import main as cli_main
 from zone_group_ros.errors import BagError
 
 STRING = 'std_msgs/msg/String'

@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.bench_pipeline on tiny runs: structure and invariants (the timings are only printed)."""
+"""Tests of zone_group_ros.bench.pipeline on tiny runs: structure and invariants (the timings are only printed)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 from conftest import shared_data
 
-from zone_group_ros import bench_pipeline as bench
-from zone_group_ros.bench import BENCHES
-from zone_group_ros.core.groups import METHODS
+from zone_group_ros.bench import pipeline as bench
+from zone_group_ros.cli.bench import BENCHES
 from zone_group_ros.errors import ConfigError
+from zone_group_ros.grouping.groups import METHODS
 
 FIELDS = ['detect_ms', 'group_ms', 'track_ms_groups', 'track_ms_individuals', 'track_cpu_ms_groups',
           'track_cpu_ms_individuals', 'total_ms_groups', 'total_ms_individuals', 'trackers_groups',
@@ -38,9 +38,9 @@ def _check_invariants(record: dict[str, float]) -> None:
 
 
 def test_registered_in_bench_and_run_through_the_cli(capsys: pytest.CaptureFixture[str]) -> None:
-    from zone_group_ros.cli import main
+    from zone_group_ros.cli.main import main
 
-    assert BENCHES['pipeline'][0] == 'zone_group_ros.bench_pipeline'
+    assert BENCHES['pipeline'][0] == 'zone_group_ros.bench.pipeline'
     assert main(['bench', 'pipeline', '--frames', '3', '--windows', '1', '--repeats', '1', '--size', '320x180',
                  '--tracker', 'kcf', '--methods', 'grid', '--boxes', 'gt', '--no-mot']) == 0
     out = capsys.readouterr().out
@@ -89,7 +89,7 @@ def test_tiny_run_on_ground_truth_boxes_writes_the_json(tmp_path: Path) -> None:
 
 
 def test_bench_scene_with_a_detector_times_every_method_with_shared_detection() -> None:
-    from zone_group_ros.core.detection import make_detector
+    from zone_group_ros.detection.factory import make_detector
 
     scene = bench.Scene('synthetic', 'hog', bench.synthetic_windows(1, 3, 320, 180),
                         bench.grouping_params('synthetic.yaml', gt_boxes=False))

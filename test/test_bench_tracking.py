@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.bench_tracking on tiny scenes (the timings themselves are only printed)."""
+"""Tests of zone_group_ros.bench.tracking on tiny scenes (the timings themselves are only printed)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import argparse
 import pytest
 from conftest import shared_data
 
-from zone_group_ros import bench_tracking as bench
+from zone_group_ros.bench import tracking as bench
 from zone_group_ros.errors import ConfigError
 
 

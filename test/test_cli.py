@@ -7,7 +7,7 @@ import subprocess
 from conftest import VENV_BIN
 
 from zone_group_ros import __version__
-from zone_group_ros.cli import SUBCOMMANDS
+from zone_group_ros.cli.main import SUBCOMMANDS
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:

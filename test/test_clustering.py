@@ -7,11 +7,21 @@ import pytest
 from scipy.sparse.csgraph import connected_components
 from sklearn.cluster import DBSCAN
 
-from zone_group_ros.core.clustering import (dbscan_elbow, dbscan_elbow_eps, dbscan_min_pts_1, elbow_index, graph_components,
-                                            grid_cells,
-                                            kmeans_elbow, kmeans_sse_curve, nearest_neighbour_distances,
-                                            relabel_first_appearance, zone_dbscan, zone_kmeans)
 from zone_group_ros.errors import ConfigError, MissingImageSizeError
+from zone_group_ros.grouping.clustering import (
+    dbscan_elbow,
+    dbscan_elbow_eps,
+    dbscan_min_pts_1,
+    elbow_index,
+    graph_components,
+    grid_cells,
+    kmeans_elbow,
+    kmeans_sse_curve,
+    nearest_neighbour_distances,
+    relabel_first_appearance,
+    zone_dbscan,
+    zone_kmeans,
+)
 
 # The paper's Fig. 7 situation as foot points: a near pair A, B (box width 100) at y 1000; C (width 40) at y 900,
 # between A and B in x; a mid pair D, E at y 900; a far pair F, G (width 20) at y 700.

@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.core.datasets: MOT, KITTI and group-label readers and writers."""
+"""Tests of zone_group_ros.datasets.readers: MOT, KITTI and group-label readers and writers."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from zone_group_ros.core.datasets import (
+from zone_group_ros.datasets.readers import (
     SeqInfo,
     frame_ranges,
     open_kitti_sequence,
@@ -21,8 +21,8 @@ from zone_group_ros.core.datasets import (
     write_group_labels,
     write_mot_boxes,
 )
-from zone_group_ros.core.types import Box, Frame, Pedestrian
 from zone_group_ros.errors import DatasetError
+from zone_group_ros.types import Box, Frame, Pedestrian
 
 DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data'
 MOT17_02 = DATA / 'mot17' / 'MOT17-02-FRCNN'
@@ -317,7 +317,7 @@ def test_real_kitti_0016_sequence() -> None:
 
 
 def test_kitti_pedestrian_types() -> None:
-    from zone_group_ros.core.datasets import kitti_pedestrian_types
+    from zone_group_ros.datasets.readers import kitti_pedestrian_types
 
     assert kitti_pedestrian_types() == frozenset({'Pedestrian'})
     assert kitti_pedestrian_types(include_sitting=True) == frozenset({'Pedestrian', 'Person', 'Person_sitting'})

@@ -1,4 +1,4 @@
-"""Tests of ``zone-group detect`` (zone_group_ros.detect_cli) on a tiny MOT-layout sequence written to tmp_path."""
+"""Tests of ``zone-group detect`` (zone_group_ros.cli.detect) on a tiny MOT-layout sequence written to tmp_path."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import cv2
 import pytest
 from test_detection import rendered_people
 
-from zone_group_ros.cli import main
+from zone_group_ros.cli.main import main
 
 
 def write_sequence(root: Path, frames: int = 2) -> Path:

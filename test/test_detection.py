@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.core.detection: helpers, the three backends, the factory and its errors."""
+"""Tests of zone_group_ros.detection.base: helpers, the three backends, the factory and its errors."""
 
 from __future__ import annotations
 
@@ -10,14 +10,30 @@ import numpy as np
 import pytest
 from conftest import shared_data
 
-from zone_group_ros.core import detection
-from zone_group_ros.core.detection import (
-    BACKENDS, DetectionCounts, evaluate_detector, match_detections, mot_truth_and_ignore, DEFAULT_SCORE_THRESHOLDS, Detector, HOGDetector, SSDLiteDetector, backend_parameters, check_image,
-    default_ssdlite_model, make_detector, nms, shrink_box, tile_windows, to_pedestrians, touches_inner_edge,
+from zone_group_ros.datasets.synth_render import draw_person
+from zone_group_ros.datasets.synth_scene import WIDTH_RATIO, Look, PersonState
+from zone_group_ros.detection import fasterrcnn
+from zone_group_ros.detection.base import (
+    BACKENDS,
+    DEFAULT_SCORE_THRESHOLDS,
+    Detector,
+    check_image,
+    nms,
+    tile_windows,
+    to_pedestrians,
+    touches_inner_edge,
 )
-from zone_group_ros.core.synth import WIDTH_RATIO, Look, PersonState, draw_person
-from zone_group_ros.core.types import Box
+from zone_group_ros.detection.evaluation import (
+    DetectionCounts,
+    evaluate_detector,
+    match_detections,
+    mot_truth_and_ignore,
+)
+from zone_group_ros.detection.factory import backend_parameters, make_detector
+from zone_group_ros.detection.hog import HOGDetector, shrink_box
+from zone_group_ros.detection.ssdlite import SSDLiteDetector, default_ssdlite_model
 from zone_group_ros.errors import ConfigError, DetectorError
+from zone_group_ros.types import Box
 
 MOT17_09 = 'MOT17-09-FRCNN'
 
@@ -38,7 +54,7 @@ def rendered_people() -> tuple[np.ndarray, list[Box]]:
 
 def mot_frame(index: int = 1) -> tuple[np.ndarray, list[Box]]:
     """A real MOT17-09 frame and its ground-truth people at least 50 % visible (skips when the data is absent)."""
-    from zone_group_ros.core.datasets import read_mot_boxes
+    from zone_group_ros.datasets.readers import read_mot_boxes
 
     seq = shared_data('mot17', MOT17_09)
     image = cv2.imread(str(seq / 'img1' / f'{index:06d}.jpg'))
@@ -352,7 +368,7 @@ def test_fasterrcnn_loads_a_state_dict_and_runs_on_a_frame(tmp_path: Path) -> No
         assert 0.0 <= p.box.x and p.box.x2 <= 544.0 and 0.0 <= p.box.y and p.box.y2 <= 306.0
         assert p.box.w > 0 and p.box.h > 0 and 0.0 <= p.score <= 1.0
     assert [p.score for p in peds] == sorted((p.score for p in peds), reverse=True)
-    assert detection.FasterRCNNDetector.name == 'fasterrcnn'
+    assert fasterrcnn.FasterRCNNDetector.name == 'fasterrcnn'
 
 
 # --------------------------------------------------------------------------------------------------- evaluation
@@ -370,7 +386,7 @@ def test_match_detections_optimal_and_ignored() -> None:
 
 
 def test_mot_truth_and_ignore() -> None:
-    from zone_group_ros.core.types import Pedestrian
+    from zone_group_ros.types import Pedestrian
 
     rows = [Pedestrian(1, Box(0, 0, 1, 1), 1.0, '1'), Pedestrian(2, Box(0, 0, 2, 2), 0.0, '1'),
             Pedestrian(3, Box(0, 0, 3, 3), 1.0, '7'), Pedestrian(4, Box(0, 0, 4, 4), 1.0, '3'),

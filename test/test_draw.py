@@ -1,16 +1,21 @@
-"""Tests of zone_group_ros.core.draw: pixels land where the boxes and the foot line are."""
+"""Tests of zone_group_ros.tracking.draw: pixels land where the boxes and the foot line are."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from zone_group_ros.core.draw import (
-    FOOT_LINE_COLOR, PEDESTRIAN_COLOR, color_for, draw_groups, foot_line_y, group_label,
-)
-from zone_group_ros.core.tracking import GroupSource, TrackedGroup
-from zone_group_ros.core.types import Box, Group, Pedestrian
 from zone_group_ros.errors import ConfigError
+from zone_group_ros.tracking.draw import (
+    FOOT_LINE_COLOR,
+    PEDESTRIAN_COLOR,
+    color_for,
+    draw_groups,
+    foot_line_y,
+    group_label,
+)
+from zone_group_ros.tracking.group_tracker import GroupSource, TrackedGroup
+from zone_group_ros.types import Box, Group, Pedestrian
 
 
 def test_group_label_and_color() -> None:

@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.core.ethucy and the ``zone-group ethucy`` command."""
+"""Tests of zone_group_ros.datasets.ethucy and the ``zone-group ethucy`` command."""
 
 from __future__ import annotations
 
@@ -8,9 +8,14 @@ import cv2
 import numpy as np
 import pytest
 
-from zone_group_ros.cli import main as cli_main
-from zone_group_ros.core import ethucy
-from zone_group_ros.core.datasets import open_mot_sequence, read_group_labels, read_mot_boxes, read_seqinfo
+from zone_group_ros.cli.main import main as cli_main
+from zone_group_ros.datasets import ethucy
+from zone_group_ros.datasets.readers import (
+    open_mot_sequence,
+    read_group_labels,
+    read_mot_boxes,
+    read_seqinfo,
+)
 from zone_group_ros.errors import DatasetError
 
 DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data' / 'eth-ucy-groups'

@@ -9,9 +9,13 @@ from pathlib import Path
 import pytest
 from conftest import VENV_BIN, shared_data
 
-from zone_group_ros.core.datasets import write_group_labels, write_mot_boxes
-from zone_group_ros.core.types import Box, Frame, Pedestrian
-from zone_group_ros.evaluation import evaluate_sequence, load_boxes, match_to_truth
+from zone_group_ros.datasets.readers import write_group_labels, write_mot_boxes
+from zone_group_ros.evaluation.sequence import (
+    evaluate_sequence,
+    load_boxes,
+    match_to_truth,
+)
+from zone_group_ros.types import Box, Frame, Pedestrian
 
 
 def _ped(pid: int, x: float, y: float, w: float = 40, h: float = 100) -> Pedestrian:

@@ -6,9 +6,16 @@ import math
 
 import pytest
 
-from zone_group_ros.core.filtering import FilterRules, box_problem, filter_frame, keep_mask, split_valid, validate_frame
-from zone_group_ros.core.types import Box, Frame, Pedestrian
 from zone_group_ros.errors import InvalidBoxError, MissingImageSizeError
+from zone_group_ros.grouping.filtering import (
+    FilterRules,
+    box_problem,
+    filter_frame,
+    keep_mask,
+    split_valid,
+    validate_frame,
+)
+from zone_group_ros.types import Box, Frame, Pedestrian
 
 
 def ped(pid: int, y2: float = 900.0, cls: str = 'person', score: float = 1.0, vis: float = -1.0,

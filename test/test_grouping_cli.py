@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from conftest import VENV_BIN, shared_data
 
-from zone_group_ros import cli
-from zone_group_ros.core.groups import METHODS
-from zone_group_ros.grouping_cli import METHOD_CHOICES, find_seqinfo, parse_image_size
+from zone_group_ros.cli import main as cli
+from zone_group_ros.cli.group import METHOD_CHOICES, find_seqinfo, parse_image_size
 from zone_group_ros.errors import ConfigError
+from zone_group_ros.grouping.groups import METHODS
 
 SEQINFO = '[Sequence]\nname=TEST\nimDir=img1\nframeRate=30\nseqLength=3\nimWidth=1920\nimHeight=1080\nimExt=.jpg\n'
 
@@ -271,7 +271,7 @@ def test_bench_all_runs_every_registered_bench_with_defaults(monkeypatch: pytest
     import sys
     import types
 
-    from zone_group_ros import bench
+    from zone_group_ros.cli import bench
 
     calls: list[tuple[str, int]] = []
     for name, code in (('one', 0), ('two', 3)):

@@ -8,9 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from zone_group_ros.core.groups import METHODS, GroupingParams, build_groups, group_frame
-from zone_group_ros.core.types import Box, Frame, Group, Pedestrian
 from zone_group_ros.errors import ConfigError, InvalidBoxError, MissingImageSizeError
+from zone_group_ros.grouping.groups import (
+    METHODS,
+    GroupingParams,
+    build_groups,
+    group_frame,
+)
+from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -187,9 +192,9 @@ def test_shipped_configs(name: str, method: str, columns: int, rows: int, classe
 def test_mot17_02_first_frame_kmeans_elbow_is_six_as_in_the_paper() -> None:
     from conftest import shared_data
 
-    from zone_group_ros.core.clustering import elbow_index, kmeans_sse_curve
-    from zone_group_ros.core.datasets import read_mot_boxes
-    from zone_group_ros.core.groups import foot_points
+    from zone_group_ros.datasets.readers import read_mot_boxes
+    from zone_group_ros.grouping.clustering import elbow_index, kmeans_sse_curve
+    from zone_group_ros.grouping.groups import foot_points
 
     gt = shared_data('mot17', 'MOT17-02-FRCNN', 'gt', 'gt.txt')
     params = GroupingParams.from_yaml(REPO / 'config' / 'mot17.yaml')

@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.core.images and the image conversions in zone_group_ros.ros.conversions."""
+"""Tests of zone_group_ros.images and the image conversions in zone_group_ros.ros.conversions."""
 
 from __future__ import annotations
 
@@ -7,10 +7,13 @@ from array import array
 import numpy as np
 import pytest
 
-from zone_group_ros.core.images import (
-    SUPPORTED_ENCODINGS, decode_compressed, decode_raw, encode_compressed,
-)
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
+from zone_group_ros.images import (
+    SUPPORTED_ENCODINGS,
+    decode_compressed,
+    decode_raw,
+    encode_compressed,
+)
 
 
 def _bgr(height: int = 4, width: int = 5) -> np.ndarray:

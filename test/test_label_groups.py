@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.core.label_groups and the ``zone-group label-groups`` command."""
+"""Tests of zone_group_ros.datasets.label_groups and the ``zone-group label-groups`` command."""
 
 from __future__ import annotations
 
@@ -7,11 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from zone_group_ros.cli import main as cli_main
-from zone_group_ros.core import label_groups as lg
-from zone_group_ros.core.datasets import read_group_labels, write_group_labels, write_mot_boxes
-from zone_group_ros.core.types import Box, Frame, Pedestrian
+from zone_group_ros.cli.main import main as cli_main
+from zone_group_ros.datasets import label_groups as lg
+from zone_group_ros.datasets.readers import (
+    read_group_labels,
+    write_group_labels,
+    write_mot_boxes,
+)
 from zone_group_ros.errors import ConfigError
+from zone_group_ros.types import Box, Frame, Pedestrian
 
 SHARED = Path(__file__).parents[1] / '..' / 'shared' / 'data'
 FPS = 10.0
@@ -173,7 +177,7 @@ def test_real_sequences_group_sizes(fmt: str, rel: str, tmp_path: Path, capsys: 
 
 
 def test_calibration_on_zara01_human_labels() -> None:
-    from zone_group_ros.core import ethucy
+    from zone_group_ros.datasets import ethucy
 
     scene_dir = SHARED / 'eth-ucy-groups' / 'UCY' / 'zara01'
     if not (scene_dir / 'obsmat.txt').is_file():

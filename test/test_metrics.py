@@ -8,7 +8,12 @@ from fractions import Fraction
 import pytest
 from sklearn.metrics import adjusted_rand_score
 
-from zone_group_ros.core.metrics import evaluate, frame_ari, groups_of, matched_groups
+from zone_group_ros.evaluation.metrics import (
+    evaluate,
+    frame_ari,
+    groups_of,
+    matched_groups,
+)
 
 # Truth: {1, 2, 3}, {4, 5}, {6}. Prediction: {1, 2}, {3}, {4, 5, 6}.
 TRUTH = {1: 0, 2: 0, 3: 0, 4: 1, 5: 1, 6: 2}

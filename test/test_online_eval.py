@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from zone_group_ros.core.online_eval import OutputFrame, OutputGroup, score_run
-from zone_group_ros.core.types import Box, Frame, Pedestrian
+from zone_group_ros.evaluation.online import OutputFrame, OutputGroup, score_run
+from zone_group_ros.types import Box, Frame, Pedestrian
 
 TRUTH = {f: Frame(f, [Pedestrian(10, Box(0, 0, 10, 20)), Pedestrian(11, Box(12, 0, 10, 20)),
                       Pedestrian(20, Box(100, 0, 10, 20))]) for f in (1, 2, 3, 4)}

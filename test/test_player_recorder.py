@@ -15,13 +15,13 @@ from pathlib import Path
 import pytest
 from conftest import Processes, ros_env
 from rosbags.rosbag2 import StoragePlugin, Writer
-
 from test_bags_convert import make_sequence
+
 from zone_group_ros.bags.convert import convert_sequence
 from zone_group_ros.bags.reader import BagReader
-from zone_group_ros.core.datasets import open_mot_sequence, read_group_labels
+from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
 from zone_group_ros.errors import ConfigError
-from zone_group_ros.ros import bag_player_node, recorder
+from zone_group_ros.ros.tools import bag_player_node, recorder
 
 PY = sys.executable
 TIMEOUT = 90
@@ -45,12 +45,12 @@ def source_bag(tmp_path: Path) -> Path:
 
 def start_recorder(processes: Processes, env: dict[str, str], out: Path, topics: list[str],
                    *extra: str) -> subprocess.Popen[str]:
-    return processes.start([PY, '-m', 'zone_group_ros.cli', 'record', '--topics', *topics, '--out', str(out),
+    return processes.start([PY, '-m', 'zone_group_ros.cli.main', 'record', '--topics', *topics, '--out', str(out),
                             *extra], env)
 
 
 def play(env: dict[str, str], bag: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', str(bag), '--wait-subscribers', '1',
+    return subprocess.run([PY, '-m', 'zone_group_ros.cli.main', 'play', str(bag), '--wait-subscribers', '1',
                            '--wait-timeout', '60', *extra], env=env, capture_output=True, text=True,
                           timeout=TIMEOUT, check=False)
 
@@ -129,11 +129,11 @@ def test_killed_recorder_leaves_a_playable_bag(tmp_path: Path, source_bag: Path,
 
 def test_bag_player_node_with_clock(tmp_path: Path, source_bag: Path, processes: Processes) -> None:
     env = ros_env(133)
-    echo = processes.start([PY, '-m', 'zone_group_ros.cli', 'topic', 'echo', '/clock', 'rosgraph_msgs/msg/Clock',
+    echo = processes.start([PY, '-m', 'zone_group_ros.cli.main', 'topic', 'echo', '/clock', 'rosgraph_msgs/msg/Clock',
                             '--count', '3', '--timeout', '60'], env)
     rec = start_recorder(processes, env, tmp_path / 'rec', ['/camera/camera_info'])
     node = subprocess.run(
-        [PY, '-m', 'zone_group_ros.ros.bag_player_node', '--ros-args', '-p', f'bag:={source_bag}',
+        [PY, '-m', 'zone_group_ros.ros.tools.bag_player_node', '--ros-args', '-p', f'bag:={source_bag}',
          '-p', 'rate:=2.0', '-p', 'clock:=true', '-p', 'topics:=[/camera/camera_info]',
          '-p', 'wait_for_subscribers:=1', '-p', 'delay:=3.0'],
         env=env, capture_output=True, text=True, timeout=TIMEOUT, check=False)
@@ -150,7 +150,7 @@ def test_unknown_type_is_not_played(tmp_path: Path) -> None:
     with Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection('/secret', 'secret_msgs/msg/Thing', msgdef='', rihs01='RIHS01_' + '0' * 64)
         writer.write(conn, 1, b'\x00\x01\x00\x00')
-    result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', str(tmp_path / 'bag')], env=ros_env(134),
+    result = subprocess.run([PY, '-m', 'zone_group_ros.cli.main', 'play', str(tmp_path / 'bag')], env=ros_env(134),
                             capture_output=True, text=True, timeout=TIMEOUT, check=False)
     assert result.returncode == 1
     assert 'skipping /secret: its type secret_msgs/msg/Thing is not installed here' in result.stderr
@@ -164,7 +164,7 @@ def test_play_errors(tmp_path: Path, source_bag: Path) -> None:
         ([str(source_bag), '--rate', '0'], 'rate must be > 0, got 0.0'),
         ([str(source_bag), '--topics', '/nope'], 'no topic /nope in the bag'),
     ]:
-        result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'play', *argv], env=ros_env(135),
+        result = subprocess.run([PY, '-m', 'zone_group_ros.cli.main', 'play', *argv], env=ros_env(135),
                                 capture_output=True, text=True, timeout=TIMEOUT, check=False)
         assert result.returncode == 1, argv
         assert 'zone-group play: error: ' in result.stderr and message in result.stderr, result.stderr
@@ -193,7 +193,7 @@ def test_recorder_parameter_validation() -> None:
 
 
 def test_record_duration(tmp_path: Path) -> None:
-    result = subprocess.run([PY, '-m', 'zone_group_ros.cli', 'record', '--topics', '/nothing', '--out',
+    result = subprocess.run([PY, '-m', 'zone_group_ros.cli.main', 'record', '--topics', '/nothing', '--out',
                              str(tmp_path / 'rec'), '--duration', '1.5'], env=ros_env(136),
                             capture_output=True, text=True, timeout=TIMEOUT, check=False)
     assert result.returncode == 0, result.stderr
@@ -216,7 +216,7 @@ def test_rosbag2_sqlite3_bag_plays_in_a_loop(tmp_path: Path, processes: Processe
             writer.write(conn, i * 100_000_000, raw)
     env = ros_env(137)
     rec = start_recorder(processes, env, tmp_path / 'rec', ['/chatter'])
-    player = processes.start([PY, '-m', 'zone_group_ros.cli', 'play', str(tmp_path / 'sq'), '--loop', '--rate', '10',
+    player = processes.start([PY, '-m', 'zone_group_ros.cli.main', 'play', str(tmp_path / 'sq'), '--loop', '--rate', '10',
                               '--wait-subscribers', '1', '--wait-timeout', '60'], env)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and partial_count(tmp_path / 'rec') <= 6:

@@ -6,7 +6,7 @@ import json
 import re
 from pathlib import Path
 
-from zone_group_ros.cli import main
+from zone_group_ros.cli.main import main
 
 
 def test_report_without_shared_data_has_the_synthetic_row_from_its_summary(tmp_path: Path) -> None:
@@ -26,7 +26,7 @@ def test_report_without_shared_data_has_the_synthetic_row_from_its_summary(tmp_p
 
 
 def test_bench_table_shows_the_saving() -> None:
-    from zone_group_ros.report import render_bench
+    from zone_group_ros.evaluation.report import render_bench
 
     bench = {'scenes': {'synthetic': {'methods': {'z-dbscan': {
         'detect_ms': 100.0, 'group_ms': 0.5, 'track_ms_individuals': 900.0, 'track_ms_groups': 400.0,

@@ -15,8 +15,13 @@ import cv2
 import pytest
 from conftest import shared_data
 
-from zone_group_ros.core.datasets import open_mot_sequence
-from zone_group_ros.core.detection import DetectionRun, evaluate_detector, make_detector, mot_truth_and_ignore
+from zone_group_ros.datasets.readers import open_mot_sequence
+from zone_group_ros.detection.evaluation import (
+    DetectionRun,
+    evaluate_detector,
+    mot_truth_and_ignore,
+)
+from zone_group_ros.detection.factory import make_detector
 
 
 def mot17_samples() -> list[tuple]:

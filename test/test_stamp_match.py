@@ -1,10 +1,10 @@
-"""Tests of zone_group_ros.core.stamp_match.StampMatcher."""
+"""Tests of zone_group_ros.detection.stamp_match.StampMatcher."""
 
 from __future__ import annotations
 
 import pytest
 
-from zone_group_ros.core.stamp_match import StampMatcher
+from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ConfigError
 
 

@@ -1,4 +1,4 @@
-"""Tests of the synthetic street scene generator (zone_group_ros.core.synth) and ``zone-group synth``."""
+"""Tests of the synthetic street scene generator (zone_group_ros.datasets.synth_scene) and ``zone-group synth``."""
 
 from __future__ import annotations
 
@@ -10,23 +10,26 @@ import cv2
 import numpy as np
 import pytest
 
-from zone_group_ros.cli import main as cli_main
-from zone_group_ros.core.datasets import open_mot_sequence, read_group_labels, read_mot_boxes, read_seqinfo
-from zone_group_ros.core.synth import (
+from zone_group_ros.cli.main import main as cli_main
+from zone_group_ros.datasets.readers import (
+    open_mot_sequence,
+    read_group_labels,
+    read_mot_boxes,
+    read_seqinfo,
+)
+from zone_group_ros.datasets.synth import generate_sequence, hog_people, recall_at_iou
+from zone_group_ros.datasets.synth_render import draw_person
+from zone_group_ros.datasets.synth_scene import (
     WIDTH_RATIO,
     Camera,
     PersonState,
     SynthConfig,
     _random_look,
-    draw_person,
-    generate_sequence,
-    hog_people,
-    recall_at_iou,
     simulate,
     visible_fractions,
 )
-from zone_group_ros.core.types import Box
 from zone_group_ros.errors import ConfigError, DatasetError
+from zone_group_ros.types import Box
 
 SMALL = SynthConfig(frames=40, width=640, height=360, seed=3)
 
@@ -247,7 +250,7 @@ def test_hog_finds_most_unoccluded_tall_people(tmp_path: Path) -> None:
 
 
 def test_recall_at_iou_matches_one_to_one() -> None:
-    from zone_group_ros.core.types import Pedestrian
+    from zone_group_ros.types import Pedestrian
     truth = [Pedestrian(1, Box(0, 0, 40, 100), visibility=1.0), Pedestrian(2, Box(2, 0, 40, 100), visibility=1.0),
              Pedestrian(3, Box(200, 0, 20, 50), visibility=1.0)]
     r = recall_at_iou([Box(1, 0, 40, 100)], truth, min_height=100.0)

@@ -1,15 +1,20 @@
-"""Tests of zone_group_ros.core.tracking: id matching, hold-back/catch-up, failures, retirement, velocity."""
+"""Tests of zone_group_ros.tracking.group_tracker: id matching, hold-back/catch-up, failures, retirement, velocity."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from zone_group_ros.core.tracking import (
-    GroupSource, GroupTracker, OpenCVTracker, TrackedFrame, TrackingConfig, jaccard, match_groups, match_scores,
-)
-from zone_group_ros.core.types import Box, Group, Pedestrian
 from zone_group_ros.errors import ConfigError, TrackingError
+from zone_group_ros.tracking.group_tracker import (
+    GroupSource,
+    GroupTracker,
+    TrackedFrame,
+    TrackingConfig,
+)
+from zone_group_ros.tracking.matching import jaccard, match_groups, match_scores
+from zone_group_ros.tracking.visual import OpenCVTracker
+from zone_group_ros.types import Box, Group, Pedestrian
 
 W, H = 320, 240
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from zone_group_ros.core.zones import assign_zones, detect_dividers, zone_dividers
+from zone_group_ros.grouping.zones import assign_zones, detect_dividers, zone_dividers
 
 # Worked example: three rows of pedestrians at foot lines 1000 (w 100), 900 (w 40) and 700 (w 20), given
 # unsorted. Sorted gaps: 700->700 = 0, 700->900 = 200 > 0.5 * (20 + 40) / 2 = 15 -> divider at 800;

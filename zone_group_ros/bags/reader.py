@@ -21,7 +21,11 @@ from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys.store import Typestore
 
-from zone_group_ros.bags.typestore import ensure_types, make_typestore, register_from_definitions
+from zone_group_ros.bags.typestore import (
+    ensure_types,
+    make_typestore,
+    register_from_definitions,
+)
 from zone_group_ros.errors import BagError
 
 _MCAP_MAGIC = b'\x89MCAP0\r\n'

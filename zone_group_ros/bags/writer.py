@@ -17,9 +17,9 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from rosbags.interfaces import Connection
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
-from rosbags.interfaces import Connection
 from rosbags.typesys.store import Typestore
 
 from zone_group_ros.bags.typestore import ensure_types, make_typestore

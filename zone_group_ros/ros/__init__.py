@@ -1,1 +1,1 @@
-"""Thin ROS 2 wrappers: message conversion, nodes, and the DDS-side tools (topic, play, record)."""
+"""Thin ROS 2 wrappers: the nodes, message conversion (``conversions``, the only place), and the tools in ``tools``."""

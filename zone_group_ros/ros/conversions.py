@@ -1,7 +1,7 @@
 """The one place where core types and ROS messages are converted into each other.
 
 Validation of what arrives over the wire (NaN, non-positive sizes) is the core's job
-(``zone_group_ros.core``); these functions only copy fields.
+(``zone_group_ros.grouping.filtering`` and the other stages); these functions only copy fields.
 """
 
 from __future__ import annotations
@@ -14,10 +14,11 @@ from numpy.typing import NDArray
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import Group as GroupMsg
-from zone_group_msgs.msg import GroupArray, ImageBox, Pedestrian as PedestrianMsg, PedestrianArray
+from zone_group_msgs.msg import GroupArray, ImageBox, PedestrianArray
+from zone_group_msgs.msg import Pedestrian as PedestrianMsg
 
-from zone_group_ros.core.images import decode_compressed, decode_raw
-from zone_group_ros.core.types import Box, Frame, Group, Pedestrian
+from zone_group_ros.images import decode_compressed, decode_raw
+from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 
 def box_to_msg(box: Box) -> ImageBox:
@@ -91,7 +92,7 @@ def image_from_msg(msg: Image | CompressedImage) -> NDArray[np.uint8]:
     Raises
     ------
     zone_group_ros.errors.ImageDecodeError
-        When the message cannot be decoded (see ``zone_group_ros.core.images``).
+        When the message cannot be decoded (see ``zone_group_ros.images``).
     """
     if isinstance(msg, CompressedImage):
         return decode_compressed(msg.data, msg.format)
@@ -110,7 +111,7 @@ def image_to_msg(bgr: NDArray[np.uint8], header: Header) -> Image:
 
 
 def tracked_frame_to_msg(frame: Any, header: Header) -> GroupArray:
-    """A tracker output (``zone_group_ros.core.tracking.TrackedFrame``) to a GroupArray with the image's header.
+    """A tracker output (``zone_group_ros.tracking.group_tracker.TrackedFrame``) to a GroupArray with the image's header.
 
     Each group carries its stable id, source (DETECTED on the keyframe, TRACKED otherwise), age and velocity;
     ``lost_group_ids`` lists the groups whose tracker failed on this frame.

@@ -7,7 +7,7 @@ tracker node counts frames the same way). Each keyframe's pedestrians are publis
 callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
 (counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames.
 
-Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn`` (``zone_group_ros.core.detection``) and
+Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn`` (``zone_group_ros.detection.base``) and
 ``ground_truth``, which republishes the ``ground_truth_topic`` array whose stamp equals the keyframe's (it may
 arrive up to ``ground_truth_wait`` seconds before or after the image). ``/diagnostics`` carries input rate,
 detections per keyframe, drops and detection latency about once per ``diagnostics_period``.
@@ -32,14 +32,19 @@ from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import PedestrianArray
 
-from zone_group_ros.core.detection import BACKENDS, DEFAULT_SCORE_THRESHOLDS, Detector, make_detector
-from zone_group_ros.core.stamp_match import StampMatcher
-from zone_group_ros.core.types import Frame
+from zone_group_ros.detection.base import BACKENDS, DEFAULT_SCORE_THRESHOLDS, Detector
+from zone_group_ros.detection.factory import make_detector
+from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.node_base import (
-    declare_parameter_table, run_node, subscribe_images, validate_camera_values, watch_parameters,
-)
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
+from zone_group_ros.ros.node_base import (
+    declare_parameter_table,
+    run_node,
+    subscribe_images,
+    validate_camera_values,
+    watch_parameters,
+)
+from zone_group_ros.types import Frame
 
 GROUND_TRUTH = 'ground_truth'
 ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH)

@@ -4,14 +4,14 @@ Subscribes ``input_topic`` (default ``/pedestrians``, ``zone_group_msgs/Pedestri
 ``zone_group_msgs/GroupArray`` on ``output_topic`` (default ``/keyframe_groups``) for every message received: the
 header copied from the input, ``method`` set, ``keyframe`` true, the image size of the input (or of the
 ``image_width`` / ``image_height`` parameters when the input has none) and one group per cluster found by
-:func:`zone_group_ros.core.groups.group_frame`. No pedestrians (or none left after filtering) gives an empty
+:func:`zone_group_ros.grouping.groups.group_frame`. No pedestrians (or none left after filtering) gives an empty
 array, never silence. The tracker node subscribes this topic and publishes ``/pedestrian_groups`` every frame.
 
 Malformed pedestrians (NaN or infinite coordinates, non-positive sizes) are dropped from their message with a
 throttled warning and counted; the rest of the message is grouped. A message that cannot be grouped (image size
 needed but unknown) is answered with an empty array and a throttled warning, and counted.
 
-Every grouping parameter of :class:`~zone_group_ros.core.groups.GroupingParams` is a ROS parameter of the same
+Every grouping parameter of :class:`~zone_group_ros.grouping.groups.GroupingParams` is a ROS parameter of the same
 name, with the same default; changes are validated as a whole and a bad value is refused with the reason.
 ``/diagnostics`` carries message and drop counts and the grouping latency about once per ``diagnostics_period``.
 """
@@ -28,11 +28,11 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
-from zone_group_ros.core.filtering import split_valid
-from zone_group_ros.core.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.errors import ConfigError, ZoneGroupError
-from zone_group_ros.ros.node_base import run_node
+from zone_group_ros.grouping.filtering import split_valid
+from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
+from zone_group_ros.ros.node_base import run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {

@@ -4,7 +4,7 @@ Subscribes the camera images and the grouping node's ``/keyframe_groups`` (and `
 ``track_individuals`` mode); publishes one ``zone_group_msgs/GroupArray`` on ``/pedestrian_groups`` for every
 image (header = the image's), with stable group ids, and optionally an annotated debug image. The tracking
 itself, and the hold-back policy that makes the one-output-per-image promise, are in
-``zone_group_ros.core.tracking``: frames from a keyframe on wait for that keyframe's groups, at most
+``zone_group_ros.tracking.group_tracker``: frames from a keyframe on wait for that keyframe's groups, at most
 ``buffer_size`` frames or ``keyframe_wait_timeout`` seconds (then they are tracked with the previous groups).
 """
 
@@ -21,16 +21,29 @@ from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
-from zone_group_ros.core.draw import draw_groups
-from zone_group_ros.core.tracking import GroupTracker, TrackedFrame, TrackingConfig
-from zone_group_ros.core.types import Group, Pedestrian
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
-from zone_group_ros.ros.node_base import (
-    declare_parameter_table, run_node, subscribe_images, validate_camera_values, watch_parameters,
-)
 from zone_group_ros.ros.conversions import (
-    frame_from_msg, groups_from_msg, image_from_msg, image_to_msg, stamp_to_sec, tracked_frame_to_msg,
+    frame_from_msg,
+    groups_from_msg,
+    image_from_msg,
+    image_to_msg,
+    stamp_to_sec,
+    tracked_frame_to_msg,
 )
+from zone_group_ros.ros.node_base import (
+    declare_parameter_table,
+    run_node,
+    subscribe_images,
+    validate_camera_values,
+    watch_parameters,
+)
+from zone_group_ros.tracking.draw import draw_groups
+from zone_group_ros.tracking.group_tracker import (
+    GroupTracker,
+    TrackedFrame,
+    TrackingConfig,
+)
+from zone_group_ros.types import Group, Pedestrian
 
 # name -> (default, description); the tracking ones map one to one onto TrackingConfig fields.
 PARAMETERS: dict[str, tuple[Any, str]] = {

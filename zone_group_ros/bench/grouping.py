@@ -1,0 +1,141 @@
+"""``zone-group bench grouping``: latency of ``group_frame`` per method for 5, 20, 50 and 200 pedestrians.
+
+Frames come from a small seeded street model (a level 1920x1080 camera at 1.6 m eye height, focal 1000 px,
+horizon at the image centre; groups of 1 to 4 people at depths of 4 to 30 m and lateral positions of -10 to 10 m),
+so boxes shrink with depth as in the paper's human-view scenes. Each repeat groups a different frame. The whole
+``group_frame`` call is timed (validation, filtering, zones, clustering, group boxes). Printed per method and
+size: median and p95 wall-clock latency and the median as a share of a 33.3 ms (30 fps) frame; then the targets
+of the grouping issue (Z-DBSCAN at 50 pedestrians under 1 ms median, K-Means with its elbow search under 20 ms),
+each with the median process CPU time, which waiting for a busy shared CPU does not inflate; and, for
+comparison, Z-DBSCAN with scikit-learn's ``DBSCAN`` per zone instead of the connected-components form.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+FRAME_MS = 1000.0 / 30.0
+DEFAULT_SIZES = '5,20,50,200'
+TARGETS_MS = {'z-dbscan': 1.0, 'kmeans': 20.0}
+TARGET_SIZE = 50
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``zone-group bench grouping`` (all have defaults, for ``bench all``)."""
+    parser.add_argument('--sizes', default=DEFAULT_SIZES, help=f'pedestrian counts (default {DEFAULT_SIZES})')
+    parser.add_argument('--methods', default='kmeans,dbscan,grid,z-kmeans,z-dbscan', help='methods to time')
+    parser.add_argument('--repeats', type=int, default=60, help='frames timed per method and size (default 60)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the street model (default 0)')
+    parser.add_argument('--no-sklearn-baseline', action='store_true',
+                        help='skip the Z-DBSCAN timing with scikit-learn DBSCAN per zone')
+
+
+def street_frame(n: int, rng: Any, index: int = 0) -> Any:
+    """A frame with ``n`` pedestrians in groups of 1-4 seen by a level 1920x1080 camera."""
+    from zone_group_ros.types import Box, Frame, Pedestrian
+
+    width, height, focal, eye = 1920, 1080, 1000.0, 1.6
+    pedestrians = []
+    while len(pedestrians) < n:
+        size = min(int(rng.integers(1, 5)), n - len(pedestrians))
+        depth, lateral = float(rng.uniform(4.0, 30.0)), float(rng.uniform(-10.0, 10.0))
+        for member in range(size):
+            x_m, z_m = lateral + 0.7 * member, depth + float(rng.uniform(-0.3, 0.3))
+            h = focal * float(rng.uniform(1.55, 1.9)) / z_m
+            w = 0.42 * h
+            foot_u, foot_v = width / 2 + focal * x_m / z_m, height / 2 + focal * eye / z_m
+            pedestrians.append(Pedestrian(len(pedestrians), Box(foot_u - w / 2, foot_v - h, w, h)))
+    return Frame(index, pedestrians, width, height)
+
+
+def _time(call: Any, frames: list[Any], cpu: list[float] | None = None) -> list[float]:
+    """Wall-clock ms per call; the process CPU ms per call are appended to ``cpu`` when given."""
+    for frame in frames[:3]:  # warm-up: imports, caches
+        call(frame)
+    times = []
+    for frame in frames:
+        start, start_cpu = time.perf_counter(), time.process_time()
+        call(frame)
+        times.append((time.perf_counter() - start) * 1e3)
+        if cpu is not None:
+            cpu.append((time.process_time() - start_cpu) * 1e3)
+    return times
+
+
+def _sklearn_zone_dbscan(frame: Any, params: Any) -> Any:
+    """Z-DBSCAN with ``sklearn.cluster.DBSCAN`` run per zone (the baseline the core's form replaces)."""
+    import numpy as np
+    from sklearn.cluster import DBSCAN
+
+    from zone_group_ros.grouping.clustering import _threadpools
+    from zone_group_ros.grouping.filtering import keep_mask
+    from zone_group_ros.grouping.groups import foot_points
+    from zone_group_ros.grouping.zones import assign_zones, zone_dividers
+
+    kept = [p for p, k in zip(frame.pedestrians, keep_mask(frame.pedestrians, params.filter_rules,
+                                                            frame.image_height)) if k]
+    points = foot_points(kept)
+    widths = np.array([p.box.w for p in kept])
+    zones = assign_zones(points[:, 1], zone_dividers(points[:, 1], widths, frame.image_height))
+    labels = np.zeros(len(kept), dtype=np.int64)
+    offset = 0
+    with _threadpools().limit(limits=1):  # the same single-thread setting the core uses for scikit-learn
+        for zone in np.unique(zones):
+            members = zones == zone
+            eps = float(widths[members].mean()) * params.eps_ratio
+            found = DBSCAN(eps=eps, min_samples=1).fit(points[members]).labels_
+            labels[members] = found + offset
+            offset += int(found.max()) + 1
+    return labels
+
+
+def run(args: argparse.Namespace) -> int:
+    """Time every method at every size and print the table and the targets."""
+    import numpy as np
+
+    from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
+
+    sizes = [int(s) for s in str(args.sizes).split(',') if s]
+    methods = [m for m in str(args.methods).split(',') if m]
+    unknown = sorted(set(methods) - set(METHODS))
+    if unknown:
+        print(f"bench grouping: unknown method(s): {', '.join(unknown)}")
+        return 2
+    params = GroupingParams()
+    rng = np.random.default_rng(args.seed)
+    frames = {n: [street_frame(n, rng, i) for i in range(args.repeats)] for n in sizes}
+    medians: dict[tuple[str, int], float] = {}
+    cpu_medians: dict[tuple[str, int], float] = {}
+    print(f'group_frame latency, {args.repeats} frames per cell, ms (share of a {FRAME_MS:.1f} ms frame)')
+    print(f"{'method':<10}" + ''.join(f'{f"N={n} median / p95":>28}' for n in sizes) + f"{'groups@N=50':>13}")
+    for method in methods:
+        cells = []
+        groups_50 = ''
+        for n in sizes:
+            cpu: list[float] = []
+            times = _time(lambda f, m=method: group_frame(f, params, method=m), frames[n], cpu)
+            median, p95 = float(np.median(times)), float(np.percentile(times, 95))
+            medians[(method, n)] = median
+            cpu_medians[(method, n)] = float(np.median(cpu))
+            cells.append(f'{median:8.3f} / {p95:8.3f} ({median / FRAME_MS:6.1%})')
+            if n == TARGET_SIZE:
+                groups_50 = f'{np.mean([len(group_frame(f, params, method=method).groups) for f in frames[n]]):.1f}'
+        print(f'{method:<10}' + ''.join(f'{c:>28}' for c in cells) + f'{groups_50:>13}', flush=True)
+    if not args.no_sklearn_baseline:
+        cells = []
+        for n in sizes:
+            times = _time(lambda f: _sklearn_zone_dbscan(f, params), frames[n])
+            cells.append(f'{np.median(times):8.3f} / {np.percentile(times, 95):8.3f} '
+                         f'({np.median(times) / FRAME_MS:6.1%})')
+        print(f"{'z-dbscan*':<10}" + ''.join(f'{c:>28}' for c in cells))
+        print('z-dbscan*: the same Z-DBSCAN with sklearn.cluster.DBSCAN per zone (baseline, not used)')
+    for method, target in TARGETS_MS.items():
+        if (method, TARGET_SIZE) in medians:
+            got = medians[(method, TARGET_SIZE)]
+            verdict = 'met' if got < target else 'MISSED'
+            print(f'target {method} at {TARGET_SIZE} pedestrians: median {got:.3f} ms < {target:g} ms: {verdict} '
+                  f'(process CPU time median {cpu_medians[(method, TARGET_SIZE)]:.3f} ms; wall time above it '
+                  'means waiting for a shared CPU)')
+    return 0

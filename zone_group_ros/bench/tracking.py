@@ -1,0 +1,250 @@
+"""``zone-group bench tracking``: tracking time per frame with groups vs with individuals (the paper's Table 5).
+
+Two scenes: the synthetic street of ``zone_group_ros.datasets.synth_scene``, and the real MOT17 frames in
+``../shared/data/mot17/*/img1`` (only the first 4-8 images of each sequence are shipped there, so every sequence
+is one segment: a keyframe on its first image, then its other images tracked; segments are timed together).
+Frames wider than ``--width`` (960 by default, so 1080p MOT becomes 960x540) are resized to it, and the
+ground-truth pedestrians of every keyframe (every ``--interval``-th frame) are grouped with the
+project's zone-based clustering (``group_frame``, z-dbscan, default filter plus visibility >= 0.25 so that
+hidden people are not tracked). Then, side by side on the same frames, the
+``GroupTracker`` follows them with one tracker per group and with one tracker per pedestrian, for CSRT and KCF,
+on the full frame and on the frame downscaled by 0.5. Keyframe groups are handed over at once (no pipeline
+latency), so the times are the tracker's own. Printed per configuration: trackers per frame, ms per tracked
+frame (wall, and process CPU time, which is steadier on a shared machine), ms per update per tracker, keyframe
+(re)start ms, total ms, frames per second, and the ratios groups / individuals.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from zone_group_ros.types import Box, Frame, Pedestrian
+
+DEFAULT_MOT = Path(__file__).resolve().parents[2] / '..' / 'shared' / 'data' / 'mot17'
+
+
+@dataclass(frozen=True, slots=True)
+class BenchFrame:
+    """One frame of a bench scene: image (resized), stamp, and the pedestrians (on keyframes only)."""
+
+    image: NDArray[np.uint8]
+    stamp: float
+    pedestrians: Frame | None
+
+
+@dataclass(frozen=True, slots=True)
+class BenchResult:
+    """Timing of one configuration on one scene."""
+
+    scene: str
+    backend: str
+    scale: float
+    mode: str  # 'groups' or 'individuals'
+    frames: int
+    tracked_frames: int
+    tracks_per_frame: float  # mean number of visual trackers updated per tracked frame
+    ms_per_frame: float  # mean tracker wall time on a tracked (non-keyframe) frame
+    cpu_ms_per_frame: float  # the same in process CPU time (less disturbed by other loads on the machine)
+    ms_per_update: float  # ms_per_frame / trackers per frame
+    ms_keyframe: float  # mean time to (re)start the trackers on a keyframe
+    total_ms: float
+
+
+def _resize_frame(frame: Frame, factor: float, width: int, height: int) -> Frame:
+    peds = [Pedestrian(p.id, Box(p.box.x * factor, p.box.y * factor, p.box.w * factor, p.box.h * factor),
+                       p.score, p.class_name, p.visibility) for p in frame.pedestrians]
+    return Frame(frame.index, peds, width, height)
+
+
+def _resize(image: NDArray[np.uint8], width: int) -> tuple[NDArray[np.uint8], float]:
+    import cv2
+
+    factor = width / image.shape[1]
+    if factor >= 1.0:  # never upscale
+        return image, 1.0
+    height = int(round(image.shape[0] * factor))
+    return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA), factor  # type: ignore[return-value]
+
+
+def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0) -> list[BenchFrame]:
+    """The synthetic street (rendered at ``width`` x 9/16 width), ground truth on keyframes."""
+    from zone_group_ros.datasets.synth import iter_frame_images
+    from zone_group_ros.datasets.synth_scene import SynthConfig, simulate
+
+    height = int(round(width * 9 / 16))
+    scene = simulate(SynthConfig(frames=frames, width=width, height=height, seed=seed, fps=10.0))
+    truth = scene.annotations()
+    out = []
+    for index, image in iter_frame_images(scene):
+        k = index - 1
+        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if k % interval == 0 else None))
+    return out
+
+
+def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[BenchFrame]:
+    """The first ``frames`` consecutive images present of a MOT17 sequence, resized, gt boxes on keyframes."""
+    import cv2
+
+    from zone_group_ros.datasets.readers import open_mot_sequence
+
+    seq = open_mot_sequence(seq_dir)
+    out = []
+    for k, n in enumerate(seq.frame_numbers[:frames]):
+        if n not in seq.images:
+            break
+        image = cv2.imread(str(seq.images[n]), cv2.IMREAD_COLOR)
+        small, factor = _resize(image, width)
+        peds = None
+        if k % interval == 0:
+            gt = seq.boxes.get(n, Frame(n, [], seq.width, seq.height))
+            peds = _resize_frame(gt, factor, small.shape[1], small.shape[0])
+        out.append(BenchFrame(small, seq.stamp(n), peds))
+    return out
+
+
+def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, individuals: bool, interval: int,
+                  threads: int = 1, scene_name: str = '') -> BenchResult:
+    """Run a fresh GroupTracker over every segment, keyframe groups given at once; time every call."""
+    from zone_group_ros.grouping.groups import GroupingParams, group_frame
+    from zone_group_ros.tracking.group_tracker import GroupTracker, TrackingConfig
+
+    params = GroupingParams(method='z-dbscan', min_visibility=0.25)
+    config = TrackingConfig(backend=backend, scale=scale, threads=threads, keyframe_interval=interval,
+                            buffer_size=max(2, interval), track_individuals=individuals)
+    frame_ms: list[float] = []
+    frame_cpu_ms: list[float] = []
+    frame_updates: list[int] = []
+    key_ms: list[float] = []
+    n_frames = 0
+    for scene in segments:
+        n_frames += len(scene)
+        with GroupTracker(config) as tracker:
+            for bf in scene:
+                before = tracker.stats.tracker_updates
+                t0, c0 = time.perf_counter(), time.process_time()
+                tracker.on_frame(bf.stamp, bf.image)
+                if bf.pedestrians is not None:
+                    result = group_frame(bf.pedestrians, params)
+                    t1 = time.perf_counter()  # the clustering is not tracking time
+                    tracker.on_keyframe_groups(bf.stamp, result.groups, 'z-dbscan', pedestrians=result.pedestrians)
+                    key_ms.append(1e3 * (time.perf_counter() - t1))
+                else:
+                    frame_ms.append(1e3 * (time.perf_counter() - t0))
+                    frame_cpu_ms.append(1e3 * (time.process_time() - c0))
+                    frame_updates.append(tracker.stats.tracker_updates - before)
+    per_frame = float(np.mean(frame_ms)) if frame_ms else 0.0
+    tracks = float(np.mean(frame_updates)) if frame_updates else 0.0
+    return BenchResult(scene=scene_name, backend=backend, scale=scale,
+                       mode='individuals' if individuals else 'groups', frames=n_frames,
+                       tracked_frames=len(frame_ms), tracks_per_frame=tracks, ms_per_frame=per_frame,
+                       cpu_ms_per_frame=float(np.mean(frame_cpu_ms)) if frame_cpu_ms else 0.0,
+                       ms_per_update=per_frame / tracks if tracks else 0.0,
+                       ms_keyframe=float(np.mean(key_ms)) if key_ms else 0.0,
+                       total_ms=float(sum(frame_ms) + sum(key_ms)))
+
+
+def bench_tracking(scenes: dict[str, list[list[BenchFrame]]], backends: tuple[str, ...] = ('csrt', 'kcf'),
+                   scales: tuple[float, ...] = (1.0, 0.5), interval: int = 10,
+                   threads: int = 1) -> list[BenchResult]:
+    """Every scene x backend x scale x (groups, individuals), in that order."""
+    results = []
+    for name, scene in scenes.items():
+        for backend in backends:
+            for scale in scales:
+                for individuals in (False, True):
+                    results.append(time_tracking(scene, backend, scale, individuals, interval, threads, name))
+    return results
+
+
+def _pairs(results: list[BenchResult]) -> Iterator[tuple[BenchResult, BenchResult]]:
+    for g in results:
+        if g.mode == 'groups':
+            for i in results:
+                if (i.mode == 'individuals' and i.scene == g.scene and i.backend == g.backend
+                        and i.scale == g.scale):
+                    yield g, i
+
+
+def format_table(results: list[BenchResult]) -> str:
+    """The results as a plain-text table, then groups / individuals ratios."""
+    lines = [f"{'scene':<16} {'tracker':<5} {'scale':>5} {'mode':<11} {'tracks':>6} {'ms/frame':>9} "
+             f"{'ms/update':>9} {'cpu/frame':>9} {'ms/keyfr':>8} {'total ms':>9} {'fps':>6}"]
+    for r in results:
+        fps = 1e3 / r.ms_per_frame if r.ms_per_frame > 0 else float('inf')
+        lines.append(f'{r.scene:<16} {r.backend:<5} {r.scale:>5.2f} {r.mode:<11} {r.tracks_per_frame:>6.1f} '
+                     f'{r.ms_per_frame:>9.2f} {r.ms_per_update:>9.2f} {r.cpu_ms_per_frame:>9.2f} {r.ms_keyframe:>8.2f} {r.total_ms:>9.1f} '
+                     f'{fps:>6.1f}')
+    lines.append('')
+    lines.append('groups / individuals (wall time per tracked frame, CPU time per tracked frame, wall total '
+                 'incl. keyframe starts; "less" = time saved by tracking groups):')
+    for g, i in _pairs(results):
+        ratios = [a / b if b else float('nan') for a, b in ((g.ms_per_frame, i.ms_per_frame),
+                                                               (g.cpu_ms_per_frame, i.cpu_ms_per_frame),
+                                                               (g.total_ms, i.total_ms))]
+        text = ', '.join(f'{name} {r:.3f} ({100 * (1 - r):.1f}% less)'
+                         for name, r in zip(('per frame', 'cpu', 'total'), ratios, strict=True))
+        lines.append(f'  {g.scene:<16} {g.backend:<5} scale {g.scale:.2f}: {text}')
+    return '\n'.join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``zone-group bench tracking``."""
+    parser.add_argument('--frames', type=int, default=30, help='frames per scene (default 30)')
+    parser.add_argument('--interval', type=int, default=10, help='keyframe interval (default 10, the paper\'s)')
+    parser.add_argument('--width', type=int, default=960, help='frames are resized to this width (default 960)')
+    parser.add_argument('--threads', type=int, default=1, help='tracker threads (default 1)')
+    parser.add_argument('--mot', type=Path, default=DEFAULT_MOT, help='MOT17 folder of sequences, or one sequence (default ../shared/data/mot17)')
+    parser.add_argument('--no-synthetic', action='store_true', help='skip the synthetic scene')
+    parser.add_argument('--no-mot', action='store_true', help='skip the MOT17 scene')
+    parser.add_argument('--backends', default='csrt,kcf', help='comma-separated (default csrt,kcf)')
+    parser.add_argument('--scales', default='1.0,0.5', help='comma-separated (default 1.0,0.5)')
+
+
+def run(args: Any) -> int:
+    """Build the scenes, time every configuration, print the table."""
+    from zone_group_ros.errors import ConfigError
+
+    if args.frames < 2 or args.interval < 1 or args.width < 64:
+        raise ConfigError('need --frames >= 2, --interval >= 1 and --width >= 64')
+    scenes: dict[str, list[list[BenchFrame]]] = {}
+    if not args.no_synthetic:
+        scenes['synthetic'] = [synthetic_scene(args.frames, args.width, args.interval)]
+    if not args.no_mot:
+        mot = Path(args.mot).resolve()
+        seqs = sorted(p for p in mot.glob('MOT17-*') if (p / 'img1').is_dir()) if mot.is_dir() else []
+        if (mot / 'img1').is_dir():
+            seqs = [mot]
+        if seqs:
+            scenes['MOT17'] = [mot_scene(p, args.frames, args.width, args.interval) for p in seqs]
+        else:
+            print(f'skipping MOT17: no sequence under {mot} (the shared data folder is only on the project machines)')
+    if not scenes:
+        print('no scene to run')
+        return 1
+    for name, segments in scenes.items():
+        sizes = sorted({f'{seg[0].image.shape[1]}x{seg[0].image.shape[0]}' for seg in segments})
+        print(f'{name}: {len(segments)} segment(s), {sum(len(seg) for seg in segments)} frames '
+              f'({", ".join(sizes)}), keyframe every {args.interval}')
+    results = bench_tracking(scenes, tuple(args.backends.split(',')),
+                             tuple(float(s) for s in args.scales.split(',')), args.interval, args.threads)
+    print(format_table(results))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the bench without the ``zone-group`` dispatcher."""
+    parser = argparse.ArgumentParser(prog='zone-group bench tracking', description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,254 @@
+"""``zone-group demo``: the whole system on the embedded synthetic scene, end to end over DDS.
+
+1. generate the synthetic street scene (``zone-group synth``), unless it is already there;
+2. convert it to an MCAP bag (``zone-group convert``), unless it is already there;
+3. run the pipeline (``zone-group launch``: detector, grouping and tracker nodes as processes, the player and
+   the recorder) with a real detector, recording ``/pedestrian_groups``, ``/keyframe_groups`` and ``/pedestrians``;
+4. score the recording against the scene's truth (ARI / F1 on keyframes, group-id switches, box IoU) and write
+   ``out/demo/``: ``demo.mp4`` (annotated video), ``contact_sheet.png``, ``summary.json``, and print a table.
+
+Nothing is downloaded: the scene is generated, the detectors are OpenCV's HOG or the packaged SSDLite model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from zone_group_ros.errors import ZoneGroupError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``zone-group demo``."""
+    parser.add_argument('--out', type=Path, default=Path('out/demo'), help='output folder (default out/demo)')
+    parser.add_argument('--frames', type=int, default=150, help='frames of the synthetic scene (default 150)')
+    parser.add_argument('--size', default='960x540', help='image size WxH (default 960x540)')
+    parser.add_argument('--seed', type=int, default=0, help='scene seed (default 0)')
+    parser.add_argument('--detector', default='hog', help='detector backend: hog (default), ssdlite, fasterrcnn')
+    parser.add_argument('--method', default='z-dbscan', help='grouping method (default z-dbscan)')
+    parser.add_argument('--rate', type=float, default=1.0, help='bag playback rate (default 1.0 = 10 fps)')
+    parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
+    parser.add_argument('--fresh', action='store_true', help='regenerate the scene and the bag')
+
+
+def _config_path(explicit: Path | None) -> Path:
+    """The given file, else the shipped config/synthetic.yaml."""
+    from zone_group_ros.config_files import find_config
+
+    return explicit if explicit is not None else find_config('synthetic.yaml')
+
+
+def _venv(name: str) -> str:
+    exe = Path(sys.executable).parent / name
+    return str(exe) if exe.exists() else name
+
+
+def write_params(base: Path, out: Path, overrides: dict[str, dict[str, Any]]) -> Path:
+    """Copy a node parameter YAML with per-node overrides (``{'detector_node': {'backend': 'hog'}}``)."""
+    data = yaml.safe_load(base.read_text()) or {}
+    for node, values in overrides.items():
+        section = data.setdefault(f'/{node}', {}).setdefault('ros__parameters', {})
+        section.update(values)
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo."""
+    import shutil
+
+    from tqdm import tqdm
+
+    from zone_group_ros.bags.convert import convert_sequence
+    from zone_group_ros.cli.evaluate_sequence import parse_size
+    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+    from zone_group_ros.datasets.synth import generate_sequence
+    from zone_group_ros.datasets.synth_scene import SynthConfig
+
+    size = parse_size(args.size)
+    assert size is not None
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    scene_dir = out / 'scene'
+    bag = out / 'scene_bag'
+    record = out / 'pedestrian_groups_bag'
+    started = time.monotonic()
+    timings: dict[str, float] = {}
+
+    cfg = SynthConfig(frames=args.frames, width=size[0], height=size[1], seed=args.seed)
+    stamp_file = out / 'scene.json'
+    wanted = {'frames': cfg.frames, 'width': cfg.width, 'height': cfg.height, 'seed': cfg.seed}
+    if args.fresh or not stamp_file.is_file() or json.loads(stamp_file.read_text()) != wanted:
+        shutil.rmtree(scene_dir, ignore_errors=True)
+        shutil.rmtree(bag, ignore_errors=True)
+        t0 = time.monotonic()
+        with tqdm(total=cfg.frames, desc='synth', unit='frame', file=sys.stderr) as bar:
+            generate_sequence(scene_dir, cfg, progress=bar.update)
+        timings['synth_s'] = round(time.monotonic() - t0, 1)
+        stamp_file.write_text(json.dumps(wanted))
+    seq = open_mot_sequence(scene_dir)
+    labels = read_group_labels(scene_dir / 'groups.csv')
+    if not bag.exists():
+        t0 = time.monotonic()
+        convert_sequence(seq, bag, labels=labels, progress=True)
+        timings['convert_s'] = round(time.monotonic() - t0, 1)
+
+    params = write_params(_config_path(args.config), out / 'params.yaml', {
+        'detector_node': {'backend': args.detector},
+        'grouping_node': {'method': args.method},
+    })
+    shutil.rmtree(record, ignore_errors=True)
+    stats_file = out / 'launch_stats.json'
+    t0 = time.monotonic()
+    launch = subprocess.run([_venv('zone-group'), 'launch', '--config', str(params), '--bag', str(bag),
+                             '--record', str(record), '--rate', str(args.rate), '--stats', str(stats_file),
+                             '--log-dir', str(out / 'logs')], check=False)
+    timings['pipeline_s'] = round(time.monotonic() - t0, 1)
+    if launch.returncode != 0:
+        raise ZoneGroupError(f'the pipeline failed (exit {launch.returncode}); node logs are in {out / "logs"}')
+
+    summary = summarise(seq, labels, record, json.loads(stats_file.read_text()), out, args)
+    summary['timings'] = {**timings, 'total_s': round(time.monotonic() - started, 1)}
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    print(format_summary(summary))
+    print(f'\nwrote {out}/demo.mp4, contact_sheet.png, summary.json', file=sys.stderr)
+    return 0
+
+
+def read_recording(record: Path, fps: float, first_frame: int) -> tuple[list[Any], dict[int, Any], list[str]]:
+    """Frames of the recorded /pedestrian_groups and /pedestrians, keyed by sequence frame number."""
+    from zone_group_ros.bags.reader import BagReader
+    from zone_group_ros.evaluation.online import OutputFrame, OutputGroup
+    from zone_group_ros.types import Box, Frame, Pedestrian
+
+    def frame_of(header: Any) -> int:
+        sec = header.stamp.sec + header.stamp.nanosec * 1e-9
+        return first_frame + int(round(sec * fps))
+
+    outputs: list[OutputFrame] = []
+    detections: dict[int, Frame] = {}
+    methods: list[str] = []
+    with BagReader(record) as reader:
+        for message in reader.messages(['/pedestrian_groups', '/pedestrians']):
+            msg: Any = reader.deserialize(message)
+            frame = frame_of(msg.header)
+            if message.topic == '/pedestrians':
+                detections[frame] = Frame(frame, [
+                    Pedestrian(int(p.id), Box(p.box.x, p.box.y, p.box.width, p.box.height), float(p.score))
+                    for p in msg.pedestrians], int(msg.image_width), int(msg.image_height))
+                continue
+            if msg.method:
+                methods.append(msg.method)
+            outputs.append(OutputFrame(frame, bool(msg.keyframe), tuple(
+                OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
+                            Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))
+                for g in msg.groups)))
+    return outputs, detections, methods
+
+
+def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: dict[str, Any], out: Path,
+              args: argparse.Namespace) -> dict[str, Any]:
+    """Score the recording, write the video and contact sheet, and return the summary."""
+    from zone_group_ros.evaluation.online import score_run
+
+    outputs, detections, methods = read_recording(record, seq.frame_rate, seq.first_frame)
+    scores = score_run(outputs, detections, seq.boxes, labels)
+    ev = scores.keyframe_evaluation
+    per_frame = [len(o.groups) for o in outputs]
+    frames_with_output = {o.frame for o in outputs}
+    write_video(seq, outputs, out)
+    truth_groups = [len(set(v.values())) for v in labels.values()]
+
+    def nan_none(x: float) -> float | None:
+        return None if math.isnan(x) else round(x, 4)
+
+    return {
+        'scene': {'frames': seq.length, 'size': [seq.width, seq.height], 'fps': seq.frame_rate, 'seed': args.seed,
+                  'pedestrian_boxes': sum(len(f.pedestrians) for f in seq.boxes.values()),
+                  'true_groups_per_frame': round(sum(truth_groups) / max(1, len(truth_groups)), 2)},
+        'detector': args.detector,
+        'method': methods[0] if methods else args.method,
+        'published_frames': len(outputs),
+        'distinct_frames': len(frames_with_output),
+        'keyframes': len(detections),
+        'detections_per_keyframe': round(sum(len(d.pedestrians) for d in detections.values()) / max(1, len(detections)), 2),
+        'groups_per_frame': round(sum(per_frame) / max(1, len(per_frame)), 2),
+        'keyframe_ari': nan_none(ev.mean_ari),
+        'keyframe_f1_2_3': nan_none(ev.f1_two_thirds.f1),
+        'keyframe_f1_1': nan_none(ev.f1_one.f1),
+        'pedestrians_compared': ev.pedestrians,
+        'group_id_switches': scores.id_switches,
+        'true_group_frames_covered': scores.true_group_frames,
+        'keyframe_box_iou': nan_none(scores.keyframe_box_iou),
+        'tracked_box_iou': nan_none(scores.tracked_box_iou),
+        'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
+        'output_fps': stats.get('output_fps'),
+    }
+
+
+def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -> None:
+    """demo.mp4 with the published groups drawn on every frame, and an 8-frame contact sheet."""
+    import cv2
+    import numpy as np
+
+    from zone_group_ros.tracking.draw import draw_groups
+    from zone_group_ros.types import Group
+
+    by_frame = {o.frame: o for o in outputs}
+    writer = cv2.VideoWriter(str(out / 'demo.mp4'), cv2.VideoWriter_fourcc(*'mp4v'), seq.frame_rate,
+                             (seq.width, seq.height))
+    if not writer.isOpened():
+        raise ZoneGroupError('OpenCV cannot write MP4 (mp4v) here')
+    picks = set(np.linspace(seq.first_frame, seq.first_frame + seq.length - 1, sheet_tiles).round().astype(int))
+    tiles = []
+    try:
+        for frame_no, path in sorted(seq.images.items()):
+            image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            o = by_frame.get(frame_no)
+            groups = [Group(g.id, g.box, g.member_ids, g.zone) for g in o.groups] if o else []
+            kind = 'keyframe' if o and o.keyframe else ('tracked' if o else 'no output')
+            drawn = draw_groups(image, groups, horizon_ratio=0.5, caption=f'frame {frame_no}  {kind}')
+            writer.write(drawn)
+            if frame_no in picks:
+                tiles.append(cv2.resize(drawn, (seq.width // 2, seq.height // 2), interpolation=cv2.INTER_AREA))
+    finally:
+        writer.release()
+    if tiles:
+        while len(tiles) % 2:
+            tiles.append(np.zeros_like(tiles[0]))
+        rows = [np.hstack(tiles[i:i + 2]) for i in range(0, len(tiles), 2)]
+        cv2.imwrite(str(out / 'contact_sheet.png'), np.vstack(rows))
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """The printed table."""
+    lat = s['latency']
+
+    def ms(stage: str) -> str:
+        v = lat.get(stage) or {}
+        return f'{v["median_ms"]:.1f} / {v["p95_ms"]:.1f}' if 'median_ms' in v else '-'
+
+    rows = [
+        ('frames (scene / published)', f'{s["scene"]["frames"]} / {s["published_frames"]}'),
+        ('pedestrian boxes (truth)', s['scene']['pedestrian_boxes']),
+        ('keyframes, detections per keyframe', f'{s["keyframes"]}, {s["detections_per_keyframe"]}'),
+        ('groups per frame (published / truth)', f'{s["groups_per_frame"]} / {s["scene"]["true_groups_per_frame"]}'),
+        (f'ARI on keyframes ({s["method"]}, {s["detector"]})', s['keyframe_ari']),
+        ('F1@2/3, F1@1 on keyframes', f'{s["keyframe_f1_2_3"]}, {s["keyframe_f1_1"]}'),
+        ('group id switches', f'{s["group_id_switches"]} in {s["true_group_frames_covered"]} group-frames'),
+        ('group box IoU (keyframes / tracked)', f'{s["keyframe_box_iou"]} / {s["tracked_box_iou"]}'),
+        ('latency ms median / p95: detector', ms('detector')),
+        ('                         grouping', ms('grouping')),
+        ('                         image -> /pedestrian_groups', ms('tracker')),
+        ('output fps', s['output_fps']),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)

@@ -1,0 +1,75 @@
+"""``zone-group evaluate-sequence``: every method on one sequence, scored against group labels, with plots."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``evaluate-sequence``."""
+    parser.add_argument('--dataset', required=True, choices=['mot17', 'kitti', 'ethucy'])
+    parser.add_argument('--seq', required=True, type=Path,
+                        help='MOT/ETH-UCY sequence folder, or a KITTI label_02/<seq>.txt file')
+    parser.add_argument('--labels', type=Path,
+                        help='group labels CSV (frame,id,group); default: SEQ/groups.csv when it exists')
+    parser.add_argument('--methods', default='all', help='comma-separated methods, or all (default)')
+    parser.add_argument('--boxes', default='gt', help='gt (default), det (MOT det/det.txt) or a detector backend')
+    parser.add_argument('--out', required=True, type=Path, help='output folder')
+    parser.add_argument('--config', type=Path, help='grouping parameters YAML (a /grouping_node section)')
+    parser.add_argument('--image-size', help='WxH when the sequence does not say (KITTI default 1242x375)')
+    parser.add_argument('--images', type=Path, help='KITTI image folder, for detector boxes')
+    parser.add_argument('--frames', help='only frames A:B (inclusive), e.g. 1:10 like the paper\'s ten frames')
+    parser.add_argument('--plot-frame', type=int, help='frame of the foot-point scatter (default: most pedestrians)')
+    parser.add_argument('--no-filter', action='store_true', help='group every valid box (no object filtering)')
+
+
+def parse_size(text: str | None) -> tuple[int, int] | None:
+    """``WxH`` -> (W, H)."""
+    if text is None:
+        return None
+    try:
+        w, h = (int(v) for v in text.lower().split('x'))
+    except ValueError:
+        raise SystemExit(f'--image-size must look like 1920x1080, got {text!r}') from None
+    if w <= 0 or h <= 0:
+        raise SystemExit(f'--image-size must be positive, got {text!r}')
+    return (w, h)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate and print the table."""
+    from dataclasses import replace
+
+    from zone_group_ros.datasets.readers import read_group_labels
+    from zone_group_ros.errors import ConfigError
+    from zone_group_ros.evaluation.sequence import (
+        evaluate_sequence,
+        format_table,
+        load_boxes,
+        write_outputs,
+    )
+    from zone_group_ros.grouping.groups import METHODS, GroupingParams
+
+    methods = list(METHODS) if args.methods == 'all' else [m.strip() for m in args.methods.split(',') if m.strip()]
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ConfigError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
+    labels_path = args.labels or (args.seq / 'groups.csv' if args.seq.is_dir() else None)
+    if labels_path is None or not labels_path.is_file():
+        raise ConfigError(f'group labels not found: {labels_path} (pass --labels; zone-group label-groups proposes them)')
+    params = GroupingParams.from_yaml(args.config) if args.config else GroupingParams()
+    boxes = load_boxes(args.dataset, args.seq, args.boxes, parse_size(args.image_size), args.images)
+    if args.frames:
+        first, _, last = args.frames.partition(':')
+        lo, hi = int(first), int(last or first)
+        boxes = replace(boxes, frames={f: fr for f, fr in boxes.frames.items() if lo <= f <= hi})
+    truth = read_group_labels(labels_path)
+    results = evaluate_sequence(boxes, truth, methods, params, apply_filter=not args.no_filter)
+    summary = write_outputs(args.out, boxes, truth, results, args.dataset, args.plot_frame)
+    print(f'{boxes.name}: {boxes.source}, labels {labels_path}')
+    print(format_table(summary['methods']))
+    print(f'wrote {args.out}/summary.json, per_frame.csv, methods.png, ari_per_frame.png'
+          + (f', scatter_frame_{summary["scatter_frame"]}.png' if 'scatter_frame' in summary else ''), file=sys.stderr)
+    return 0

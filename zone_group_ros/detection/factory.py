@@ -1,0 +1,61 @@
+"""Detector backends by name: ``make_detector(name, **params)`` and the parameters each backend takes."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from typing import Any, Final
+
+from zone_group_ros.detection.base import (
+    BACKENDS,
+    DEFAULT_BACKEND,
+    DEFAULT_SCORE_THRESHOLDS,
+    Detector,
+)
+from zone_group_ros.detection.fasterrcnn import FasterRCNNDetector
+from zone_group_ros.detection.hog import HOGDetector
+from zone_group_ros.detection.ssdlite import SSDLiteDetector
+from zone_group_ros.errors import ConfigError
+
+# ---------------------------------------------------------------------------------------------------------------
+# Factory
+
+_FACTORIES: Final[dict[str, Callable[..., Detector]]] = {
+    'fasterrcnn': FasterRCNNDetector,
+    'hog': HOGDetector,
+    'ssdlite': SSDLiteDetector,
+}
+
+
+def backend_parameters(name: str) -> tuple[str, ...]:
+    """The keyword parameters a backend accepts."""
+    if name not in _FACTORIES:
+        raise ConfigError(f"unknown detector backend '{name}' (known: {', '.join(BACKENDS)})")
+    return tuple(inspect.signature(_FACTORIES[name]).parameters)
+
+
+def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
+    """Build a detector backend by name.
+
+    Parameters
+    ----------
+    name
+        One of :data:`BACKENDS`.
+    **params
+        The backend's keyword parameters (see each class); ``score_threshold=None`` means the backend's default.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown backend, a parameter the backend does not take, or an invalid value.
+    DetectorError
+        When the backend cannot be built (missing model file, torch not installed, bad weights).
+    """
+    accepted = backend_parameters(name)
+    unknown = sorted(set(params) - set(accepted))
+    if unknown:
+        raise ConfigError(f"detector backend '{name}' does not take {', '.join(unknown)} "
+                          f"(it takes: {', '.join(accepted)})")
+    if params.get('score_threshold', 0.0) is None:
+        params['score_threshold'] = DEFAULT_SCORE_THRESHOLDS[name]
+    return _FACTORIES[name](**params)

@@ -1,0 +1,246 @@
+"""Offline evaluation of the grouping methods on a dataset sequence (no ROS; the same core as the nodes).
+
+``evaluate_sequence`` groups every frame of a sequence with each method and compares the labels with group
+labels (``frame,id,group``): the per-frame Adjusted Rand Index (the paper's measure, Section V.C) and its mean,
+and group F1 at the GCFF thresholds 2/3 and 1 (``zone_group_ros.evaluation.metrics``).
+
+Boxes come from the ground truth (``gt``), the sequence's public detections (``det``) or a detector run on the
+sequence's images. Detections carry no ground-truth id, so each frame's detections are matched to the ground-truth
+boxes (IoU >= 0.5, optimal assignment); matched detections take the ground-truth id, unmatched ones keep a
+negative id that no label names, so the comparison runs over the correctly detected pedestrians only.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zone_group_ros.errors import DatasetError
+from zone_group_ros.evaluation.metrics import Evaluation, evaluate
+from zone_group_ros.grouping.groups import (
+    METHODS,
+    GroupingParams,
+    GroupingResult,
+    group_frame,
+)
+from zone_group_ros.types import Frame, Pedestrian
+
+DATASETS = ('mot17', 'kitti', 'ethucy')
+#: KITTI tracking images are 1242 x 375 (a few sequences 1224 x 370); used when no image is at hand.
+KITTI_IMAGE_SIZE = (1242, 375)
+#: The paper's headline Z-DBSCAN ARI (abstract, Section VI).
+PAPER_ZDBSCAN_ARI = {'mot17': 0.635, 'kitti': 0.781}
+
+
+@dataclass(frozen=True)
+class SequenceBoxes:
+    """The boxes of a sequence to group, with the image size and where they came from."""
+
+    name: str
+    frames: dict[int, Frame]
+    width: int
+    height: int
+    source: str
+
+
+@dataclass(frozen=True)
+class MethodResult:
+    """One method's grouping of a sequence and its scores against the labels."""
+
+    method: str
+    labels: dict[int, dict[int, int]]
+    results: dict[int, GroupingResult]
+    evaluation: Evaluation
+
+
+def match_to_truth(detected: Frame, truth: Frame | None, min_iou: float = 0.5) -> Frame:
+    """Give each detection the id of the ground-truth box it overlaps best (IoU >= min_iou, one-to-one).
+
+    Unmatched detections get ids -1, -2, ... (never a ground-truth id).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    peds = list(detected.pedestrians)
+    new_ids = [-(i + 1) for i in range(len(peds))]
+    if truth is not None and truth.pedestrians and peds:
+        iou = np.array([[d.box.iou(t.box) for t in truth.pedestrians] for d in peds])
+        rows, cols = linear_sum_assignment(-iou)
+        for r, c in zip(rows, cols):
+            if iou[r, c] >= min_iou:
+                new_ids[r] = truth.pedestrians[c].id
+    return replace(detected, pedestrians=[replace(p, id=i) for p, i in zip(peds, new_ids)])
+
+
+def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int, int] | None = None,
+               images: Path | None = None, detector_params: Mapping[str, Any] | None = None,
+               progress: bool = True) -> SequenceBoxes:
+    """Read a sequence's boxes for evaluation.
+
+    Parameters
+    ----------
+    dataset
+        ``mot17`` (MOTChallenge folder; also MOT16/15), ``kitti`` (a label_02 file) or ``ethucy`` (a folder
+        written by ``zone-group ethucy``, MOT layout).
+    seq
+        The sequence folder (mot17, ethucy) or label file (kitti).
+    boxes
+        ``gt``, ``det`` (MOT ``det/det.txt``, or the only ``det/*.txt``) or a detector backend name (run on the sequence's images).
+    image_size
+        (width, height) when the sequence does not say.
+    images
+        KITTI image folder (``image_02/<seq>``) for detector boxes.
+    """
+    from zone_group_ros.datasets import readers as datasets
+
+    if dataset not in DATASETS:
+        raise DatasetError(f"dataset '{dataset}' is not one of {', '.join(DATASETS)}")
+    if dataset == 'kitti':
+        width, height = image_size or KITTI_IMAGE_SIZE
+        seq_images = datasets.open_kitti_sequence(images, seq) if images is not None else None
+        if seq_images is not None and seq_images.width:
+            width, height = seq_images.width, seq_images.height
+        truth = datasets.read_kitti_boxes(seq, width, height)
+        image_paths = seq_images.images if seq_images is not None else {}
+        name = seq.stem
+    else:
+        sequence = datasets.open_mot_sequence(seq)
+        width, height = sequence.width, sequence.height
+        if image_size is not None:
+            width, height = image_size
+        truth = {f: replace(fr, image_width=width, image_height=height) for f, fr in sequence.boxes.items()}
+        image_paths = sequence.images
+        name = sequence.name
+    if boxes == 'gt':
+        return SequenceBoxes(name, truth, width, height, 'ground truth')
+    if boxes == 'det':
+        if dataset == 'kitti':
+            raise DatasetError('KITTI tracking has no public detection file; use --boxes gt or a detector name')
+        det_path = seq / 'det' / 'det.txt'
+        others = sorted((seq / 'det').glob('*.txt')) if (seq / 'det').is_dir() else []
+        if not det_path.is_file() and len(others) == 1:
+            det_path = others[0]  # e.g. a non-official detection file that is the folder's only one
+        if not det_path.is_file():
+            raise DatasetError(f'no public detections: {det_path} does not exist')
+        detected = datasets.read_mot_boxes(det_path, width, height)
+        frames = {f: match_to_truth(_as_person(d), truth.get(f)) for f, d in detected.items()}
+        return SequenceBoxes(name, frames, width, height, f'public detections ({det_path.name})')
+    return _detector_boxes(name, boxes, image_paths, truth, width, height, detector_params or {}, progress)
+
+
+def _as_person(frame: Frame) -> Frame:
+    """Public MOT detections have class -1: they are all person detections."""
+    return replace(frame, pedestrians=[replace(p, class_name='person') for p in frame.pedestrians])
+
+
+def _detector_boxes(name: str, backend: str, image_paths: Mapping[int, Path], truth: Mapping[int, Frame],
+                    width: int, height: int, params: Mapping[str, Any], progress: bool) -> SequenceBoxes:
+    import cv2
+
+    from zone_group_ros.detection.factory import make_detector
+
+    if not image_paths:
+        raise DatasetError(f'--boxes {backend} needs the sequence images, and none were found')
+    detector = make_detector(backend, **dict(params))
+    frames: dict[int, Frame] = {}
+    items = sorted(image_paths.items())
+    if progress:
+        from tqdm import tqdm
+
+        items = tqdm(items, desc=f'detect ({backend})', unit='frame')  # type: ignore[assignment]
+    for frame_no, path in items:
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            raise DatasetError(f'cannot read image {path}')
+        peds: list[Pedestrian] = list(detector.detect(image))
+        detected = Frame(frame_no, peds, image.shape[1], image.shape[0])
+        frames[frame_no] = match_to_truth(detected, truth.get(frame_no))
+    return SequenceBoxes(name, frames, width, height, f'detector {backend} on {len(frames)} image(s)')
+
+
+def evaluate_sequence(boxes: SequenceBoxes, truth_labels: Mapping[int, Mapping[int, int]],
+                      methods: Sequence[str] = METHODS, params: GroupingParams | None = None,
+                      apply_filter: bool = True) -> dict[str, MethodResult]:
+    """Group every frame with each method and score it against the labels."""
+    params = params or GroupingParams()
+    out: dict[str, MethodResult] = {}
+    for method in methods:
+        labels: dict[int, dict[int, int]] = {}
+        results: dict[int, GroupingResult] = {}
+        for frame_no, frame in sorted(boxes.frames.items()):
+            sized = replace(frame, image_width=frame.image_width or boxes.width,
+                            image_height=frame.image_height or boxes.height)
+            result = group_frame(sized, params, method=method, apply_filter=apply_filter)
+            results[frame_no] = result
+            labels[frame_no] = result.label_map()
+        out[method] = MethodResult(method, labels, results, evaluate(labels, truth_labels))
+    return out
+
+
+def summary_rows(results: Mapping[str, MethodResult]) -> list[dict[str, Any]]:
+    """One row per method: frames compared, mean ARI, F1 at 2/3 and 1, mean group-count error."""
+    rows = []
+    for method, res in results.items():
+        ev = res.evaluation
+        rows.append({
+            'method': method, 'frames': ev.frames, 'pedestrians': ev.pedestrians,
+            'mean_ari': _round(ev.mean_ari), 'f1_2_3': _round(ev.f1_two_thirds.f1), 'f1_1': _round(ev.f1_one.f1),
+            'group_count_error': _round(ev.mean_group_count_error),
+        })
+    return rows
+
+
+def _round(value: float) -> float | None:
+    return None if math.isnan(value) else round(float(value), 4)
+
+
+def write_outputs(out_dir: Path, boxes: SequenceBoxes, truth_labels: Mapping[int, Mapping[int, int]],
+                  results: Mapping[str, MethodResult], dataset: str, plot_frame: int | None = None) -> dict[str, Any]:
+    """Write per_frame.csv, summary.json and the plots; returns the summary."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / 'per_frame.csv', 'w', newline='', encoding='utf-8') as fh:
+        writer = csv.writer(fh)
+        writer.writerow(['method', 'frame', 'ari', 'predicted_groups', 'true_groups'])
+        for method, res in results.items():
+            ev = res.evaluation
+            for frame_no, ari in sorted(ev.ari_per_frame.items()):
+                writer.writerow([method, frame_no, f'{ari:.6f}', ev.predicted_groups_per_frame[frame_no],
+                                 ev.true_groups_per_frame[frame_no]])
+    rows = summary_rows(results)
+    summary = {'dataset': dataset, 'sequence': boxes.name, 'boxes': boxes.source, 'image_size': [boxes.width, boxes.height],
+               'methods': rows, 'paper_zdbscan_ari': PAPER_ZDBSCAN_ARI.get(dataset)}
+    from zone_group_ros.evaluation import plots
+
+    plots.method_bars(out_dir / 'methods.png', rows, f'{boxes.name} ({boxes.source})')
+    plots.ari_per_frame(out_dir / 'ari_per_frame.png', {m: r.evaluation.ari_per_frame for m, r in results.items()},
+                        boxes.name)
+    if plot_frame is None:
+        compared = {f for r in results.values() for f in r.evaluation.ari_per_frame}
+        plot_frame = max(compared, key=lambda f: len(boxes.frames[f].pedestrians), default=None)
+    if plot_frame is not None and plot_frame in boxes.frames:
+        plots.foot_point_scatter(out_dir / f'scatter_frame_{plot_frame}.png', plot_frame,
+                                 {m: r.results[plot_frame] for m, r in results.items() if plot_frame in r.results},
+                                 truth_labels.get(plot_frame, {}), boxes.width, boxes.height)
+        summary['scatter_frame'] = plot_frame
+    (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2), encoding='utf-8')
+    return summary
+
+
+def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The summary rows as an aligned text table."""
+    head = f'{"method":<10} {"frames":>6} {"peds":>6} {"ARI":>7} {"F1@2/3":>7} {"F1@1":>7} {"|dK|":>6}'
+    lines = [head, '-' * len(head)]
+    for r in rows:
+        lines.append(f'{r["method"]:<10} {r["frames"]:>6} {r["pedestrians"]:>6} {_fmt(r["mean_ari"]):>7} '
+                     f'{_fmt(r["f1_2_3"]):>7} {_fmt(r["f1_1"]):>7} {_fmt(r["group_count_error"], 2):>6}')
+    return '\n'.join(lines)
+
+
+def _fmt(value: float | None, digits: int = 3) -> str:
+    return '-' if value is None else f'{value:.{digits}f}'

@@ -1,0 +1,584 @@
+"""Group tracking between detection keyframes: visual trackers, stable group ids, one output per frame.
+
+The paper (Section III.D, "Object and group tracking") detects and groups pedestrians on a keyframe and follows
+each group box with OpenCV's CSRT tracker on the frames in between (Table 5 compares tracking groups with
+tracking individuals). This module does that on a live stream, where the groups of keyframe K arrive *after*
+frames K+1, K+2, ... have come in, because detection and clustering take time.
+
+Output policy (hold back keyframes)
+-----------------------------------
+Every input frame gets exactly one output, in input order:
+
+* A frame between keyframes is tracked at once with the current trackers and returned by ``on_frame``.
+* A keyframe (the first frame and every ``keyframe_interval``-th after it: frame counter % N == 0, the
+  detector node's rule) and every frame after it are *held back* until the groups for that keyframe arrive.
+  ``on_keyframe_groups`` then starts one tracker per group on the keyframe, returns the keyframe with its
+  detected groups, and catches up through the held frames (returned as tracked), after which frames are
+  followed live again. The latency this costs is the detection + grouping time of one keyframe (the held
+  frames are released all at once when the groups come), on keyframes and the frames right after them only.
+* The wait is bounded: when ``buffer_size`` frames are held, or when the caller decides that it has waited
+  long enough (``release_pending``; the tracker node calls it after ``keyframe_wait_timeout`` seconds), the
+  held frames are tracked with the trackers of the previous keyframe and returned with ``keyframe=False``.
+  Groups that arrive later for a frame that is still in the buffer are not lost: the trackers are restarted
+  on that frame and silently catch up to the newest frame. Groups for a keyframe *later* than the pending one
+  give up the pending one at once (results come in order from one pipeline).
+* Groups are matched to frames by stamp, not by counter, so a keyframe the tracker did not expect still
+  resets the trackers, and the counter's phase is re-synchronised to it (when one subscriber lost a frame
+  that the other got, the counters differ; frames held for a keyframe that was not one are then released); groups whose frame is no longer buffered are counted in ``stats.stale_results``;
+  groups that arrive before their frame are kept (a few) until it comes.
+
+With ``keyframe_interval = 0`` nothing is held: no latency, and keyframe groups are applied as late results.
+
+Stable ids: each keyframe's groups are matched to the tracked (and recently lost) groups by member-id overlap
+(Jaccard) and box IoU with an optimal assignment (``scipy.optimize.linear_sum_assignment``); unmatched groups
+get new ids and tracks that no keyframe matched for ``max_misses`` keyframes in a row are retired. Note that a
+detector's pedestrian ids are per-frame indices, so the member term only helps with tracked or ground-truth
+pedestrian ids; ``member_weight`` sets the balance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from zone_group_ros.errors import ConfigError, TrackingError
+from zone_group_ros.tracking.matching import match_groups
+from zone_group_ros.tracking.visual import (
+    TRACKER_BACKENDS,
+    TrackerFactory,
+    VisualTracker,
+    make_tracker,
+)
+from zone_group_ros.types import Box, Group, Pedestrian
+
+_STAMP_TOLERANCE = 1e-6  # seconds; stamps are matched with this tolerance (float sec + nsec * 1e-9)
+_MAX_EARLY_RESULTS = 8
+
+
+class GroupSource(IntEnum):
+    """Where a group's box in a frame comes from (same values as zone_group_msgs/Group SOURCE_*)."""
+
+    DETECTED = 0
+    TRACKED = 1
+
+
+
+@dataclass(frozen=True, slots=True)
+class TrackingConfig:
+    """Settings of a ``GroupTracker`` (the tracker node's parameters of the same names).
+
+    Attributes
+    ----------
+    backend : str
+        Visual tracker, ``csrt`` (the paper's) or ``kcf``.
+    scale : float
+        Track on the frame resized by this factor (0 < scale <= 1); boxes are scaled back.
+    threads : int
+        Update the trackers of one frame in this many threads (OpenCV releases the GIL); 1 = serial.
+    keyframe_interval : int
+        A frame is a keyframe when its counter (from 0) % keyframe_interval == 0; 0 = never hold frames back.
+    buffer_size : int
+        Frames kept for catching up, and the most frames held back while waiting for keyframe groups.
+    max_misses : int
+        A tracked group that no keyframe matched this many keyframes in a row is retired (its id forgotten).
+    min_match_score : float
+        Least assignment score (member_weight * Jaccard + (1 - member_weight) * IoU) that keeps an id.
+    member_weight : float
+        Weight of the member-id Jaccard index against the box IoU, in [0, 1].
+    velocity_smoothing : float
+        Exponential smoothing factor of the velocity, in (0, 1]: 1 = no smoothing.
+    track_individuals : bool
+        One tracker per pedestrian instead of per group; the group box is the union of its members' boxes.
+    """
+
+    backend: str = 'csrt'
+    scale: float = 1.0
+    threads: int = 1
+    keyframe_interval: int = 10
+    buffer_size: int = 30
+    max_misses: int = 3
+    min_match_score: float = 0.3
+    member_weight: float = 0.5
+    velocity_smoothing: float = 0.5
+    track_individuals: bool = False
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the first invalid setting."""
+        if self.backend not in TRACKER_BACKENDS:
+            raise ConfigError(f'backend must be one of {", ".join(TRACKER_BACKENDS)}, got {self.backend!r}')
+        if not (math.isfinite(self.scale) and 0.0 < self.scale <= 1.0):
+            raise ConfigError(f'scale must be in (0, 1], got {self.scale}')
+        if self.threads < 1:
+            raise ConfigError(f'threads must be at least 1, got {self.threads}')
+        if self.keyframe_interval < 0:
+            raise ConfigError(f'keyframe_interval must be 0 (no holding back) or more, got {self.keyframe_interval}')
+        if self.buffer_size < 1:
+            raise ConfigError(f'buffer_size must be at least 1, got {self.buffer_size}')
+        if self.max_misses < 1:
+            raise ConfigError(f'max_misses must be at least 1, got {self.max_misses}')
+        if not 0.0 <= self.min_match_score <= 1.0:
+            raise ConfigError(f'min_match_score must be in [0, 1], got {self.min_match_score}')
+        if not 0.0 <= self.member_weight <= 1.0:
+            raise ConfigError(f'member_weight must be in [0, 1], got {self.member_weight}')
+        if not 0.0 < self.velocity_smoothing <= 1.0:
+            raise ConfigError(f'velocity_smoothing must be in (0, 1], got {self.velocity_smoothing}')
+
+
+@dataclass(frozen=True, slots=True)
+class TrackedGroup:
+    """A group in one output frame, with its stable id (``group.id``), source, age and velocity (px/s)."""
+
+    group: Group
+    source: GroupSource
+    age_frames: int
+    age_sec: float
+    velocity: tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class TrackedFrame:
+    """The output for one input frame.
+
+    ``keyframe`` is True when the groups were freshly detected on this frame; ``lost_ids`` are the groups
+    whose tracker failed on this frame (left out of ``groups`` until the next keyframe); ``tag`` is whatever
+    the caller passed with the frame (the tracker node passes the image header).
+    """
+
+    stamp: float
+    index: int
+    keyframe: bool
+    method: str
+    groups: tuple[TrackedGroup, ...]
+    lost_ids: tuple[int, ...]
+    image_width: int
+    image_height: int
+    tag: Any = None
+
+
+@dataclass
+class TrackingStats:
+    """Counters of a ``GroupTracker``."""
+
+    frames_in: int = 0
+    frames_out: int = 0
+    keyframes_applied: int = 0
+    keyframes_given_up: int = 0
+    stale_results: int = 0
+    tracker_failures: int = 0
+    tracker_updates: int = 0
+
+
+@dataclass(eq=False)
+class _Frame:
+    index: int
+    stamp: float
+    image: NDArray[np.uint8]
+    tag: Any
+    is_keyframe: bool
+    emitted: bool = False
+
+
+@dataclass(eq=False)
+class _Track:
+    id: int
+    member_ids: tuple[int, ...]
+    zone: int
+    box: Box
+    first_index: int
+    first_stamp: float
+    scale: float
+    last_stamp: float
+    history: deque[tuple[int, Box]]
+    # key -1: the whole group; otherwise a member's pedestrian id (track_individuals)
+    trackers: dict[int, VisualTracker] = field(default_factory=dict)
+    member_boxes: dict[int, Box] = field(default_factory=dict)
+    active: bool = True
+    misses: int = 0
+    velocity: tuple[float, float] = (0.0, 0.0)
+    has_velocity: bool = False
+
+    def box_at(self, index: int) -> Box:
+        """The box at the newest recorded frame not after ``index`` (the oldest known otherwise)."""
+        best = self.history[0][1] if self.history else self.box
+        for i, box in self.history:
+            if i <= index:
+                best = box
+        return best
+
+
+
+def _clip(box: Box, width: int, height: int) -> Box | None:
+    """The part of ``box`` inside the image, or None when less than a pixel wide or high remains."""
+    if not all(math.isfinite(v) for v in (box.x, box.y, box.w, box.h)):
+        return None
+    x1, y1 = max(0.0, box.x), max(0.0, box.y)
+    x2, y2 = min(float(width), box.x2), min(float(height), box.y2)
+    if x2 - x1 < 1.0 or y2 - y1 < 1.0:
+        return None
+    return Box(x1, y1, x2 - x1, y2 - y1)
+
+
+def _scaled(box: Box, s: float) -> Box:
+    return Box(box.x * s, box.y * s, box.w * s, box.h * s)
+
+
+class GroupTracker:
+    """Follow keyframe groups through the frames in between, with stable ids (see the module docstring).
+
+    Parameters
+    ----------
+    config : TrackingConfig
+        Settings (validated here).
+    tracker_factory : callable, optional
+        (backend, scale) -> VisualTracker; ``make_tracker`` (OpenCV) by default. Tests pass fakes.
+    """
+
+    def __init__(self, config: TrackingConfig | None = None, tracker_factory: TrackerFactory | None = None) -> None:
+        self.config = config if config is not None else TrackingConfig()
+        self.config.validate()
+        self._factory: TrackerFactory = tracker_factory if tracker_factory is not None else make_tracker
+        self._buffer: deque[_Frame] = deque(maxlen=self.config.buffer_size)
+        self._pending: _Frame | None = None
+        self._early: dict[float, tuple[list[Group], str, list[Pedestrian] | None]] = {}
+        self._tracks: dict[int, _Track] = {}
+        self._next_id = 0
+        self._count = 0
+        self._method = ''
+        self._keyframe_index = -1
+        self._phase = 0  # counter of the latest frame that got keyframe groups, modulo keyframe_interval
+        self._lost_now: list[int] = []
+        self._pool: ThreadPoolExecutor | None = None
+        self._make_pool()
+        self.stats = TrackingStats()
+
+    # ------------------------------------------------------------------ public API
+
+    def reconfigure(self, config: TrackingConfig) -> list[TrackedFrame]:
+        """Apply new settings; backend and scale take effect on the next keyframe. Returns frames released."""
+        config.validate()
+        old = self.config
+        self.config = config
+        out: list[TrackedFrame] = []
+        if config.threads != old.threads:
+            self._make_pool()
+        if config.buffer_size != old.buffer_size:
+            while self._pending is not None and self._n_held() > config.buffer_size:
+                out += self._release_until(None)
+            self._buffer = deque(self._buffer, maxlen=config.buffer_size)
+        return out
+
+    def close(self) -> None:
+        """Stop the worker threads."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __enter__(self) -> GroupTracker:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def pending_index(self) -> int | None:
+        """Counter of the keyframe whose groups are awaited (frames held back), or None."""
+        return self._pending.index if self._pending is not None else None
+
+    @property
+    def track_ids(self) -> list[int]:
+        """Stable ids known now (tracked or remembered), sorted."""
+        return sorted(self._tracks)
+
+    def on_frame(self, stamp: float, image: NDArray[np.uint8], tag: Any = None) -> list[TrackedFrame]:
+        """Take the next frame; return the outputs that are ready (in order, possibly none or several).
+
+        Raises
+        ------
+        TrackingError
+            When the image is not an (H, W, 3) uint8 array or the stamp is not after the previous frame's.
+        """
+        if not (isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] == 3
+                and image.dtype == np.uint8 and image.shape[0] > 0 and image.shape[1] > 0):
+            shape = getattr(image, 'shape', None)
+            dtype = getattr(image, 'dtype', type(image).__name__)
+            raise TrackingError(f'expected an (H, W, 3) uint8 image, got shape {shape} dtype {dtype}')
+        if self._buffer and stamp <= self._buffer[-1].stamp:
+            raise TrackingError(f'frame stamp {stamp:.9f} is not after the previous frame stamp '
+                                f'{self._buffer[-1].stamp:.9f}')
+        out: list[TrackedFrame] = []
+        while self._pending is not None and self._n_held() >= self.config.buffer_size:
+            out += self._release_until(None)
+        interval = self.config.keyframe_interval
+        frame = _Frame(index=self._count, stamp=float(stamp), image=image, tag=tag,
+                       is_keyframe=interval > 0 and (self._count - self._phase) % interval == 0)
+        self._count += 1
+        self.stats.frames_in += 1
+        self._buffer.append(frame)
+        if self._pending is None and frame.is_keyframe:
+            self._pending = frame
+        early = self._pop_early(frame.stamp)
+        if early is not None:
+            out += self._resolve(frame, *early)
+        elif self._pending is None:
+            self._advance(frame)
+            out.append(self._emit(frame))
+        return out
+
+    def on_keyframe_groups(self, stamp: float, groups: Sequence[Group], method: str = '',
+                           pedestrians: Sequence[Pedestrian] | None = None) -> list[TrackedFrame]:
+        """Take the groups clustered on the frame with this stamp; return the outputs that are now ready.
+
+        Parameters
+        ----------
+        stamp : float
+            Stamp of the keyframe the groups were found on (seconds).
+        groups : sequence of Group
+            The keyframe's groups (ids are the grouping node's 0..K-1; stable ids are assigned here).
+        method : str
+            Clustering method name, copied into the outputs.
+        pedestrians : sequence of Pedestrian, optional
+            The keyframe's pedestrians (member boxes); required when ``track_individuals`` is set.
+
+        Raises
+        ------
+        TrackingError
+            When a group box is not finite or not positive, or member boxes are missing in
+            ``track_individuals`` mode.
+        """
+        group_list = list(groups)
+        for g in group_list:
+            b = g.box
+            if not (all(math.isfinite(v) for v in (b.x, b.y, b.w, b.h)) and b.w > 0 and b.h > 0):
+                raise TrackingError(f'group {g.id} has an invalid box (x={b.x}, y={b.y}, w={b.w}, h={b.h})')
+        if self.config.track_individuals and pedestrians is None:
+            raise TrackingError('track_individuals needs the keyframe pedestrians (member boxes)')
+        peds = list(pedestrians) if pedestrians is not None else None
+        frame = self._find(float(stamp))
+        if frame is None:
+            if not self._buffer or stamp > self._buffer[-1].stamp + _STAMP_TOLERANCE:
+                self._early[float(stamp)] = (group_list, method, peds)
+                while len(self._early) > _MAX_EARLY_RESULTS:
+                    del self._early[min(self._early)]
+            else:
+                self.stats.stale_results += 1
+            return []
+        return self._resolve(frame, group_list, method, peds)
+
+    def release_pending(self) -> list[TrackedFrame]:
+        """Stop waiting for the pending keyframe's groups: track and return the frames held back for it."""
+        return self._release_until(None) if self._pending is not None else []
+
+    # ------------------------------------------------------------------ internals
+
+    def _make_pool(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+        if self.config.threads > 1:
+            self._pool = ThreadPoolExecutor(max_workers=self.config.threads, thread_name_prefix='group-tracker')
+
+    def _map(self, fn: Callable[[Any], Any], items: list[Any]) -> list[Any]:
+        if self._pool is None or len(items) < 2:
+            return [fn(item) for item in items]
+        return list(self._pool.map(fn, items))
+
+    def _n_held(self) -> int:
+        return sum(1 for f in self._buffer if not f.emitted)
+
+    def _held(self) -> Iterator[_Frame]:
+        return (f for f in list(self._buffer) if not f.emitted)
+
+    def _find(self, stamp: float) -> _Frame | None:
+        for f in self._buffer:
+            if abs(f.stamp - stamp) <= _STAMP_TOLERANCE:
+                return f
+        return None
+
+    def _pop_early(self, stamp: float) -> tuple[list[Group], str, list[Pedestrian] | None] | None:
+        for key in list(self._early):
+            if abs(key - stamp) <= _STAMP_TOLERANCE:
+                return self._early.pop(key)
+        for key in [k for k in self._early if k < stamp]:  # their frame never came
+            del self._early[key]
+            self.stats.stale_results += 1
+        return None
+
+    def _work_image(self, image: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
+        if scale == 1.0:
+            return image
+        return cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)  # type: ignore[return-value]
+
+    def _release_until(self, limit: int | None) -> list[TrackedFrame]:
+        """Give up waiting: track the held frames with the current tracks and emit them.
+
+        Up to frame counter ``limit`` (exclusive), or, when None, up to the next held keyframe after the
+        pending one, which then becomes the pending keyframe.
+        """
+        out: list[TrackedFrame] = []
+        first = True
+        self._pending = None
+        for f in self._held():
+            if limit is not None and f.index >= limit:
+                self._pending = f
+                break
+            if limit is None and not first and f.is_keyframe:
+                self._pending = f
+                break
+            if f.is_keyframe:
+                self.stats.keyframes_given_up += 1
+            first = False
+            self._advance(f)
+            out.append(self._emit(f))
+        return out
+
+    def _resolve(self, frame: _Frame, groups: list[Group], method: str,
+                 pedestrians: list[Pedestrian] | None) -> list[TrackedFrame]:
+        out: list[TrackedFrame] = []
+        if self._pending is not None and self._pending.index < frame.index:
+            out += self._release_until(frame.index)
+        self._apply(frame, groups, method, pedestrians)
+        if not frame.emitted:
+            out.append(self._emit(frame))
+        # Re-synchronise the keyframe counter with the detector's: a frame lost by one subscriber and not by
+        # the other shifts the counters. Held frames that are no longer keyframes are released below.
+        interval = self.config.keyframe_interval
+        if interval > 0:
+            self._phase = frame.index % interval
+            for f in self._buffer:
+                if not f.emitted:
+                    f.is_keyframe = (f.index - self._phase) % interval == 0
+        self._pending = None  # the first held keyframe after this one, if any, becomes pending below
+        for f in list(self._buffer):
+            if f.index <= frame.index:
+                continue
+            if not f.emitted and f.is_keyframe:
+                self._pending = f
+                break
+            self._advance(f)
+            if not f.emitted:
+                out.append(self._emit(f))
+        return out
+
+    def _apply(self, frame: _Frame, groups: list[Group], method: str, pedestrians: list[Pedestrian] | None) -> None:
+        """Match the keyframe groups to the tracks, (re)start the trackers on the keyframe, retire the missed."""
+        cfg = self.config
+        self._method = method
+        tracks = list(self._tracks.values())
+        tracked = [Group(t.id, t.box_at(frame.index), t.member_ids, t.zone) for t in tracks]
+        assignment = match_groups(groups, tracked, cfg.member_weight, cfg.min_match_score)
+        matched_ids = set(assignment.values())
+        for t in tracks:
+            if t.id not in matched_ids:
+                t.misses += 1
+                t.active = False
+                t.trackers = {}
+                if t.misses >= cfg.max_misses:
+                    del self._tracks[t.id]
+        ped_boxes = {p.id: p.box for p in pedestrians} if pedestrians is not None else {}
+        height, width = frame.image.shape[:2]
+        work = self._work_image(frame.image, cfg.scale)
+        inits: list[tuple[VisualTracker, Box]] = []
+        for i, g in enumerate(groups):
+            box = _clip(g.box, width, height) or g.box
+            if i in assignment:
+                t = self._tracks[assignment[i]]
+                t.member_ids, t.zone, t.box = tuple(g.member_ids), g.zone, box
+                t.misses, t.active = 0, True
+            else:
+                t = _Track(id=self._next_id, member_ids=tuple(g.member_ids), zone=g.zone, box=box,
+                           first_index=frame.index, first_stamp=frame.stamp, scale=cfg.scale,
+                           last_stamp=frame.stamp, history=deque(maxlen=max(2, cfg.buffer_size)))
+                self._next_id += 1
+                self._tracks[t.id] = t
+            t.scale, t.last_stamp = cfg.scale, frame.stamp
+            # a late result rewinds the track to its keyframe: forget the boxes tracked after it
+            t.history = deque([(j, b) for j, b in t.history if j < frame.index], maxlen=t.history.maxlen)
+            t.history.append((frame.index, box))
+            t.trackers, t.member_boxes = {}, {}
+            if cfg.track_individuals:
+                for m in g.member_ids:
+                    if m in ped_boxes:
+                        t.member_boxes[m] = _clip(ped_boxes[m], width, height) or ped_boxes[m]
+            if not t.member_boxes:
+                t.member_boxes[-1] = box
+            for key, mbox in t.member_boxes.items():
+                tracker = self._factory(cfg.backend, cfg.scale)
+                t.trackers[key] = tracker
+                inits.append((tracker, _scaled(mbox, cfg.scale)))
+        self._map(lambda job: job[0].init(work, job[1]), inits)
+        self._keyframe_index = frame.index
+        self.stats.keyframes_applied += 1
+
+    def _advance(self, frame: _Frame) -> None:
+        """Update every active track's trackers on ``frame``; failed tracks go inactive and are reported."""
+        self._lost_now = []
+        active = [t for t in self._tracks.values() if t.active and t.trackers]
+        if not active:
+            return
+        height, width = frame.image.shape[:2]
+        works: dict[float, NDArray[np.uint8]] = {}
+        jobs: list[tuple[_Track, int, VisualTracker, NDArray[np.uint8]]] = []
+        for t in active:
+            if t.scale not in works:
+                works[t.scale] = self._work_image(frame.image, t.scale)
+            jobs.extend((t, key, tr, works[t.scale]) for key, tr in t.trackers.items())
+        results: list[Box | None] = self._map(lambda job: job[2].update(job[3]), jobs)
+        self.stats.tracker_updates += len(jobs)
+        new_boxes: dict[int, dict[int, Box]] = {t.id: {} for t in active}
+        for (t, key, _tr, _w), res in zip(jobs, results, strict=True):
+            clipped = _clip(_scaled(res, 1.0 / t.scale), width, height) if res is not None else None
+            if clipped is not None:
+                new_boxes[t.id][key] = clipped
+        alpha = self.config.velocity_smoothing
+        for t in active:
+            boxes = new_boxes[t.id]
+            for key in [k for k in t.trackers if k not in boxes]:  # a member's tracker failed: drop it
+                del t.trackers[key]
+                t.member_boxes.pop(key, None)
+            if not boxes:
+                t.active = False
+                t.trackers = {}
+                self._lost_now.append(t.id)
+                self.stats.tracker_failures += 1
+                continue
+            t.member_boxes = boxes
+            new_box = Box.union(list(boxes.values()))
+            dt = frame.stamp - t.last_stamp
+            if dt > 0:
+                (cx0, cy0), (cx1, cy1) = t.box.center, new_box.center
+                inst = ((cx1 - cx0) / dt, (cy1 - cy0) / dt)
+                if t.has_velocity:
+                    inst = (alpha * inst[0] + (1 - alpha) * t.velocity[0], alpha * inst[1] + (1 - alpha) * t.velocity[1])
+                t.velocity, t.has_velocity = inst, True
+            t.box, t.last_stamp = new_box, frame.stamp
+            t.history.append((frame.index, new_box))
+
+    def _emit(self, frame: _Frame) -> TrackedFrame:
+        keyframe = frame.index == self._keyframe_index
+        source = GroupSource.DETECTED if keyframe else GroupSource.TRACKED
+        groups = tuple(
+            TrackedGroup(group=Group(t.id, t.box, t.member_ids, t.zone), source=source,
+                         age_frames=frame.index - t.first_index, age_sec=frame.stamp - t.first_stamp,
+                         velocity=t.velocity)
+            for t in sorted(self._tracks.values(), key=lambda t: t.id) if t.active
+        )
+        lost = tuple(self._lost_now) if not keyframe else ()
+        self._lost_now = []
+        frame.emitted = True
+        self.stats.frames_out += 1
+        out = TrackedFrame(stamp=frame.stamp, index=frame.index, keyframe=keyframe, method=self._method,
+                           groups=groups, lost_ids=lost, image_width=int(frame.image.shape[1]),
+                           image_height=int(frame.image.shape[0]), tag=frame.tag)
+        return out
+
+
+__all__ = ['GroupSource', 'GroupTracker', 'TrackedFrame', 'TrackedGroup', 'TrackingConfig', 'TrackingStats']
