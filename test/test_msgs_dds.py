@@ -13,26 +13,33 @@ from conftest import VENV_BIN, Processes, ros_env
 
 HEADER = {'stamp': {'sec': 1700000123, 'nanosec': 456000000}, 'frame_id': 'camera_optical'}
 BOX = {'x': 10.5, 'y': 20.25, 'width': 30.0, 'height': 75.5}
-PEDESTRIAN = {'id': 42, 'box': BOX, 'score': 0.75, 'class_name': 'person', 'visibility': 0.5}
-GROUP = {'id': 18446744073709551615, 'box': BOX, 'member_ids': [3, -1, 9000000000], 'zone': 2, 'source': 1,
-         'age_frames': 17, 'age_sec': 1.7, 'velocity_x': -12.5, 'velocity_y': 3.25}
+GROUND = {'valid': True, 'position': {'x': -1.25, 'y': 1.65, 'z': 12.5}, 'sigma_range': 0.75, 'sigma_lateral': 0.125,
+          'velocity_valid': True, 'velocity': {'x': 0.5, 'y': 0.0, 'z': -1.5}}
+PEDESTRIAN = {'id': 42, 'box': BOX, 'score': 0.75, 'class_name': 'person', 'visibility': 0.5, 'track_id': 7,
+              'velocity_x': 3.5, 'velocity_y': -0.25, 'ground': GROUND}
+GROUP = {'id': 18446744073709551615, 'box': BOX, 'member_ids': [3, -1, 9000000000], 'zone': 2, 'source': 2,
+         'age_frames': 17, 'age_sec': 1.7, 'velocity_x': -12.5, 'velocity_y': 3.25, 'ground': GROUND,
+         'extent_radius': 1.5}
 
 CASES = {
     'zone_group_msgs/msg/ImageBox': BOX,
+    'zone_group_msgs/msg/GroundPoint': GROUND,
     'zone_group_msgs/msg/Pedestrian': PEDESTRIAN,
     'zone_group_msgs/msg/PedestrianArray': {'header': HEADER, 'image_width': 1920, 'image_height': 1080,
-                                            'pedestrians': [PEDESTRIAN, {**PEDESTRIAN, 'id': 43}]},
+                                            'pedestrians': [PEDESTRIAN, {**PEDESTRIAN, 'id': 43}],
+                                            'ground_frame_id': 'camera_optical'},
     'zone_group_msgs/msg/Group': GROUP,
     'zone_group_msgs/msg/GroupArray': {'header': HEADER, 'method': 'z-dbscan', 'keyframe': True,
                                        'image_width': 1242, 'image_height': 375,
                                        'groups': [GROUP, {**GROUP, 'id': 1, 'source': 0, 'member_ids': []}],
-                                       'lost_group_ids': [5, 6]},
+                                       'lost_group_ids': [5, 6], 'persistent_ids': True,
+                                       'ground_frame_id': 'base_footprint'},
 }
 
 
 @pytest.mark.parametrize('offset,type_name', list(enumerate(CASES)))
 def test_roundtrip_over_dds(processes: Processes, offset: int, type_name: str) -> None:
-    env = ros_env(100 + offset)
+    env = ros_env(100 + offset)  # 100-105
     topic = '/roundtrip'
     echo = processes.start([str(VENV_BIN / 'zone-group'), 'topic', 'echo', topic, type_name, '--count', '1',
                             '--timeout', '60'], env)
@@ -64,7 +71,7 @@ def _close(got: object, want: object) -> bool:
 
 def test_best_effort_echo_hears_a_best_effort_publisher(processes: Processes) -> None:
     # A camera driver publishes best effort; a reliable echo would not match it (incompatible QoS).
-    env = ros_env(105)
+    env = ros_env(106)
     values = json.dumps(CASES['zone_group_msgs/msg/ImageBox'])
     echo = processes.start([str(VENV_BIN / 'zone-group'), 'topic', 'echo', '/be', 'zone_group_msgs/msg/ImageBox',
                             '--qos', 'best_effort', '--count', '1', '--timeout', '60'], env)

@@ -23,14 +23,14 @@ def test_messages_import_in_fresh_interpreter_with_empty_environment() -> None:
     code = (
         'import zone_group_msgs.msg as m\n'
         'from rclpy.type_support import check_for_type_support\n'
-        'for name in ("ImageBox", "Pedestrian", "PedestrianArray", "Group", "GroupArray"):\n'
+        'for name in ("ImageBox", "GroundPoint", "Pedestrian", "PedestrianArray", "Group", "GroupArray"):\n'
         '    check_for_type_support(getattr(m, name))\n'
         'print("types", len(m.GroupArray.get_fields_and_field_types()))\n'
     )
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60,
                             env={'PATH': '/usr/bin:/bin'}, cwd='/')
     assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'types 7'
+    assert result.stdout.strip() == "types 9"
 
 
 def test_fix_ros_wheel_cmake_is_idempotent() -> None:

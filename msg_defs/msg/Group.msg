@@ -2,9 +2,11 @@
 
 uint8 SOURCE_DETECTED = 0   # the group comes from clustering on a detection keyframe
 uint8 SOURCE_TRACKED = 1    # the group box was propagated by the visual tracker between keyframes
+uint8 SOURCE_COASTED = 2    # the tracker skipped this frame to keep up (overload): the box is the last known one
 
 # Group id. Within one message ids are unique; the tracker keeps the same id for the same group
-# across frames and keyframes. The grouping node alone numbers groups 0..K-1 per keyframe.
+# across frames and keyframes. The grouping node numbers groups 0..K-1 per keyframe, except for methods that
+# keep group ids over time (GroupArray.persistent_ids), whose ids the tracker keeps.
 uint64 id
 
 # Union of the member boxes (keyframe), or the tracked box (between keyframes), image pixels.
@@ -17,7 +19,7 @@ int64[] member_ids
 # -1 for methods without zones.
 int32 zone
 
-# SOURCE_DETECTED or SOURCE_TRACKED.
+# SOURCE_DETECTED, SOURCE_TRACKED or SOURCE_COASTED.
 uint8 source
 
 # Frames since the group was first seen (0 on its first frame), counted on the image stream.
@@ -28,3 +30,10 @@ float64 age_sec
 # Image-plane velocity of the box centre, pixels per second (x right, y down); 0 when unknown.
 float64 velocity_x
 float64 velocity_y
+
+# Where the group stands (see GroundPoint): the mean of its members' ground points, with its ground velocity.
+GroundPoint ground
+
+# Radius of the circle around `ground.position` that holds every member's ground point plus half a body width
+# (0.3 m), metres; 0 when ground.valid is false.
+float64 extent_radius

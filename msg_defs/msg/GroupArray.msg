@@ -3,7 +3,8 @@
 # Header of the source image: stamp = the image's capture time, frame_id = the camera's optical frame.
 std_msgs/Header header
 
-# Clustering method that produced the groups: kmeans, dbscan, grid, z-kmeans or z-dbscan.
+# Clustering method that produced the groups: kmeans, dbscan, grid, z-kmeans, z-dbscan, or a method added later
+# (see the grouping node's `method` parameter).
 string method
 
 # True if this frame is a detection keyframe (groups freshly clustered), false if the groups were tracked.
@@ -17,3 +18,10 @@ Group[] groups
 
 # Ids of groups whose tracker failed on this frame: they are left out of `groups` until the next keyframe.
 uint64[] lost_group_ids
+
+# True when group ids are kept over time by the grouping itself (temporal methods): the same id is the same group
+# on every keyframe. False: ids are per-keyframe indices, made stable by the tracker.
+bool persistent_ids
+
+# Frame of the GroundPoint fields (see GroundPoint); empty when no ground positions are given.
+string ground_frame_id

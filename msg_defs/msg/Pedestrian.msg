@@ -16,3 +16,15 @@ string class_name
 
 # Fraction of the person that is visible in [0, 1], when the source knows it (MOT gt); -1 when unknown.
 float32 visibility
+
+# Track id across keyframes, from the grouping node's association (or the dataset's own id when it runs with
+# track_ids = given); -1 when the pedestrian is not tracked (the detector's output).
+int64 track_id
+
+# Image-plane velocity of the box's foot point (bottom centre), pixels per second (x right, y down), estimated
+# over keyframes by the association; 0 when unknown (first sighting, or not tracked).
+float64 velocity_x
+float64 velocity_y
+
+# Position on the ground (see GroundPoint); valid = false when unknown.
+GroundPoint ground

@@ -8,3 +8,6 @@ uint32 image_width
 uint32 image_height
 
 Pedestrian[] pedestrians
+
+# Frame of the pedestrians' GroundPoint fields (see GroundPoint); empty when no ground positions are given.
+string ground_frame_id

@@ -30,9 +30,13 @@ import numpy as np
 
 from zone_group_ros.bags.typestore import make_typestore
 from zone_group_ros.bags.writer import BagWriter
-from zone_group_ros.core.datasets import ImageSequence, frame_ranges, read_kitti_calib
-from zone_group_ros.core.types import Box, Frame
+from zone_group_ros.datasets.readers import (
+    ImageSequence,
+    frame_ranges,
+    read_kitti_calib,
+)
 from zone_group_ros.errors import DatasetError
+from zone_group_ros.types import Box, Frame
 
 TOPIC_COMPRESSED = '/camera/image_raw/compressed'
 TOPIC_RAW = '/camera/image_raw'
@@ -106,7 +110,7 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
     Parameters
     ----------
     seq:
-        From :func:`~zone_group_ros.core.datasets.open_mot_sequence` or ``open_kitti_sequence``.
+        From :func:`~zone_group_ros.datasets.readers.open_mot_sequence` or ``open_kitti_sequence``.
     out:
         Bag folder to create (must not exist).
     labels:
@@ -234,12 +238,22 @@ def _image_box(T: dict, box: Box) -> object:  # type: ignore[type-arg]
                                              height=float(box.h))
 
 
+def _no_ground(T: dict) -> object:  # type: ignore[type-arg]
+    """An invalid GroundPoint: the converter writes image boxes only (positions come from the nodes)."""
+    zero = T['geometry_msgs/msg/Point'](x=0.0, y=0.0, z=0.0)
+    return T['zone_group_msgs/msg/GroundPoint'](valid=False, position=zero, sigma_range=0.0, sigma_lateral=0.0,
+                                                velocity_valid=False,
+                                                velocity=T['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0))
+
+
 def _pedestrians(T: dict, header: object, frame: Frame, seq: ImageSequence) -> object:  # type: ignore[type-arg]
     peds = [T['zone_group_msgs/msg/Pedestrian'](id=int(p.id), box=_image_box(T, p.box), score=float(p.score),
-                                                class_name=str(p.class_name), visibility=float(p.visibility))
+                                                class_name=str(p.class_name), visibility=float(p.visibility),
+                                                track_id=-1, velocity_x=0.0, velocity_y=0.0, ground=_no_ground(T))
             for p in frame.pedestrians]
     return T['zone_group_msgs/msg/PedestrianArray'](header=header, image_width=int(seq.width),
-                                                    image_height=int(seq.height), pedestrians=peds)
+                                                    image_height=int(seq.height), pedestrians=peds,
+                                                    ground_frame_id='')
 
 
 def _groups(T: dict, header: object, frame: Frame, frame_labels: Mapping[int, int],  # type: ignore[type-arg]
@@ -263,8 +277,9 @@ def _groups(T: dict, header: object, frame: Frame, frame_labels: Mapping[int, in
         groups.append(T['zone_group_msgs/msg/Group'](
             id=int(gid), box=_image_box(T, Box.union([boxes[i] for i in ids])),
             member_ids=np.array(ids, dtype=np.int64), zone=-1, source=0, age_frames=0, age_sec=0.0,
-            velocity_x=0.0, velocity_y=0.0))
+            velocity_x=0.0, velocity_y=0.0, ground=_no_ground(T), extent_radius=0.0))
     msg = T['zone_group_msgs/msg/GroupArray'](header=header, method=GT_GROUP_METHOD, keyframe=True,
                                               image_width=int(seq.width), image_height=int(seq.height),
-                                              groups=groups, lost_group_ids=np.zeros(0, dtype=np.uint64))
+                                              groups=groups, lost_group_ids=np.zeros(0, dtype=np.uint64),
+                                              persistent_ids=True, ground_frame_id='')
     return msg, unmatched
