@@ -41,7 +41,7 @@ def test_read_written_bag(tmp_path: Path) -> None:
         assert (reader.start_ns, reader.end_ns, reader.duration_ns) == (0, 900_000_000, 900_000_000)
         info = reader.topics['/chatter']
         assert (info.msgtype, info.count) == (STRING, 10)
-        assert info.msgdef.strip() == 'string data'
+        assert info.msgdef == find_msg_file(STRING).read_text()  # the .msg file, as rosbag2 embeds it
         msgs = list(reader.messages())
         assert [m.data for m in msgs] == payloads
         assert [m.timestamp for m in reader.messages(start_ns=750_000_000)] == [800_000_000, 900_000_000]

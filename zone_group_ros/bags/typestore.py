@@ -11,6 +11,7 @@ venv), then in this source tree's ``msg_defs/msg`` (for ``zone_group_msgs`` only
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import sys
@@ -18,6 +19,7 @@ from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
 
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -60,15 +62,27 @@ def _split(msgtype: str) -> tuple[str, str, str]:
     return parts[0], parts[1], parts[2]
 
 
+_TYPE_TOKEN = re.compile(r'^([A-Za-z_][A-Za-z0-9_/]*)')
+
+
 def _field_types(text: str, pkg: str) -> list[str]:
-    """Non-primitive field types named in a .msg text, as ``pkg/msg/Name`` (constants skipped)."""
+    """Non-primitive field types named in a .msg text, as ``pkg/msg/Name``.
+
+    The whole ``.msg`` grammar is accepted: bounded and unbounded sequences (``T[]``, ``T[<=3]``), arrays
+    (``T[3]``), bounded strings (``string<=5``, ``wstring<=5``), constants (``int32 X=1``) and default
+    values (``int32 x 5``). Only the base type of the first token matters here: constants always have
+    primitive types, so they never name a dependency. (rosbags' parser is not used for this walk because
+    it reads ``wstring`` as a message type named ``wstring`` instead of refusing it.)
+    """
     out = []
     for raw in text.splitlines():
-        line = raw.split('#', 1)[0]
-        tokens = line.split()
-        if len(tokens) < 2 or '=' in line:
+        tokens = raw.split('#', 1)[0].split()
+        if len(tokens) < 2:
             continue
-        typ = re.sub(r'(<=\d+)?(\[[^\]]*\])?$', '', tokens[0])
+        match = _TYPE_TOKEN.match(tokens[0])
+        if match is None:
+            continue
+        typ = match.group(1)
         if typ in _PRIMITIVES:
             continue
         if typ == 'Header':
@@ -81,6 +95,137 @@ def _field_types(text: str, pkg: str) -> list[str]:
     return out
 
 
+def _msg_closure(msgtype: str) -> dict[str, str]:
+    """``.msg`` texts of ``msgtype`` and every type it uses (depth first, ``msgtype`` first).
+
+    Raises
+    ------
+    BagError
+        If a definition is not installed, or a file cannot be read.
+    """
+    found: dict[str, str] = {}
+    pending = [msgtype]
+    while pending:
+        typ = pending.pop(0)
+        if typ in found:
+            continue
+        path = find_msg_file(typ)
+        if path is None:
+            raise BagError(f'message type {typ} is not known: no definition in the bag and no '
+                           f'share/{_split(typ)[0]}/msg/{_split(typ)[2]}.msg under '
+                           f'{", ".join(str(p) for p in prefixes())}')
+        try:
+            text = path.read_text(encoding='utf-8')
+        except (OSError, UnicodeDecodeError) as exc:
+            raise BagError(f'{path}: cannot read the definition of {typ}: {exc}') from exc
+        found[typ] = text
+        pending.extend(_field_types(text, _split(typ)[0]))
+    return found
+
+
+def message_definition(msgtype: str) -> str:
+    """The ``ros2msg`` schema text rosbag2 embeds for ``msgtype``, built from the installed ``.msg`` files.
+
+    As rosbag2_cpp's ``LocalMessageDefinitionSource::get_full_text``: the type's ``.msg`` text, then for
+    each dependency not seen yet (sorted, depth first) a newline, a line of 80 ``=``, ``MSG: pkg/Name``
+    and that type's text (recursively).
+
+    Raises
+    ------
+    BagError
+        If a definition is not installed.
+    """
+    texts = _msg_closure(msgtype)
+    seen: set[str] = set()
+
+    def full(typ: str) -> str:
+        text = texts[typ]
+        for dep in sorted(set(_field_types(text, _split(typ)[0]))):
+            if dep not in seen:
+                seen.add(dep)
+                pkg, _, name = _split(dep)
+                text += f'\n{"=" * 80}\nMSG: {pkg}/{name}\n' + full(dep)
+        return text
+
+    return full(msgtype)
+
+
+def installed_type_hash(msgtype: str) -> str:
+    """The RIHS01 hash rosidl generated for an installed type (``share/<pkg>/msg/<Name>.json``), or ``''``."""
+    pkg, sub, name = _split(msgtype)
+    for prefix in prefixes():
+        candidate = prefix / 'share' / pkg / sub / f'{name}.json'
+        if candidate.is_file():
+            try:
+                data = json.loads(candidate.read_text(encoding='utf-8'))
+                for entry in data.get('type_hashes', []):
+                    if entry.get('type_name') == msgtype and str(entry.get('hash_string', '')).startswith('RIHS01_'):
+                        return str(entry['hash_string'])
+            except (OSError, ValueError, AttributeError, TypeError):
+                continue
+    return ''
+
+
+def type_hash(msgtype: str, store: Typestore | None = None) -> str:
+    """RIHS01 type description hash of ``msgtype`` as rosidl computes it, or ``''`` when it cannot be known.
+
+    The hash rosidl generated for an installed type is used as it is. Otherwise it is computed with
+    rosbags' ``Typestore.hash_rihs01`` from ``store``, with one correction: rosidl maps ``char`` to
+    ``uint8`` before hashing (``std_msgs/msg/Char``'s generated type description has type id 3, uint8),
+    while rosbags hashes it as type id 13, so ``char`` fields are rewritten to ``uint8`` in a scratch
+    store first. Types rosbags cannot describe (``wstring``) get ``''``: an empty hash rather than a
+    wrong one.
+    """
+    installed = installed_type_hash(msgtype)
+    if installed or store is None or msgtype not in store.fielddefs:
+        return installed
+    scratch = Typestore()
+    pending = [msgtype]
+    while pending:
+        typ = pending.pop()
+        if typ in scratch.fielddefs:
+            continue
+        if typ not in store.fielddefs:
+            return ''
+        consts, fields = store.fielddefs[typ]
+        new_fields = []
+        for fname, desc in fields:
+            node, rest = desc
+            inner = rest[0] if node in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+            if inner[0] == Nodetype.NAME:
+                if inner[1].rsplit('/', 1)[-1] in ('wstring', 'wchar'):
+                    return ''
+                pending.append(inner[1])
+            elif inner[1][0] == 'char':
+                fixed = (Nodetype.BASE, ('uint8', 0))
+                desc = (node, (fixed, rest[1])) if node in (Nodetype.ARRAY, Nodetype.SEQUENCE) else fixed
+            new_fields.append((fname, desc))
+        scratch.fielddefs[typ] = (consts, new_fields)  # type: ignore[assignment]
+    try:
+        return scratch.hash_rihs01(msgtype)
+    except Exception:  # noqa: BLE001  (a field kind rosbags cannot hash: no hash rather than a wrong one)
+        return ''
+
+
+def _parse(text: str, msgtype: str) -> dict:  # type: ignore[type-arg]
+    """rosbags' ``.msg`` parser, with its errors as :class:`BagError`; ``wstring`` fields are refused.
+
+    rosbags cannot (de)serialize ``wstring`` and reads it as a message type named ``wstring``: such a
+    type is refused here instead of being registered broken.
+    """
+    try:
+        typs = get_types_from_msg(text, msgtype)
+    except Exception as exc:  # noqa: BLE001  (rosbags raises TypesysError and parser errors)
+        raise BagError(f'cannot parse the definition of {msgtype}: {exc}') from exc
+    for name, (_consts, fields) in typs.items():
+        for fname, desc in fields:
+            inner = desc[1][0] if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+            if inner[0] == Nodetype.NAME and str(inner[1]).rsplit('/', 1)[-1] in ('wstring', 'wchar'):
+                raise BagError(f'cannot decode {name}: field {fname} is a {inner[1].rsplit("/", 1)[-1]}, '
+                               f'which rosbags does not support')
+    return typs
+
+
 def ensure_types(store: Typestore, msgtypes: Iterable[str]) -> None:
     """Register ``msgtypes`` (and the types they use) in ``store`` from installed ``.msg`` files.
 
@@ -89,37 +234,38 @@ def ensure_types(store: Typestore, msgtypes: Iterable[str]) -> None:
     Raises
     ------
     BagError
-        If a type is neither in the store nor installed.
+        If a type is neither in the store nor installed, or its definition cannot be parsed.
     """
-    pending = [t for t in msgtypes if t not in store.fielddefs]
-    found: dict[str, str] = {}
-    while pending:
-        msgtype = pending.pop()
-        if msgtype in found or msgtype in store.fielddefs:
+    typs = {}
+    for msgtype in msgtypes:
+        if msgtype in store.fielddefs:
             continue
-        path = find_msg_file(msgtype)
-        if path is None:
-            raise BagError(f'message type {msgtype} is not known: no definition in the bag and no '
-                           f'share/{_split(msgtype)[0]}/msg/{_split(msgtype)[2]}.msg under '
-                           f'{", ".join(str(p) for p in prefixes())}')
-        text = path.read_text(encoding='utf-8')
-        found[msgtype] = text
-        pending.extend(_field_types(text, _split(msgtype)[0]))
-    typs = {}
-    for msgtype, text in found.items():
-        typs.update(get_types_from_msg(text, msgtype))
+        for typ, text in _msg_closure(msgtype).items():
+            if typ not in store.fielddefs and typ not in typs:
+                typs.update(_parse(text, typ))
     if typs:
-        store.register(typs)
+        try:
+            store.register({k: v for k, v in typs.items() if k not in store.fielddefs})
+        except Exception as exc:  # noqa: BLE001
+            raise BagError(f'cannot register {", ".join(sorted(typs))}: {exc}') from exc
 
 
-def register_from_definitions(store: Typestore, definitions: Iterable[tuple[str, str]]) -> None:
-    """Register types from embedded ``ros2msg`` definitions ``(msgtype, text)`` (rosbag2 MCAP schemas)."""
-    typs = {}
+def register_from_definitions(store: Typestore, definitions: Iterable[tuple[str, str]]) -> list[str]:
+    """Register types from embedded ``ros2msg`` definitions ``(msgtype, text)`` (rosbag2 MCAP schemas).
+
+    Returns one warning per definition that cannot be used (its messages then cannot be decoded; their
+    raw bytes can still be played).
+    """
+    warnings = []
     for msgtype, text in definitions:
-        if msgtype not in store.fielddefs and text.strip():
-            typs.update(get_types_from_msg(text, msgtype))
-    if typs:
-        store.register({k: v for k, v in typs.items() if k not in store.fielddefs})
+        if msgtype in store.fielddefs or not text.strip():
+            continue
+        try:
+            typs = _parse(text, msgtype)
+            store.register({k: v for k, v in typs.items() if k not in store.fielddefs})
+        except Exception as exc:  # noqa: BLE001  (a bad embedded definition must not stop reading)
+            warnings.append(f'the embedded definition of {msgtype} is not usable: {exc}')
+    return warnings
 
 
 @lru_cache(maxsize=1)
