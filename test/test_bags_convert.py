@@ -218,11 +218,13 @@ def test_cli_bag_info(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     out = capsys.readouterr().out.splitlines()
     assert out[0] == 'Files:             bag.mcap'
     assert out[2] == 'Storage id:        mcap'
-    assert out[3] == 'Duration:          0.160000000s'
-    assert out[6] == 'Messages:          20'
-    assert out[7] == ('Topic information: Topic: /camera/camera_info          | Type: sensor_msgs/msg/CameraInfo | '
+    assert out[3] == 'ROS Distro:        jazzy'
+    assert out[4] == 'Duration:          0.160000000s'
+    assert out[7] == 'Messages:          20'
+    assert out[8] == ('Topic information: Topic: /camera/camera_info          | Type: sensor_msgs/msg/CameraInfo | '
                       'Count: 5 | Serialization Format: cdr')
-    assert 'Topic: /ground_truth/groups         | Type: zone_group_msgs/msg/GroupArray | Count: 5' in out[9]
+    assert 'Topic: /ground_truth/groups         | Type: zone_group_msgs/msg/GroupArray | Count: 5' in out[10]
+    assert out[12] == 'Services:          0'
 
 
 def test_metadata_yaml_is_rosbag2_jazzy(tmp_path: Path) -> None:

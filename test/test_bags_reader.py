@@ -110,7 +110,7 @@ def test_bag_info_on_truncated_bag(tmp_path: Path, capsys: pytest.CaptureFixture
     mcap.write_bytes(mcap.read_bytes()[:-200])
     assert cli_main(['bag-info', str(tmp_path / 'bag')]) == 0
     captured = capsys.readouterr()
-    assert 'Storage id:        mcap  (truncated: no footer)' in captured.out
+    assert 'Storage id:        mcap  (truncated: damaged or incomplete, read up to the damage)' in captured.out
     assert 'Messages:          10' in captured.out
     assert 'warning: ' in captured.err
 

@@ -154,11 +154,12 @@ class BagWriter:
         return {t: c.msgtype for t, c in self._topics.items()}
 
     def add_topic(self, topic: str, msgtype: str, *, msgdef: str | None = None, rihs01: str | None = None,
-                  qos: Sequence[Qos] = ()) -> None:
+                  qos: Sequence[Qos] | None = None) -> None:
         """Add a topic of a given type; the type's full definition and hash are embedded in the bag.
 
         ``msgdef``/``rihs01`` may be given to copy a definition from another bag (types unknown here).
-        ``qos`` are the offered QoS profiles (of the publishers, for a recording).
+        ``qos`` are the offered QoS profiles: the publishers', for a recording; default (None) the
+        player's default offer :data:`PLAYER_QOS`, for bags written here (conversions).
 
         Raises
         ------
@@ -178,7 +179,7 @@ class BagWriter:
             if schema_id is None:
                 schema_id = self._mcap.register_schema(msgtype, 'ros2msg', msgdef.encode('utf-8'))
                 self._schemas[msgtype] = schema_id
-            qos_text = dump_qos(qos)
+            qos_text = dump_qos([PLAYER_QOS] if qos is None else qos)
             channel = self._mcap.register_channel(topic, 'cdr', schema_id, {
                 'offered_qos_profiles': qos_text, 'topic_type_hash': rihs01 or ''})
         except ZoneGroupError:

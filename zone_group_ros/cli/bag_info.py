@@ -7,7 +7,7 @@ import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
-from zone_group_ros.bags.reader import BagReader
+from zone_group_ros.bags.reader import SERVICE_EVENT_SUFFIX, BagReader
 
 
 def _size(n: float) -> str:
@@ -24,24 +24,36 @@ def _time(ns: int) -> str:
 
 
 def format_info(reader: BagReader) -> str:
-    """The ``ros2 bag info`` style report of an open bag."""
+    """The ``ros2 bag info`` (Jazzy) style report of an open bag; service-event topics are listed apart."""
+    storage = reader.storage + ('  (truncated: damaged or incomplete, read up to the damage)' if reader.truncated
+                                else '')
     lines = [
         f'Files:             {", ".join(f.name for f in reader.files)}',
         f'Bag size:          {_size(reader.size_bytes)}',
-        f'Storage id:        {reader.storage}' + ('  (truncated: no footer)' if reader.truncated else ''),
+        f'Storage id:        {storage}',
+        f'ROS Distro:        {reader.ros_distro or "unknown"}',
         f'Duration:          {reader.duration_ns // 1_000_000_000}.{reader.duration_ns % 1_000_000_000:09d}s',
         f'Start:             {_time(reader.start_ns)}',
         f'End:               {_time(reader.end_ns)}',
         f'Messages:          {reader.message_count}',
     ]
-    width = max((len(t) for t in reader.topics), default=0)
-    for i, info in enumerate(sorted(reader.topics.values(), key=lambda t: t.name)):
+    topics = sorted((t for t in reader.topics.values() if not t.is_service_event), key=lambda t: t.name)
+    services = sorted((t for t in reader.topics.values() if t.is_service_event), key=lambda t: t.name)
+    width = max((len(t.name) for t in topics), default=0)
+    for i, info in enumerate(topics):
         label = 'Topic information: ' if i == 0 else ' ' * 19
         note = '' if info.msgdef else ' | (no definition in the bag)'
         lines.append(f'{label}Topic: {info.name:<{width}} | Type: {info.msgtype} | Count: {info.count} | '
-                     f'Serialization Format: cdr{note}')
-    if not reader.topics:
+                     f'Serialization Format: {info.serialization_format}{note}')
+    if not topics:
         lines.append('Topic information: ')
+    lines.append(f'Services:          {len(services)}')
+    width = max((len(t.name) for t in services), default=0)
+    for i, info in enumerate(services):
+        label = 'Service information: ' if i == 0 else ' ' * 21
+        name = info.name[:-len(SERVICE_EVENT_SUFFIX)]
+        lines.append(f'{label}Service: {name:<{width}} | Type: {info.msgtype[:-len("_Event")]} | '
+                     f'Event Count: {info.count} | Serialization Format: {info.serialization_format}')
     return '\n'.join(lines)
 
 

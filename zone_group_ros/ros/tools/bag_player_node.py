@@ -6,9 +6,13 @@ and publishes each message's CDR bytes as they are (``Publisher.publish(bytes)``
 publisher); topics whose type is not are skipped with a warning. Optionally publishes ``/clock``
 (``rosgraph_msgs/Clock``, bag time) for nodes with ``use_sim_time``.
 
-Publishers are reliable, keep-last ``qos_depth``, volatile; best-effort subscribers (the sensor-data QoS of the
-image nodes) match them too. At the end the player waits for every reliable sample to be acknowledged before
-it exits (else the last samples die with the process). Played far above real time, a subscriber slower than
+Each topic is published with the QoS its publishers offered when it was recorded (``offered_qos_profiles``
+in the bag: reliability, durability, deadline, lifespan), as ``ros2 bag play`` does
+(:func:`~zone_group_ros.ros.tools.bag_qos.adapt_offer_to_recorded_offers`), keep-last ``qos_depth``; a
+topic without recorded QoS (or with disagreeing publishers) is reliable and volatile, which best-effort
+subscribers (the sensor-data QoS of the image nodes) match too. At the end the player waits for every
+reliable sample to be acknowledged before it exits (else the last samples die with the process). Playing
+no message at all (an empty bag, ``start`` after the end) is an error, never a silent success. Played far above real time, a subscriber slower than
 the player loses samples once ``qos_depth`` of them are unacknowledged (``zone-group bench bags`` shows it);
 raise ``qos_depth`` or lower ``rate`` when every message matters.
 """
@@ -25,12 +29,12 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
 from zone_group_ros.ros.msg_dict import message_class
+from zone_group_ros.ros.tools.bag_qos import adapt_offer_to_recorded_offers, describe
 from zone_group_ros.ros.node_base import (
     declare_parameter_table,
     run_node,
@@ -118,19 +122,22 @@ class BagPlayerNode(Node):
         if missing:
             raise BagError(f"{self._values['bag']}: no topic {', '.join(missing)} in the bag "
                            f"(topics: {', '.join(sorted(self.reader.topics))})")
-        qos = QoSProfile(depth=int(self._values['qos_depth']), reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
         self._topic_pubs: dict[str, Any] = {}
         for topic in wanted:
-            msgtype = self.reader.topics[topic].msgtype
+            info = self.reader.topics[topic]
             try:
-                cls = message_class(msgtype)
+                cls = message_class(info.msgtype)
             except ZoneGroupError as exc:
-                self.get_logger().warning(f'skipping {topic}: its type {msgtype} is not installed here ({exc})')
+                self.get_logger().warning(f'skipping {topic}: its type {info.msgtype} is not installed here ({exc})')
                 continue
+            qos = adapt_offer_to_recorded_offers(info.qos, int(self._values['qos_depth']),
+                                                 self.get_logger().warning, topic)
             self._topic_pubs[topic] = self.create_publisher(cls, topic, qos)
+            self.get_logger().debug(f'publishing {topic} [{info.msgtype}] {describe(qos)}')
         if not self._topic_pubs:
             raise BagError(f"{self._values['bag']}: none of the topics to play has an installed message type")
+        if not any(self.reader.topics[t].count for t in self._topic_pubs) and self.reader.message_count == 0:
+            raise BagError(f"{self._values['bag']}: the bag has no message to play")
         self._clock_pub = None
         if self._values['clock']:
             from rosgraph_msgs.msg import Clock  # noqa: PLC0415
@@ -234,6 +241,10 @@ class BagPlayerNode(Node):
                 if not self._values['loop'] or not anchor:
                     break
             self.stats.seconds = time.monotonic() - t0
+            if self.stats.messages == 0 and not self._stop.is_set():
+                raise BagError(f"{self._values['bag']}: played no message: none of the "
+                               f"{self.reader.message_count} messages of the bag is on the topics played "
+                               f"({', '.join(topics)}) at or after start = {self._values['start']} s")
             # A reliable sample not yet acknowledged is lost when the process exits right after the last
             # publish (what `ros2 bag play --wait-for-all-acked` is for): wait for the acknowledgements.
             for pub in self._topic_pubs.values():

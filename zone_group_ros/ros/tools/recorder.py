@@ -2,8 +2,16 @@
 
 Like ``ros2 bag record``: topic types are discovered from the graph (a topic is subscribed once a publisher
 of it appears), subscriptions are raw (``raw=True``: the CDR bytes go straight into the bag, nothing is
-decoded), and the bag time of a message is its receive time on the node's clock. Message definitions,
-custom types included, are embedded from the installed ``.msg`` files (see :mod:`zone_group_ros.bags.typestore`).
+decoded). The bag (log) time of a message is its receive time (the rmw received timestamp, else the node's
+clock), its publish time the sender's source timestamp, as rosbag2 records them. Message definitions,
+custom types included, are embedded from the installed ``.msg`` files (see :mod:`zone_group_ros.bags.typestore`);
+a type whose definition is missing or cannot be parsed is skipped with a warning.
+
+QoS as ``ros2 bag record`` chooses it (:func:`~zone_group_ros.ros.tools.bag_qos.adapt_request_to_offers`):
+with ``qos_reliability: auto`` a topic is subscribed best effort if any of its publishers is best effort
+(every camera driver), reliable otherwise, and transient local if all of them are (latched messages
+published before the recorder started are recorded). The publishers' offered profiles are written to the
+bag (``offered_qos_profiles``), so that the player offers the same QoS again.
 
 The bag is closed cleanly (MCAP summary and footer, ``metadata.yaml``) on SIGINT/SIGTERM or after
 ``duration``; everything received until then is in it. The bag is written in place and flushed every
@@ -26,7 +34,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'all_topics': (False, 'record every topic seen on the graph (instead of the topics list); read at start-up'),
     'duration': (0.0, 'stop after this many seconds (0: until shut down); read at start-up'),
     'qos_depth': (1000, 'subscription queue depth, >= 1; read at start-up'),
-    'qos_reliability': ('reliable', 'reliable or best_effort subscriptions; read at start-up'),
+    'qos_reliability': ('auto', 'auto (match the publishers, as ros2 bag record), reliable or best_effort '
+                        'subscriptions; read at start-up'),
     'discovery_period': (0.5, 'seconds between looks at the graph for new topics, > 0; read at start-up'),
     'flush_period': (1.0, 'seconds between flushes of the bag to disk, > 0; read at start-up'),
 }
@@ -43,8 +52,8 @@ def validate_values(values: dict[str, Any]) -> None:
         raise ConfigError(f"duration must be >= 0 seconds, got {values['duration']}")
     if values['qos_depth'] < 1:
         raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
-    if values['qos_reliability'] not in ('reliable', 'best_effort'):
-        raise ConfigError(f"qos_reliability must be reliable or best_effort, got {values['qos_reliability']!r}")
+    if values['qos_reliability'] not in ('auto', 'reliable', 'best_effort'):
+        raise ConfigError(f"qos_reliability must be auto, reliable or best_effort, got {values['qos_reliability']!r}")
     if not values['discovery_period'] > 0:
         raise ConfigError(f"discovery_period must be > 0, got {values['discovery_period']}")
     if not values['flush_period'] > 0:
@@ -56,12 +65,13 @@ def _make_node_class() -> type:
     from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
     from rclpy.parameter import Parameter  # noqa: PLC0415
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from rclpy.qos import ReliabilityPolicy  # noqa: PLC0415
     from rclpy.task import Future  # noqa: PLC0415
 
     from zone_group_ros.bags.writer import BagWriter  # noqa: PLC0415
     from zone_group_ros.errors import ZoneGroupError  # noqa: PLC0415
     from zone_group_ros.ros.msg_dict import message_class  # noqa: PLC0415
+    from zone_group_ros.ros.tools.bag_qos import adapt_request_to_offers, describe, to_bag_qos  # noqa: PLC0415
 
     class RecorderNode(Node):  # type: ignore[misc]
         """Records topics into an MCAP bag; :attr:`done` completes after ``duration``."""
@@ -78,10 +88,6 @@ def _make_node_class() -> type:
             validate_values(self._values)
             self.add_on_set_parameters_callback(self._on_set_parameters)
             v = self._values
-            self._qos = QoSProfile(
-                depth=int(v['qos_depth']), history=HistoryPolicy.KEEP_LAST,
-                reliability=ReliabilityPolicy.RELIABLE if v['qos_reliability'] == 'reliable'
-                else ReliabilityPolicy.BEST_EFFORT)
             self.writer = BagWriter(Path(v['out']), atomic=False)
             self.writer.open()
             self.received: dict[str, int] = {}
@@ -116,22 +122,39 @@ def _make_node_class() -> type:
                     self.get_logger().warning(f'skipping {topic}: published with several types {types}')
                     self._skipped.add(topic)
                     continue
+                offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+                qos = adapt_request_to_offers(offers, int(self._values['qos_depth']), self.get_logger().warning,
+                                              topic)
+                if self._values['qos_reliability'] != 'auto':
+                    qos.reliability = ReliabilityPolicy.RELIABLE if self._values['qos_reliability'] == 'reliable' \
+                        else ReliabilityPolicy.BEST_EFFORT
                 try:
                     cls = message_class(types[0])
-                    self.writer.add_topic(topic, types[0])
+                    self.writer.add_topic(topic, types[0], qos=[to_bag_qos(o) for o in offers])
                 except ZoneGroupError as exc:
                     self.get_logger().warning(f'skipping {topic}: {exc}')
                     self._skipped.add(topic)
                     continue
+                except Exception as exc:  # noqa: BLE001  (one strange type must not stop the recording)
+                    self.get_logger().warning(f'skipping {topic} [{types[0]}]: {type(exc).__name__}: {exc}')
+                    self._skipped.add(topic)
+                    continue
                 self.received[topic] = 0
-                self.create_subscription(cls, topic, lambda data, t=topic: self._on_message(t, data), self._qos,
-                                         raw=True)
-                self.get_logger().info(f'subscribed {topic} [{types[0]}]')
+                self.create_subscription(cls, topic, self._callback(topic), qos, raw=True)
+                self.get_logger().info(f'subscribed {topic} [{types[0]}] {describe(qos)} '
+                                       f'({len(offers)} publishers)')
 
-        def _on_message(self, topic: str, data: bytes) -> None:
+        def _callback(self, topic: str) -> Any:
+            def on_message(data: bytes, info: dict[str, Any]) -> None:  # two arguments: rclpy passes MessageInfo
+                self._on_message(topic, data, info)
+            return on_message
+
+        def _on_message(self, topic: str, data: bytes, info: dict[str, Any] | None = None) -> None:
             if self._closed:
                 return
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            received = int((info or {}).get('received_timestamp', 0) or 0) or self.get_clock().now().nanoseconds
+            source = int((info or {}).get('source_timestamp', 0) or 0) or received
+            self.writer.write(topic, received, data, publish_time_ns=source)
             self.received[topic] += 1
 
         def _flush(self) -> None:
@@ -167,7 +190,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--duration', type=float, default=0.0, metavar='S',
                         help='stop after S seconds (default: until Ctrl-C / SIGTERM)')
     parser.add_argument('--qos-depth', type=int, default=1000, help='subscription queue depth (default 1000)')
-    parser.add_argument('--best-effort', action='store_true', help='best-effort subscriptions (default reliable)')
+    parser.add_argument('--best-effort', action='store_true',
+                        help='best-effort subscriptions (default: match the publishers, as ros2 bag record)')
 
 
 def _overrides(args: argparse.Namespace) -> list[Any]:
@@ -175,7 +199,7 @@ def _overrides(args: argparse.Namespace) -> list[Any]:
 
     out = [Parameter('out', value=str(args.out)), Parameter('all_topics', value=bool(args.all)),
            Parameter('duration', value=float(args.duration)), Parameter('qos_depth', value=int(args.qos_depth)),
-           Parameter('qos_reliability', value='best_effort' if args.best_effort else 'reliable')]
+           Parameter('qos_reliability', value='best_effort' if args.best_effort else 'auto')]
     if args.topics:
         out.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
     return out
