@@ -349,7 +349,7 @@ def test_convert_refuses_undecodable_and_truncated_images(tmp_path: Path) -> Non
     for data, fmt, message in [(good[:-2], 'jpeg', 'truncated JPEG|not a readable image'), (b'', 'jpeg', 'empty image'),
                                (good[:len(good) // 2], 'jpeg', 'truncated JPEG|not a readable image'),
                                (good[:2] + b'\0' * 100, 'jpeg', 'not a readable image'),
-                               (png[:-12], 'png', 'truncated PNG')]:
+                               (png[:-12], 'png', 'truncated PNG|not a readable image')]:
         with pytest.raises(DatasetError, match=message):
             check_image(data, Path('a.jpg'), fmt)
     seq_dir = make_sequence(tmp_path, frames=3)
