@@ -90,7 +90,9 @@ def test_play_record_round_trip(tmp_path: Path, source_bag: Path, processes: Pro
             '/ground_truth/groups': 'zone_group_msgs/msg/GroupArray',
             '/ground_truth/pedestrians': 'zone_group_msgs/msg/PedestrianArray',
         }
-        assert reader.topics['/ground_truth/groups'].msgdef.startswith('std_msgs/Header header')
+        from zone_group_ros.bags.typestore import message_definition
+
+        assert reader.topics['/ground_truth/groups'].msgdef == message_definition('zone_group_msgs/msg/GroupArray')
         # recorded at 4x: 19 frame intervals of 40 ms take about 0.19 s (bag time = receive time)
         assert 0.1e9 < reader.duration_ns < 5e9
 
@@ -159,8 +161,17 @@ def test_unknown_type_is_not_played(tmp_path: Path) -> None:
 
 def test_play_errors(tmp_path: Path, source_bag: Path) -> None:
     (tmp_path / 'empty.mcap').write_bytes(b'')
+    data = (source_bag / 'src.mcap').read_bytes()
+    (tmp_path / 'cut.mcap').write_bytes(data[:data.find(b'/camera/camera_info') + 300])  # inside the first chunk
+    from zone_group_ros.bags.writer import BagWriter
+
+    with BagWriter(tmp_path / 'nothing') as bag:
+        bag.add_topic('/chatter', 'std_msgs/msg/String')
     for argv, message in [
         ([str(tmp_path / 'empty.mcap')], 'empty.mcap: empty file, not a bag'),
+        ([str(tmp_path / 'cut.mcap')], 'no message in the bag is intact'),
+        ([str(tmp_path / 'nothing')], 'the bag has no message to play'),
+        ([str(source_bag), '--start', '100'], 'played no message'),
         ([str(source_bag), '--rate', '0'], 'rate must be > 0, got 0.0'),
         ([str(source_bag), '--topics', '/nope'], 'no topic /nope in the bag'),
     ]:
@@ -186,7 +197,8 @@ def test_recorder_parameter_validation() -> None:
     values.update(out='x', topics=['/a'])
     recorder.validate_values(values)
     for name, bad, message in [('topics', [], 'give topics to record, or all_topics'),
-                               ('qos_reliability', 'maybe', "qos_reliability must be reliable or best_effort, got 'maybe'"),
+                               ('qos_reliability', 'maybe',
+                                "qos_reliability must be auto, reliable or best_effort, got 'maybe'"),
                                ('duration', -1.0, 'duration must be >= 0 seconds')]:
         with pytest.raises(ConfigError, match=message):
             recorder.validate_values({**values, name: bad})
@@ -285,3 +297,88 @@ def test_sigint_right_after_a_burst_records_all_of_it(tmp_path: Path, processes:
         rclpy.try_shutdown(context=context)
     assert rec.returncode == 0, err[-2000:]
     assert len(payloads(tmp_path / 'rec').get('/burst', [])) == 100, err[-2000:]
+
+
+def test_foxy_talker_bags_play_all_their_messages(tmp_path: Path, processes: Processes) -> None:
+    """rosbag2's Foxy-era talker layout (metadata v4, QoS strings differing from the storage's) plays 20 of 20."""
+    from test_bags_fidelity import foxy_talker_bag
+
+    env = ros_env(139)
+    for storage in ('sqlite3', 'mcap'):
+        bag, sent = foxy_talker_bag(tmp_path, storage)
+        rec = start_recorder(processes, env, tmp_path / f'rec_{storage}', ['/topic'])
+        result = play(env, bag, '--rate', '20', '--wait-topics', '/topic')
+        assert result.returncode == 0, result.stderr
+        assert 'played 20 messages (/parameter_events 0, /rosout 10, /topic 10)' in result.stderr, result.stderr
+        stop(rec)
+        assert payloads(tmp_path / f'rec_{storage}')['/topic'] == [m + b'\0' * (-len(m) % 4) for m in sent]
+
+
+def test_recorder_adapts_qos_to_best_effort_and_latched_publishers(tmp_path: Path, processes: Processes) -> None:
+    """As ros2 bag record: a best-effort publisher is recorded, a latched message from before the start too;
+    the publishers' profiles are written to the bag, publish times are the source timestamps, and the player
+    offers the recorded QoS again (a transient-local subscriber receives the latched message from it)."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    env = ros_env(140)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=140)
+    node = rclpy.create_node('qos_publishers', context=context)
+    try:
+        best_effort = node.create_publisher(String, '/be', QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        latched = node.create_publisher(String, '/latched', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        latched.publish(String(data='latched before the recorder started'))
+        rec = start_recorder(processes, env, tmp_path / 'rec', ['/be', '/latched'])
+        deadline = time.monotonic() + TIMEOUT
+        i = 0
+        while time.monotonic() < deadline and partial_count(tmp_path / 'rec') < 6:
+            best_effort.publish(String(data=f'best effort {i}'))
+            i += 1
+            time.sleep(0.05)
+        _, err = stop(rec)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert rec.returncode == 0, err[-2000:]
+    got = payloads(tmp_path / 'rec')
+    assert len(got.get('/be', [])) >= 5, err[-2000:]
+    assert len(got.get('/latched', [])) == 1, err[-2000:]
+    with BagReader(tmp_path / 'rec') as reader:
+        assert reader.ros_distro == 'jazzy'
+        assert [q.reliability.name for q in reader.topics['/be'].qos] == ['BEST_EFFORT']
+        assert [q.durability.name for q in reader.topics['/latched'].qos] == ['TRANSIENT_LOCAL']
+    from mcap.reader import make_reader
+
+    with (tmp_path / 'rec' / 'rec.mcap').open('rb') as fh:
+        times = [(ch.topic, m.publish_time, m.log_time) for _, ch, m in make_reader(fh).iter_messages()]
+    latched_time = next((p, log) for t, p, log in times if t == '/latched')
+    assert latched_time[0] < latched_time[1] - 1e6  # published (source time) well before it was received
+    assert all(0 < p <= log for _, p, log in times)
+
+    # the player offers the recorded QoS: transient local on /latched, so a late transient-local subscriber
+    # (incompatible with a volatile offer) still gets the message
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=140)
+    node = rclpy.create_node('latched_listener', context=context)
+    received: list[str] = []
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        node.create_subscription(String, '/latched', lambda m: received.append(m.data), QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        player = processes.start([PY, '-m', 'zone_group_ros.cli.main', 'play', str(tmp_path / 'rec'),
+                                  '--topics', '/latched', '--wait-subscribers', '1', '--wait-timeout', '60'], env)
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline and not received:
+            executor.spin_once(timeout_sec=0.1)
+        player.communicate(timeout=60)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert received == ['latched before the recorder started']
