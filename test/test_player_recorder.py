@@ -382,3 +382,57 @@ def test_recorder_adapts_qos_to_best_effort_and_latched_publishers(tmp_path: Pat
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert received == ['latched before the recorder started']
+
+
+def test_record_all_with_bounded_sequences_strings_and_chars(tmp_path: Path, processes: Processes) -> None:
+    """record --all with bounded sequences (float64[<=3]), bounded strings (string<=255) and char on the graph:
+    every topic is recorded (the .msg parser once skipped lines with '=' and crashed), with rosidl's hashes;
+    a type whose definition cannot be resolved (here nav_msgs/Goals, which rosbags' store lacks, shadowed by a
+    .msg naming a missing type)
+    is skipped with a warning, and the recording goes on."""
+    rclpy = pytest.importorskip('rclpy')
+    from shape_msgs.msg import SolidPrimitive
+    from nav_msgs.msg import Goals
+    from std_msgs.msg import Char
+    from type_description_interfaces.msg import IndividualTypeDescription
+
+    from zone_group_ros.bags.typestore import installed_type_hash
+
+    env = ros_env(141)
+    shadow = tmp_path / 'prefix' / 'share' / 'nav_msgs' / 'msg'
+    shadow.mkdir(parents=True)
+    (shadow / 'Goals.msg').write_text('nope_msgs/Missing data\n')
+    env['AMENT_PREFIX_PATH'] = f"{tmp_path / 'prefix'}:{env.get('AMENT_PREFIX_PATH', '')}"
+    rec = processes.start([PY, '-m', 'zone_group_ros.cli.main', 'record', '--all', '--out', str(tmp_path / 'rec')], env)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=141)
+    node = rclpy.create_node('odd_types', context=context)
+    types = {'/solid': (SolidPrimitive, SolidPrimitive(type=1, dimensions=[1.0, 2.0, 3.0])),
+             '/char': (Char, Char(data=65)),
+             '/described': (IndividualTypeDescription, IndividualTypeDescription(type_name='a/msg/B')),
+             '/goals': (Goals, Goals())}
+    try:
+        pubs = {t: node.create_publisher(cls, t, 10) for t, (cls, _) in types.items()}
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline and partial_count(tmp_path / 'rec') < 9:
+            for t, pub in pubs.items():
+                pub.publish(types[t][1])
+            time.sleep(0.1)
+        _, err = stop(rec)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert rec.returncode == 0, err[-3000:]
+    assert 'Traceback' not in err, err[-3000:]
+    assert 'skipping /goals: message type nope_msgs/msg/Missing is not known' in err, err[-3000:]
+    with BagReader(tmp_path / 'rec') as reader:
+        assert '/goals' not in reader.topics
+        for topic, (cls, _) in types.items():
+            if topic == '/goals':
+                continue
+            info = reader.topics[topic]
+            assert info.count >= 1, (topic, err[-2000:])
+            assert info.digest == installed_type_hash(info.msgtype) != ''
+        solid = reader.deserialize(next(reader.messages(['/solid'])))
+        assert list(solid.dimensions) == [1.0, 2.0, 3.0]  # type: ignore[attr-defined]
+        assert reader.deserialize(next(reader.messages(['/char']))).data == 65  # type: ignore[attr-defined]
