@@ -31,7 +31,7 @@ from types import TracebackType
 from typing import Any
 
 from rosbags.interfaces import MessageDefinitionFormat, Qos, QosTime
-from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.rosbag2 import Reader
 from rosbags.typesys.store import Typestore
 
 from zone_group_ros.bags.typestore import (
