@@ -42,6 +42,11 @@ from zone_group_ros.types import Box, Frame, Group, Pedestrian
 METHODS: tuple[str, ...] = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
 #: Methods that split the image into zones first.
 ZONE_METHODS: frozenset[str] = frozenset({'z-kmeans', 'z-dbscan'})
+#: Largest eps_ratio and zone_gap_ratio: a million box widths already joins (or never splits) everything, and
+#: the bound keeps ratio x width finite for every valid box (widths up to 2**52 px, see filtering.MAX_COORDINATE).
+MAX_RATIO = 1e6
+#: Largest image_width / image_height: the messages' uint32 fields.
+MAX_IMAGE_SIZE = 2 ** 32 - 1
 #: Default node name whose section :meth:`GroupingParams.from_yaml` reads.
 NODE_NAME = 'grouping_node'
 
@@ -130,6 +135,9 @@ class GroupingParams:
             return f'eps_ratio must be positive, got {self.eps_ratio}'
         if self.zone_gap_ratio < 0:
             return f'zone_gap_ratio must not be negative, got {self.zone_gap_ratio}'
+        for name in ('eps_ratio', 'zone_gap_ratio'):
+            if getattr(self, name) > MAX_RATIO:
+                return f'{name} must be at most {MAX_RATIO:g}, got {getattr(self, name)}'
         for low, high in (('kmeans_k_min', 'kmeans_k_max'), ('zone_kmeans_k_min', 'zone_kmeans_k_max')):
             lo, hi = getattr(self, low), getattr(self, high)
             if lo < 1:
@@ -149,6 +157,8 @@ class GroupingParams:
         for name in ('image_width', 'image_height'):
             if getattr(self, name) < 0:
                 return f'{name} must not be negative, got {getattr(self, name)}'
+            if getattr(self, name) > MAX_IMAGE_SIZE:
+                return f'{name} must be at most {MAX_IMAGE_SIZE} (uint32, as in the messages), got {getattr(self, name)}'
         return None
 
     @property

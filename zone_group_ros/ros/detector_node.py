@@ -6,6 +6,8 @@ tracker node counts frames the same way). Each keyframe's pedestrians are publis
 ``zone_group_msgs/PedestrianArray`` with the image's header. Detection runs on a worker thread so that the image
 callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
 (counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames.
+Anything else a callback or the detection worker meets is logged (throttled), counted as ``callback_errors``
+in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guarded`), and the node goes on.
 
 Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn`` (``zone_group_ros.detection.base``) and
 ``ground_truth``, which republishes the ``ground_truth_topic`` array whose stamp equals the keyframe's (it may
@@ -38,7 +40,10 @@ from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 from zone_group_ros.ros.node_base import (
+    CallbackErrors,
+    check_seconds,
     declare_parameter_table,
+    guarded,
     run_node,
     subscribe_images,
     validate_camera_values,
@@ -73,22 +78,24 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'device': ('cpu', 'fasterrcnn: cpu, cuda or cuda:<index>; read at start-up'),
     'fasterrcnn_min_size': (800, 'fasterrcnn: shorter image side after its internal resize; read at start-up'),
     'hog_scale': (1.05, 'hog: image pyramid step, > 1 (1.2 is ~3x faster and misses more); read at start-up'),
-    'hog_upscale': (1.0, 'hog: resize the image by this factor first (2 finds people under 100 px); read at '
-                    'start-up'),
+    'hog_upscale': (1.0, 'hog: resize the image by this factor first (2 finds people under 100 px), in (0, 4]; '
+                    'read at start-up'),
     'num_threads': (1, 'ssdlite: onnxruntime threads, 0: one per core; 1 leaves a core to the tracker and is '
                     'as fast for this small model; read at start-up (fasterrcnn uses torch\'s default)'),
     'ground_truth_topic': ('/ground_truth/pedestrians', 'ground_truth backend: recorded PedestrianArrays; read at '
                            'start-up'),
     'ground_truth_wait': (1.0, 'ground_truth backend: seconds a keyframe waits for its array (and an array for '
-                          'its keyframe), >= 0'),
+                          'its keyframe), in [0, 1e6]'),
     'no_publisher_warning_after': (3.0, 'warn when no publisher has matched the image topic for this many '
-                                   'seconds, > 0'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
+                                   'seconds, in (0, 1e6]'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up'),
 }
 _STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'output_topic', 'backend',
                  'tile_grid', 'tile_overlap', 'model_path', 'weights_path', 'device', 'fasterrcnn_min_size',
                  'hog_scale', 'hog_upscale', 'num_threads', 'ground_truth_topic', 'diagnostics_period')
 _WARN_PERIOD = 10.0  # seconds between repeated warnings of one kind
+#: Largest hog_upscale: 4 already turns a 1080p image into 7680x4320 (100 MB for HOG to scan).
+MAX_HOG_UPSCALE = 4.0
 
 
 def classes_filter(classes: list[str]) -> tuple[str, ...]:
@@ -119,18 +126,14 @@ def validate_values(values: dict[str, Any]) -> None:
         raise ConfigError(f"device must be cpu, cuda or cuda:<index>, got {v['device']!r}")
     if v['fasterrcnn_min_size'] < 1:
         raise ConfigError(f"fasterrcnn_min_size must be at least 1, got {v['fasterrcnn_min_size']}")
-    if not v['hog_scale'] > 1.0:
+    if not math.isfinite(v['hog_scale']) or not v['hog_scale'] > 1.0:
         raise ConfigError(f"hog_scale must be > 1, got {v['hog_scale']}")
-    if not v['hog_upscale'] > 0.0:
-        raise ConfigError(f"hog_upscale must be > 0, got {v['hog_upscale']}")
+    if not 0.0 < v['hog_upscale'] <= MAX_HOG_UPSCALE:
+        raise ConfigError(f"hog_upscale must be in (0, {MAX_HOG_UPSCALE:g}], got {v['hog_upscale']}")
     if v['num_threads'] < 0:
         raise ConfigError(f"num_threads must be >= 0, got {v['num_threads']}")
-    if not v['ground_truth_wait'] >= 0.0:
-        raise ConfigError(f"ground_truth_wait must be >= 0 seconds, got {v['ground_truth_wait']}")
-    if not v['no_publisher_warning_after'] > 0.0:
-        raise ConfigError(f"no_publisher_warning_after must be > 0 seconds, got {v['no_publisher_warning_after']}")
-    if not v['diagnostics_period'] > 0.0:
-        raise ConfigError(f"diagnostics_period must be > 0 seconds, got {v['diagnostics_period']}")
+    check_seconds(v, 'ground_truth_wait', zero_ok=True)
+    check_seconds(v, 'no_publisher_warning_after', 'diagnostics_period')
 
 
 def detector_params(values: dict[str, Any]) -> dict[str, Any]:
@@ -198,8 +201,11 @@ class DetectorNode(Node):
         self._started = time.monotonic()
         self._publisher_seen = False
         self._incompatible = 0
+        self.callback_errors = CallbackErrors()
+        guard = (lambda name: guarded(self, name, self.callback_errors))
 
-        self._image_topic, self._image_sub = subscribe_images(self, v, self._on_image, self._on_incompatible_qos)
+        self._image_topic, self._image_sub = subscribe_images(self, v, guard('image')(self._on_image),
+                                                              guard('incompatible_qos')(self._on_incompatible_qos))
         self._pub = self.create_publisher(PedestrianArray, v['output_topic'], 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 
@@ -209,12 +215,13 @@ class DetectorNode(Node):
         if self._backend == GROUND_TRUTH:
             self._matcher = StampMatcher(float(v['ground_truth_wait']))
             gt_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-            self.create_subscription(PedestrianArray, v['ground_truth_topic'], self._on_ground_truth, gt_qos)
-            self.create_timer(0.05, self._expire_ground_truth)
+            self.create_subscription(PedestrianArray, v['ground_truth_topic'],
+                                     guard('ground_truth')(self._on_ground_truth), gt_qos)
+            self.create_timer(0.05, guard('expire_ground_truth')(self._expire_ground_truth))
         else:
             self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
             self._worker.start()
-        self.create_timer(float(v['diagnostics_period']), self._report)
+        self.create_timer(float(v['diagnostics_period']), guard('diagnostics')(self._report))
         source = (f"ground truth from {v['ground_truth_topic']}" if self._backend == GROUND_TRUTH
                   else f'backend {self._backend}')
         self.get_logger().info(f"detecting with {source} on {self._image_topic} ({v['qos_reliability']}), "
@@ -286,31 +293,40 @@ class DetectorNode(Node):
     # ------------------------------------------------------------------ detection
 
     def _work(self) -> None:
+        """The detection thread: one keyframe at a time until the stop mark (None). A keyframe whose detection
+        or publishing fails is counted and logged, and the thread goes on with the next (a dead worker would
+        silently stop all detection)."""
         assert self._detector is not None
+        detect_one = guarded(self, 'detection', self.callback_errors)(self._detect_one)
         while True:
             keyframe = self._queue.get()
             if keyframe is None:
                 return
-            assert keyframe.image is not None
-            start = time.perf_counter()
-            try:
-                self._apply_new_filter()
-                pedestrians = self._detector.detect(keyframe.image)
-            except ZoneGroupError as exc:
-                with self._lock:
-                    self._detect_failures += 1
-                self.get_logger().warning(f'detection failed on keyframe {keyframe.index}: {exc}',
-                                          throttle_duration_sec=_WARN_PERIOD)
-                continue
-            latency = 1000.0 * (time.perf_counter() - start)
-            frame = Frame(keyframe.index, pedestrians, keyframe.width, keyframe.height)
-            self._pub.publish(frame_to_msg(frame, keyframe.header))
+            detect_one(keyframe)
+
+    def _detect_one(self, keyframe: _Keyframe) -> None:
+        assert self._detector is not None and keyframe.image is not None
+        start = time.perf_counter()
+        try:
+            self._apply_new_filter()
+            pedestrians = self._detector.detect(keyframe.image)
+        except Exception as exc:
             with self._lock:
-                self._published += 1
-                self._detections_last = len(pedestrians)
-                self._detections_total += len(pedestrians)
-                self._latency_last_ms = latency
-                self._latency_total_ms += latency
+                self._detect_failures += 1
+            if not isinstance(exc, ZoneGroupError):
+                raise  # logged with its place and counted by the guard as well
+            self.get_logger().warning(f'detection failed on keyframe {keyframe.index}: {exc}',
+                                      throttle_duration_sec=_WARN_PERIOD)
+            return
+        latency = 1000.0 * (time.perf_counter() - start)
+        frame = Frame(keyframe.index, pedestrians, keyframe.width, keyframe.height)
+        self._pub.publish(frame_to_msg(frame, keyframe.header))
+        with self._lock:
+            self._published += 1
+            self._detections_last = len(pedestrians)
+            self._detections_total += len(pedestrians)
+            self._latency_last_ms = latency
+            self._latency_total_ms += latency
 
     def _on_ground_truth(self, msg: PedestrianArray) -> None:
         assert self._matcher is not None
@@ -381,7 +397,9 @@ class DetectorNode(Node):
                 'incompatible_qos_publishers': str(self._incompatible),
                 'detect_latency_ms_last': f'{self._latency_last_ms:.1f}',
                 'detect_latency_ms_mean': f'{mean_lat:.1f}',
+                **self.callback_errors.values(),
             }
+        new_errors = self.callback_errors.new_since_last_report()
         problems = []
         if not publishers:
             problems.append('no image publisher')
@@ -389,6 +407,8 @@ class DetectorNode(Node):
             problems.append(f'{new_drops} bad images dropped')
         if new_skips:
             problems.append(f'{new_skips} keyframes skipped (detector busy)')
+        if new_errors:
+            problems.append(f'{new_errors} unexpected callback errors (see the log)')
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
             name=f'{self.get_name()}: detection', hardware_id=self._image_topic,

@@ -9,10 +9,13 @@ array, never silence. The tracker node subscribes this topic and publishes ``/pe
 
 Malformed pedestrians (NaN or infinite coordinates, non-positive sizes) are dropped from their message with a
 throttled warning and counted; the rest of the message is grouped. A message that cannot be grouped (image size
-needed but unknown) is answered with an empty array and a throttled warning, and counted.
+needed but unknown) is answered with an empty array and a throttled warning, and counted. Anything else a
+callback meets is caught by :func:`~zone_group_ros.ros.node_base.guarded` (logged, counted as
+``callback_errors`` in ``/diagnostics``); the node goes on with the next message.
 
 Every grouping parameter of :class:`~zone_group_ros.grouping.groups.GroupingParams` is a ROS parameter of the same
-name, with the same default; changes are validated as a whole and a bad value is refused with the reason.
+name, with the same default (doubles also take integers); changes are validated as a whole and a bad value is
+refused with the reason.
 ``/diagnostics`` carries message and drop counts and the grouping latency about once per ``diagnostics_period``.
 """
 
@@ -22,7 +25,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Header
@@ -32,7 +35,7 @@ from zone_group_ros.errors import ConfigError, ZoneGroupError
 from zone_group_ros.grouping.filtering import split_valid
 from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
-from zone_group_ros.ros.node_base import run_node
+from zone_group_ros.ros.node_base import CallbackErrors, declare_parameter_table, guarded, run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
@@ -42,18 +45,18 @@ GROUPING_DESCRIPTIONS: dict[str, str] = {
     'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
     'min_visibility': 'drop pedestrians whose known visibility is below this, in [0, 1]',
     'horizon_ratio': 'far-away filter: drop foot lines above horizon_ratio x image height, in [0, 1); 0: off',
-    'eps_ratio': 'z-dbscan: epsilon = mean box width in the zone x eps_ratio, > 0',
+    'eps_ratio': 'z-dbscan: epsilon = mean box width in the zone x eps_ratio, in (0, 1e6]',
     'kmeans_k_min': 'kmeans: smallest k of the elbow window, >= 1',
     'kmeans_k_max': 'kmeans: largest k of the elbow window, >= kmeans_k_min',
     'zone_kmeans_k_min': 'z-kmeans: smallest k per zone, >= 1',
     'zone_kmeans_k_max': 'z-kmeans: largest k per zone, >= zone_kmeans_k_min',
     'grid_columns': 'grid: cells across the image, >= 1',
     'grid_rows': 'grid: cells down the image, >= 1',
-    'zone_gap_ratio': 'zones: divider where the foot-line gap exceeds this x the mean box width, >= 0',
+    'zone_gap_ratio': 'zones: divider where the foot-line gap exceeds this x the mean box width, in [0, 1e6]',
     'min_zone_dividers': 'zones: fewer detected dividers than this selects fixed_zone_dividers, >= 0',
     'fixed_zone_dividers': 'zones: fallback dividers as fractions of the image height, each in (0, 1)',
-    'image_width': 'image width used when the input carries none (0: unknown), >= 0',
-    'image_height': 'image height used when the input carries none (0: unknown), >= 0',
+    'image_width': 'image width used when the input carries none (0: unknown), in [0, 2**32 - 1]',
+    'image_height': 'image height used when the input carries none (0: unknown), in [0, 2**32 - 1]',
 }
 #: Node-only parameters: name -> (default, description). Read at start-up.
 NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
@@ -71,12 +74,9 @@ class GroupingNode(Node):
     def __init__(self) -> None:
         super().__init__('grouping_node')
         defaults = GroupingParams().to_dict()
-        for name, value in defaults.items():
-            self.declare_parameter(name, value, ParameterDescriptor(description=GROUPING_DESCRIPTIONS[name]))
-        for name, (value, description) in NODE_PARAMETERS.items():
-            self.declare_parameter(name, value, ParameterDescriptor(description=description, read_only=True))
-        self._params = GroupingParams.from_mapping({n: self.get_parameter(n).value for n in defaults})
-        node_values = {n: self.get_parameter(n).value for n in NODE_PARAMETERS}
+        table = {name: (value, GROUPING_DESCRIPTIONS[name]) for name, value in defaults.items()}
+        self._params = GroupingParams.from_mapping(declare_parameter_table(self, table))
+        node_values = declare_parameter_table(self, NODE_PARAMETERS, read_only=NODE_PARAMETERS)
         if node_values['qos_depth'] < 1:
             raise ConfigError(f"qos_depth must be at least 1, got {node_values['qos_depth']}")
         if not node_values['diagnostics_period'] > 0:
@@ -92,13 +92,16 @@ class GroupingNode(Node):
         self._latency_last_ms = 0.0
         self._latency_total_ms = 0.0
         self._problems_since_report = 0
+        self.callback_errors = CallbackErrors()
 
         depth = int(node_values['qos_depth'])
         self._input_topic = str(node_values['input_topic'])
         self._pub = self.create_publisher(GroupArray, str(node_values['output_topic']), depth)
-        self.create_subscription(PedestrianArray, self._input_topic, self._on_pedestrians, depth)
+        self.create_subscription(PedestrianArray, self._input_topic,
+                                 guarded(self, 'pedestrians', self.callback_errors)(self._on_pedestrians), depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(float(node_values['diagnostics_period']), self._report)
+        self.create_timer(float(node_values['diagnostics_period']),
+                          guarded(self, 'diagnostics', self.callback_errors)(self._report))
         self.get_logger().info(f"grouping {self._input_topic} with {self._params.method}, publishing "
                                f"{node_values['output_topic']}")
 
@@ -111,7 +114,7 @@ class GroupingNode(Node):
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         try:
             self._candidate(params)
-        except ConfigError as exc:
+        except (ConfigError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
@@ -121,7 +124,23 @@ class GroupingNode(Node):
     # ------------------------------------------------------------------ grouping
 
     def _on_pedestrians(self, msg: PedestrianArray) -> None:
+        """Group one message and publish its answer. Whatever fails on the way (a bug, an input nobody foresaw)
+        is caught by the guard, and still answered with an empty array (one output per input)."""
         self.messages_in += 1
+        try:
+            self._group_and_publish(msg)
+        except Exception:
+            self._publish_empty(msg)
+            raise
+
+    def _publish_empty(self, msg: PedestrianArray) -> None:
+        self._problems_since_report += 1
+        self._groups_last = 0
+        self._pub.publish(groups_to_msg((), msg.header, self._params.method, keyframe=True,
+                                        image_width=msg.image_width, image_height=msg.image_height))
+        self.messages_out += 1
+
+    def _group_and_publish(self, msg: PedestrianArray) -> None:
         params = self._params
         frame, problems = split_valid(frame_from_msg(msg, index=self.messages_in))
         if problems:
@@ -162,6 +181,7 @@ class GroupingNode(Node):
             'groups_last_message': str(self._groups_last),
             'grouping_latency_ms_last': f'{self._latency_last_ms:.3f}',
             'grouping_latency_ms_mean': f'{mean:.3f}',
+            **self.callback_errors.values(),
         }
         problems, self._problems_since_report = self._problems_since_report, 0
         status = DiagnosticStatus(

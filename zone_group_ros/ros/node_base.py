@@ -6,21 +6,35 @@ messages not yet acknowledged by a recorder, would be lost. So ``init_ros`` turn
 request that ``spin_node`` sees; it then takes what has already arrived, lets the node finish (its optional
 ``finish()``), waits until reliable subscribers acknowledged what was published, and only then returns. A
 second signal (a second after the first) stops at once.
+
+Nothing a callback meets kills the node: :func:`guarded` wraps each callback so that an unexpected exception is
+logged (throttled, with where it happened), counted in a :class:`CallbackErrors` that the node reports in
+``/diagnostics``, and the node goes on with the next message.
+
+Parameters: a double parameter also accepts an integer (``eps_ratio: 2`` in a YAML file, ``-p rate:=2``), and
+every double must be finite (NaN and inf are refused by name). A bad ``--params-file`` or ``-p`` value ends the
+node with one ``<node>: error: ...`` line and exit status 1 (:func:`run_node`), never a traceback.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import signal
 import sys
+import threading
 import time
+import traceback
 from collections.abc import Callable, Collection, Mapping
 from types import FrameType
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import ParameterException
 from rclpy.executors import (
     ExternalShutdownException,
     ShutdownException,
@@ -40,13 +54,108 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
+from zone_group_ros.ros.params_file import (  # noqa: F401 - check_seconds and coerce_parameter: the nodes' API here
+    MAX_SECONDS,
+    check_params_file_sections,
+    check_params_files,
+    check_seconds,
+    coerce_parameter,
+    params_files,
+)
+
+F = TypeVar('F', bound=Callable[..., Any])
+#: seconds between repeated log lines of one failing callback
+GUARD_LOG_PERIOD = 5.0
 
 
-def declare_parameter_table(node: Node, table: Mapping[str, tuple[Any, str]]) -> dict[str, Any]:
-    """Declare ``{name: (default, description)}`` on the node and return the values it starts with."""
+class CallbackErrors:
+    """Per-callback counts of the unexpected exceptions :func:`guarded` caught (thread-safe: the detector's
+    worker thread counts here too). ``/diagnostics`` reports :meth:`values`."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._counts: dict[str, int] = {}
+        self._reported = 0
+
+    def add(self, name: str) -> int:
+        """Count one error of callback ``name``; return its count so far."""
+        with self._lock:
+            self._counts[name] = self._counts.get(name, 0) + 1
+            return self._counts[name]
+
+    @property
+    def total(self) -> int:
+        """Errors of every callback so far."""
+        with self._lock:
+            return sum(self._counts.values())
+
+    def new_since_last_report(self) -> int:
+        """Errors since the previous call (for a diagnostics level: WARN while callbacks keep failing)."""
+        with self._lock:
+            total = sum(self._counts.values())
+            new, self._reported = total - self._reported, total
+            return new
+
+    def values(self) -> dict[str, str]:
+        """``callback_errors`` (the total) and ``callback_errors.<name>`` per failing callback, as strings."""
+        with self._lock:
+            out = {'callback_errors': str(sum(self._counts.values()))}
+            out.update({f'callback_errors.{n}': str(c) for n, c in sorted(self._counts.items())})
+            return out
+
+
+def guarded(node: Node, name: str, counter: CallbackErrors) -> Callable[[F], F]:
+    """Decorator: the wrapped callback never lets an exception escape into the executor (or its thread).
+
+    An exception (``Exception``; KeyboardInterrupt and rclpy's ExternalShutdownException still stop the node) is
+    counted in ``counter`` under ``name``, logged as an error with the place it was raised (throttled to one line
+    per GUARD_LOG_PERIOD), and the callback returns None. Usage::
+
+        self.errors = CallbackErrors()
+        self.create_subscription(T, topic, guarded(self, 'pedestrians', self.errors)(self._on_msg), 10)
+    """
+    def wrap(fn: F) -> F:
+        @functools.wraps(fn)
+        def call(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(*args, **kwargs)
+            except ExternalShutdownException:
+                raise
+            except Exception as exc:  # noqa: BLE001 - the point: log, count, go on
+                count = counter.add(name)
+                where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+                at = f' at {where.filename.rsplit("/", 1)[-1]}:{where.lineno}' if where is not None else ''
+                node.get_logger().error(
+                    f'{name} callback failed ({count} so far), the node goes on: {type(exc).__name__}: {exc}{at}',
+                    throttle_duration_sec=GUARD_LOG_PERIOD)
+                return None
+        return call  # type: ignore[return-value]
+    return wrap
+
+
+def _is_double(default: Any) -> bool:
+    return isinstance(default, float) or (
+        isinstance(default, list) and bool(default) and all(isinstance(d, float) for d in default))
+
+
+def declare_parameter_table(node: Node, table: Mapping[str, tuple[Any, str]],
+                            read_only: Collection[str] = ()) -> dict[str, Any]:
+    """Declare ``{name: (default, description)}`` on the node and return the values it starts with.
+
+    Double (and double array) parameters are declared with ``dynamic_typing`` so that an integer is accepted
+    for them (ROS would refuse ``rate: 2`` for a double with InvalidParameterTypeException); the values
+    returned are converted with :func:`coerce_parameter`, which also refuses NaN and inf.
+
+    Raises
+    ------
+    ConfigError
+        On a value of the wrong type or a non-finite double.
+    """
     for name, (default, description) in table.items():
-        node.declare_parameter(name, default, ParameterDescriptor(description=description))
-    return {name: node.get_parameter(name).value for name in table}
+        descriptor = ParameterDescriptor(description=description, read_only=name in read_only,
+                                         dynamic_typing=_is_double(default))
+        node.declare_parameter(name, default, descriptor)
+    return {name: coerce_parameter(name, node.get_parameter(name).value, table[name][0]) for name in table}
 
 
 def check_parameter_change(params: list[Parameter], current: Mapping[str, Any], startup_only: Collection[str],
@@ -56,16 +165,19 @@ def check_parameter_change(params: list[Parameter], current: Mapping[str, Any], 
     Parameters not in ``current`` (declared elsewhere, e.g. ``use_sim_time``) pass through untouched.
     """
     values = dict(current)
-    for p in params:
-        if p.name not in values:
-            continue
-        if p.name in startup_only and p.value != current[p.name]:
-            return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
-        values[p.name] = p.value
     try:
+        for p in params:
+            if p.name not in values:
+                continue
+            value = coerce_parameter(p.name, p.value, current[p.name])
+            if p.name in startup_only and value != current[p.name]:
+                return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
+            values[p.name] = value
         validate(values)
     except (ConfigError, TypeError) as exc:
         return SetParametersResult(successful=False, reason=str(exc))
+    except Exception as exc:  # noqa: BLE001 - a parameter callback that raises takes the node down
+        return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')
     return SetParametersResult(successful=True)
 
 
@@ -87,7 +199,7 @@ def watch_parameters(node: Node, values: dict[str, Any], startup_only: Collectio
     def after(params: list[Parameter]) -> None:
         for p in params:
             if p.name in values:
-                values[p.name] = p.value
+                values[p.name] = coerce_parameter(p.name, p.value, values[p.name])
         if on_change is not None:
             on_change(params)
 
@@ -160,9 +272,29 @@ class ShutdownRequest:
 
 
 def init_ros(args: list[str] | None = None) -> ShutdownRequest:
-    """``rclpy.init`` without rclpy's signal handlers; SIGINT / SIGTERM become a ShutdownRequest."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    """``rclpy.init`` without rclpy's signal handlers; SIGINT / SIGTERM become a ShutdownRequest.
+
+    The ``--params-file`` files among the ROS arguments are checked first (:func:`check_params_files`: a
+    missing, binary or malformed file is named with the line); what rcl still refuses comes back as a
+    ConfigError with rcl's own reason instead of an RCLError.
+
+    Raises
+    ------
+    ConfigError
+        On a bad parameter file or other ROS argument.
+    """
+    check_params_files(params_files(sys.argv if args is None else args))
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:
+        raise ConfigError(f'bad ROS arguments: {rcl_reason(exc)}') from None
     return ShutdownRequest()
+
+
+def rcl_reason(exc: BaseException) -> str:
+    """rcl's error text without its prefix and the C source locations (``, at /project/src/parse.c:841``)."""
+    text = str(exc).replace('failed to initialize rcl: ', '').strip()
+    return ' '.join(part.split(', at /')[0].strip() for part in text.splitlines() if part.strip())
 
 
 def flush_publishers(node: Node, timeout: float = ACK_TIMEOUT) -> list[str]:
@@ -221,17 +353,31 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
              done: Callable[[Node], bool] | None = None) -> None:
     """The main loop of every node: init, build the node (a ZoneGroupError exits 1 with its message), spin until
     ``done(node)`` or SIGINT / SIGTERM, shut down without losing what was published (see the module docstring)."""
-    stop = init_ros(args)
+    try:
+        stop = init_ros(args)
+    except ZoneGroupError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
+        raise SystemExit(1) from None
     try:
         node = factory()
-    except ZoneGroupError as exc:
+        check_params_file_sections(node, params_files(sys.argv if args is None else args))
+    except (ZoneGroupError, ParameterException) as exc:
+        # ParameterException: a -p / --params-file value of the wrong type for an integer, string or bool
+        # parameter (InvalidParameterTypeException), or one rclpy refuses otherwise.
         print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         raise SystemExit(1) from None
+    failure: BaseException | None = None
     try:
         spin_node(node, stop, (lambda: done(node)) if done is not None else None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # noqa: BLE001 - what a node's finish() raises (the player's failed playback)
+        failure = exc
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    if failure is not None:
+        what = str(failure) if isinstance(failure, ZoneGroupError) else f'{type(failure).__name__}: {failure}'
+        print(f'{name}: error: {what}', file=sys.stderr, flush=True)
+        raise SystemExit(1)

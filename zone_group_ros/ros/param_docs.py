@@ -45,7 +45,13 @@ def render() -> str:
            'Generated from the nodes\' parameter tables by `python -m zone_group_ros.ros.param_docs`; do not edit by hand.',
            'Set them with `--ros-args -p name:=value` or a parameter file in the `/node_name: ros__parameters:` '
            'form (see `config/`). Invalid values are refused with a reason, at start-up and at run time; '
-           'parameters marked "read at start-up" cannot be changed while the node runs.', '']
+           'parameters marked "read at start-up" cannot be changed while the node runs.', '',
+           'A parameter whose default is a double (`1.0`) also takes an integer (`eps_ratio: 2`, `-p rate:=2`): '
+           'the nodes declare their doubles with dynamic typing and convert. Every double must be finite: NaN '
+           'and inf are refused by name. A bad `--params-file` (missing, not UTF-8, YAML syntax, not in the '
+           '`/node: ros__parameters:` form, no section for the node, a parameter the node does not have in its '
+           'own section) or a value of the wrong type ends the node at start-up with one '
+           '`<node>: error: ...` line and exit status 1.', '']
     for node, what, rows in _tables():
         out += [f'## {node}', '', what + '.', '', '| parameter | default | meaning |', '|---|---|---|']
         out += [f'| `{n}` | {_value(v)} | {d.replace("|", "/")} |' for n, v, d in rows]

@@ -32,6 +32,7 @@ from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
 from zone_group_ros.ros.msg_dict import message_class
 from zone_group_ros.ros.node_base import (
+    check_seconds,
     declare_parameter_table,
     run_node,
     watch_parameters,
@@ -42,15 +43,16 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'bag': ('', 'bag to play: rosbag2 folder or .mcap/.db3 file (required); read at start-up'),
     'rate': (1.0, 'playback speed factor, > 0 (2.0 plays twice as fast); can be changed while playing'),
     'loop': (False, 'start again from the beginning at the end of the bag'),
-    'start': (0.0, 'seconds into the bag to start from, >= 0; read at start-up'),
+    'start': (0.0, 'seconds into the bag to start from, in [0, 1e6]; read at start-up'),
     'clock': (False, 'publish /clock (rosgraph_msgs/Clock) with the bag time (held at the start time while '
               'waiting for subscribers and during delay); read at start-up'),
-    'clock_hz': (100.0, '/clock publishing rate while waiting between messages, > 0'),
+    'clock_hz': (100.0, '/clock publishing rate while waiting between messages, in [0.001, 1e6]'),
     'qos_depth': (100, 'publisher queue depth, >= 1; read at start-up'),
-    'delay': (0.0, 'seconds to wait before playing (after waiting for subscribers), >= 0; read at start-up'),
+    'delay': (0.0, 'seconds to wait before playing (after waiting for subscribers), in [0, 1e6]; read at '
+              'start-up'),
     'wait_for_subscribers': (0, 'before playing, wait until every played topic has this many subscribers '
                              '(0: do not wait); read at start-up'),
-    'wait_timeout': (30.0, 'give up waiting for subscribers after this many seconds and play anyway, > 0'),
+    'wait_timeout': (30.0, 'give up waiting for subscribers after this many seconds and play anyway, in (0, 1e6]'),
 }
 WAIT_TOPICS_DESCRIPTION = ('topics whose subscribers wait_for_subscribers counts (empty: every played topic); '
                            'read at start-up')
@@ -64,18 +66,14 @@ def validate_values(values: dict[str, Any]) -> None:
         raise ConfigError('bag must name a bag folder or .mcap/.db3 file')
     if not values['rate'] > 0:
         raise ConfigError(f"rate must be > 0, got {values['rate']}")
-    if values['start'] < 0:
-        raise ConfigError(f"start must be >= 0 seconds, got {values['start']}")
-    if not values['clock_hz'] > 0:
-        raise ConfigError(f"clock_hz must be > 0, got {values['clock_hz']}")
+    check_seconds(values, 'start', 'delay', zero_ok=True)
+    check_seconds(values, 'wait_timeout')
+    if not 0.001 <= values['clock_hz'] <= 1e6:
+        raise ConfigError(f"clock_hz must be in [0.001, 1e6], got {values['clock_hz']}")
     if values['qos_depth'] < 1:
         raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
-    if values['delay'] < 0:
-        raise ConfigError(f"delay must be >= 0 seconds, got {values['delay']}")
     if values['wait_for_subscribers'] < 0:
         raise ConfigError(f"wait_for_subscribers must be >= 0, got {values['wait_for_subscribers']}")
-    if not values['wait_timeout'] > 0:
-        raise ConfigError(f"wait_timeout must be > 0 seconds, got {values['wait_timeout']}")
 
 
 @dataclass

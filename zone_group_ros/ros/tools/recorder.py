@@ -20,15 +20,16 @@ from pathlib import Path
 from typing import Any
 
 from zone_group_ros.errors import ConfigError
+from zone_group_ros.ros.params_file import check_seconds, coerce_parameter
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     'out': ('', 'bag folder to create (must not exist; required); read at start-up'),
     'all_topics': (False, 'record every topic seen on the graph (instead of the topics list); read at start-up'),
-    'duration': (0.0, 'stop after this many seconds (0: until shut down); read at start-up'),
+    'duration': (0.0, 'stop after this many seconds (0: until shut down), in [0, 1e6]; read at start-up'),
     'qos_depth': (1000, 'subscription queue depth, >= 1; read at start-up'),
     'qos_reliability': ('reliable', 'reliable or best_effort subscriptions; read at start-up'),
-    'discovery_period': (0.5, 'seconds between looks at the graph for new topics, > 0; read at start-up'),
-    'flush_period': (1.0, 'seconds between flushes of the bag to disk, > 0; read at start-up'),
+    'discovery_period': (0.5, 'seconds between looks at the graph for new topics, in (0, 1e6]; read at start-up'),
+    'flush_period': (1.0, 'seconds between flushes of the bag to disk, in (0, 1e6]; read at start-up'),
 }
 TOPICS_DESCRIPTION = 'topics to record; read at start-up'
 
@@ -39,16 +40,14 @@ def validate_values(values: dict[str, Any]) -> None:
         raise ConfigError('out must name the bag folder to create')
     if not values['topics'] and not values['all_topics']:
         raise ConfigError('give topics to record, or all_topics')
-    if values['duration'] < 0:
-        raise ConfigError(f"duration must be >= 0 seconds, got {values['duration']}")
+    for name, (default, _) in PARAMETERS.items():
+        coerce_parameter(name, values[name], default)  # finite doubles (NaN, inf refused)
+    check_seconds(values, 'duration', zero_ok=True)
+    check_seconds(values, 'discovery_period', 'flush_period')
     if values['qos_depth'] < 1:
         raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
     if values['qos_reliability'] not in ('reliable', 'best_effort'):
         raise ConfigError(f"qos_reliability must be reliable or best_effort, got {values['qos_reliability']!r}")
-    if not values['discovery_period'] > 0:
-        raise ConfigError(f"discovery_period must be > 0, got {values['discovery_period']}")
-    if not values['flush_period'] > 0:
-        raise ConfigError(f"flush_period must be > 0, got {values['flush_period']}")
 
 
 def _make_node_class() -> type:
@@ -62,17 +61,16 @@ def _make_node_class() -> type:
     from zone_group_ros.bags.writer import BagWriter  # noqa: PLC0415
     from zone_group_ros.errors import ZoneGroupError  # noqa: PLC0415
     from zone_group_ros.ros.msg_dict import message_class  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import declare_parameter_table  # noqa: PLC0415
 
     class RecorderNode(Node):  # type: ignore[misc]
         """Records topics into an MCAP bag; :attr:`done` completes after ``duration``."""
 
         def __init__(self, **kwargs: Any) -> None:
             super().__init__('bag_recorder', **kwargs)
-            for name, (default, description) in PARAMETERS.items():
-                self.declare_parameter(name, default, ParameterDescriptor(description=description))
+            self._values = declare_parameter_table(self, PARAMETERS)  # integers accepted for doubles
             self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
                                    ParameterDescriptor(description=TOPICS_DESCRIPTION))
-            self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
             self._values['topics'] = list(self.get_parameter_or(
                 'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
             validate_values(self._values)

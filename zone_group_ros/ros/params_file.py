@@ -1,0 +1,224 @@
+"""Check the ``--params-file`` files of a node's ROS arguments, so that a bad one is one clear line.
+
+rcl parses these files inside ``rclpy.init`` and answers a bad one with an RCLError (a traceback in a node);
+a file that parses but names no section for this node, or a misspelled parameter in the node's own section, is
+applied silently as nothing at all. :func:`check_params_files` runs before ``rclpy.init`` and names the file
+and the line of what is wrong (missing, unreadable, not UTF-8, YAML syntax, no ``ros__parameters`` mapping,
+a list at the top); :func:`check_params_file_sections` runs once the node is built and refuses a file with no
+section for the node (by its fully qualified name, with rcl's ``*`` / ``**`` wildcards) and, in a section that
+names the node exactly, a parameter the node does not declare. Parameter *values* are checked by the nodes.
+
+The file grammar is rcl_yaml_param_parser's: nested mappings of namespace and node names down to a
+``ros__parameters`` mapping, whose nested mappings are dotted parameter names. PyYAML (already a dependency)
+reads the files; its composed node tree gives the line numbers.
+
+The value checks every node shares, :func:`coerce_parameter` (integers for doubles, finite doubles) and
+:func:`check_seconds`, live here too: they need no rclpy, so the recorder can use them before importing it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from zone_group_ros.errors import ConfigError
+
+PARAMS_KEY = 'ros__parameters'
+
+
+@dataclass(frozen=True)
+class Section:
+    """One ``ros__parameters`` section: the node path it applies to (may hold wildcards), its parameter names,
+    and the line (1-based) of its node name."""
+
+    path: str
+    parameters: tuple[str, ...]
+    line: int
+
+
+def params_files(args: Sequence[str]) -> list[Path]:
+    """The files named by ``--params-file FILE`` inside ``--ros-args ... [--]`` sections of a command line."""
+    files: list[Path] = []
+    in_ros = False
+    it = iter(args)
+    for token in it:
+        if token == '--ros-args':
+            in_ros = True
+        elif token == '--':
+            in_ros = False
+        elif in_ros and token == '--params-file':
+            value = next(it, None)
+            if value is not None:
+                files.append(Path(value))
+    return files
+
+
+def _parameter_names(node: yaml.MappingNode, prefix: str = '') -> list[str]:
+    names: list[str] = []
+    for key, value in node.value:
+        name = f'{prefix}{key.value}'
+        if isinstance(value, yaml.MappingNode):
+            names += _parameter_names(value, f'{name}.')
+        else:
+            names.append(name)
+    return names
+
+
+def _sections(path: Path, node: yaml.Node, prefix: str) -> list[Section]:
+    line = node.start_mark.line + 1
+    if not isinstance(node, yaml.MappingNode):
+        where = prefix or 'the top level'
+        raise ConfigError(f"parameter file {path}, line {line}: {where} must be a mapping of node names down to "
+                          f"'{PARAMS_KEY}:', got {'a list' if isinstance(node, yaml.SequenceNode) else 'a value'}")
+    sections: list[Section] = []
+    for key, value in node.value:
+        if not isinstance(key, yaml.ScalarNode):
+            raise ConfigError(f'parameter file {path}, line {key.start_mark.line + 1}: a node name must be a string')
+        if key.value == PARAMS_KEY:
+            if not prefix:
+                raise ConfigError(f"parameter file {path}, line {key.start_mark.line + 1}: '{PARAMS_KEY}:' needs a "
+                                  f"node name above it ('/my_node:' or '/**:' for every node)")
+            if isinstance(value, yaml.ScalarNode) and value.value in ('', '~', 'null'):
+                sections.append(Section(prefix, (), line))
+                continue
+            if not isinstance(value, yaml.MappingNode):
+                raise ConfigError(f"parameter file {path}, line {value.start_mark.line + 1}: {prefix}: "
+                                  f"'{PARAMS_KEY}' must be a mapping of parameter names to values")
+            sections.append(Section(prefix, tuple(_parameter_names(value)), line))
+            continue
+        name = key.value.strip('/')
+        child = f'{prefix}/{name}'
+        if not isinstance(value, yaml.MappingNode):
+            hint = (f" (misspelled '{PARAMS_KEY}'?)" if prefix else
+                    f" (a node section looks like '/{name}:' then '  {PARAMS_KEY}:')")
+            raise ConfigError(f"parameter file {path}, line {key.start_mark.line + 1}: {child} holds a value where "
+                              f"a node name or '{PARAMS_KEY}:' was expected{hint}")
+        sections += _sections(path, value, child)
+    return sections
+
+
+def read_sections(path: Path) -> list[Section]:
+    """The ``ros__parameters`` sections of one parameter file.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file (and the line where there is one) when it is missing, unreadable, not UTF-8 text, not
+        YAML, or not in the ``/node: ros__parameters: {...}`` form.
+    """
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise ConfigError(f'cannot read parameter file {path}: {exc.strerror or exc}') from None
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b'\n') + 1
+        raise ConfigError(f'parameter file {path}, line {line}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at '
+                          f'offset {exc.start})') from None
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f', line {mark.line + 1}' if mark is not None else ''
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise ConfigError(f'parameter file {path}{where}: not valid YAML: {problem}') from None
+    if root is None:
+        return []
+    return _sections(Path(path), root, '')
+
+
+def check_params_files(paths: Sequence[Path]) -> None:
+    """Raise ConfigError for the first bad parameter file (see :func:`read_sections`)."""
+    for path in paths:
+        read_sections(path)
+
+
+def _pattern(path: str) -> re.Pattern[str]:
+    """rcl's node-name wildcards: ``**`` any number of names, ``*`` part of one name."""
+    parts = []
+    for token in path.strip('/').split('/'):
+        if token == '**':
+            parts.append('(?:/[^/]+)*')
+        else:
+            parts.append('/' + '[^/]*'.join(re.escape(t) for t in token.split('*')))
+    return re.compile(''.join(parts) + r'\Z')
+
+
+def check_params_file_sections(node: Any, paths: Sequence[Path]) -> None:
+    """Refuse a parameter file that has no section for this node, or a parameter the node does not declare in
+    a section naming the node exactly (wildcard sections serve several nodes, so their names are not checked).
+
+    Parameters
+    ----------
+    node
+        The built rclpy node (``get_fully_qualified_name``, ``has_parameter``).
+    paths
+        Its ``--params-file`` files.
+
+    Raises
+    ------
+    ConfigError
+        ``parameter file F has no section for /grouping_node (its sections: /groupin_node)``, or
+        ``parameter file F, line 2: /grouping_node has no parameter eps_ratoi``.
+    """
+    name = node.get_fully_qualified_name()
+    for path in paths:
+        sections = read_sections(path)
+        mine = [s for s in sections if _pattern(s.path).match(name)]
+        if sections and not mine:
+            listed = ', '.join(dict.fromkeys(s.path for s in sections))
+            raise ConfigError(f'parameter file {path} has no section for {name} (its sections: {listed}); '
+                              f'nothing in it would be applied')
+        for section in mine:
+            if '*' in section.path:
+                continue
+            unknown = [p for p in section.parameters if not node.has_parameter(p)]
+            if unknown:
+                raise ConfigError(f"parameter file {path}, line {section.line}: {name} has no parameter "
+                                  f"{', '.join(unknown)}")
+
+
+def coerce_parameter(name: str, value: Any, default: Any) -> Any:
+    """A parameter value in the type of its default: an integer for a double becomes a float, a double (or
+    each element of a double array) must be finite; other types must match the default's.
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter: ``eps_ratio must be a number, got 'abc'``, ``rate must be finite, got nan``.
+    """
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f'{name} must be a number, got {value!r}')
+        number = float(value)
+        if not math.isfinite(number):
+            raise ConfigError(f'{name} must be finite, got {number}')
+        return number
+    if isinstance(default, list) and default and all(isinstance(d, float) for d in default):
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
+            raise ConfigError(f'{name} must be a list of numbers, got {value!r}')
+        return [coerce_parameter(f'{name}[{i}]', v, 0.0) for i, v in enumerate(value)]
+    return value
+
+
+#: Longest time a seconds parameter may give (about 11.6 days): far beyond any wait or period a pipeline needs,
+#: and far inside what rclpy timers and Durations (int64 nanoseconds) and threading waits can hold.
+MAX_SECONDS = 1e6
+
+
+def check_seconds(values: Mapping[str, Any], *names: str, zero_ok: bool = False) -> None:
+    """Raise ConfigError unless each named parameter is a number of seconds in (0, MAX_SECONDS] (``[0, ...]``
+    with ``zero_ok``). NaN fails both comparisons and is refused too."""
+    for name in names:
+        value = values[name]
+        low_ok = value >= 0 if zero_ok else value > 0
+        if not (low_ok and value <= MAX_SECONDS):
+            bound = '>= 0' if zero_ok else '> 0'
+            raise ConfigError(f'{name} must be {bound} and at most {MAX_SECONDS:g} seconds, got {value}')
