@@ -32,6 +32,7 @@ an approximation, like the box itself.
 from __future__ import annotations
 
 import configparser
+import io
 import re
 import shutil
 from collections import Counter
@@ -42,6 +43,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from zone_group_ros.datasets.readers import read_text, text_lines
 from zone_group_ros.errors import DatasetError
 from zone_group_ros.types import Box, Frame, Pedestrian
 
@@ -121,10 +123,8 @@ def read_obsmat(path: Path) -> Obsmat:
         If the file is missing, empty, or a line does not have 8 numbers.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
     rows: list[list[float]] = []
-    for line_no, line in enumerate(path.read_text(encoding='utf-8').splitlines(), start=1):
+    for line_no, line in text_lines(path):
         cols = line.split()
         if not cols:
             continue
@@ -158,10 +158,8 @@ def read_groups(path: Path) -> list[tuple[int, ...]]:
         If the file is missing or an id is not an integer.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
     lines: list[tuple[int, list[int]]] = []
-    for line_no, line in enumerate(path.read_text(encoding='utf-8').splitlines(), start=1):
+    for line_no, line in text_lines(path):
         cols = line.split()
         if not cols:
             continue
@@ -253,12 +251,12 @@ def read_homography(path: Path) -> NDArray[np.float64]:
         If the file is missing, not 3x3 numbers, or singular.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
+    text = read_text(path)
     try:
-        h = np.loadtxt(path, dtype=np.float64)
+        h = np.loadtxt(io.StringIO(text), dtype=np.float64)
     except ValueError as exc:
-        raise DatasetError(f'{path}: not a matrix of numbers: {exc}') from exc
+        reason = ' '.join(str(exc).split())
+        raise DatasetError(f'{path}: not a matrix of numbers: {reason}') from None
     if h.shape != (3, 3):
         raise DatasetError(f'{path}: expected a 3x3 matrix, got shape {h.shape}')
     if abs(np.linalg.det(h)) < 1e-15:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import configparser
 import csv
+import io
 import math
 import re
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -39,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from zone_group_ros.errors import DatasetError
+from zone_group_ros.grouping.filtering import box_problem
 from zone_group_ros.types import Box, Frame, Pedestrian
 
 #: MOTChallenge class ids (MOT16/17 gt): 1 pedestrian ... 12 occluder full; -1 when the file has no class.
@@ -53,6 +55,37 @@ KITTI_TYPES: frozenset[str] = frozenset({
 })
 KITTI_PEDESTRIAN_TYPES: frozenset[str] = frozenset({'Pedestrian'})
 KITTI_SITTING_TYPES: frozenset[str] = frozenset({'Person', 'Person_sitting'})
+
+
+def read_text(path: Path) -> str:
+    """A dataset text file as UTF-8 (a leading byte-order mark is dropped), with its lines split as ``\\n``.
+
+    Raises
+    ------
+    DatasetError
+        ``<path>: file not found`` / ``cannot read``, or ``<path>:<line>: not UTF-8 text (byte 0xff in column
+        7)`` naming the first byte that is not UTF-8, instead of a UnicodeDecodeError traceback.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetError(f'{path}: file not found')
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    try:
+        return raw.decode('utf-8-sig')
+    except UnicodeDecodeError as exc:
+        line = raw.count(b'\n', 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b'\n', 0, exc.start) + 1) + 1
+        raise DatasetError(f'{path}:{line}: not UTF-8 text (byte 0x{raw[exc.start]:02x} in column {column})') from None
+
+
+def text_lines(path: Path) -> Iterator[tuple[int, str]]:
+    """(line number, line) of a UTF-8 text file (see :func:`read_text`). Lines end at ``\\n`` only, as editors
+    and ``grep -n`` count them (``str.splitlines`` would also split at form feeds and other separators)."""
+    for line_no, line in enumerate(read_text(path).split('\n'), start=1):
+        yield line_no, line.rstrip('\r')
 
 
 def kitti_pedestrian_types(include_sitting: bool = False) -> frozenset[str]:
@@ -158,11 +191,13 @@ def read_seqinfo(path: Path) -> SeqInfo:
         path = path / 'seqinfo.ini'
     if not path.is_file():
         raise DatasetError(f'{path}: seqinfo.ini not found')
-    parser = configparser.ConfigParser()
+    # No interpolation: a '%' in a value (a name, a path) is text, not a configparser error at first access.
+    parser = configparser.ConfigParser(interpolation=None)
     try:
-        parser.read(path, encoding='utf-8')
+        parser.read_string(read_text(path), source=str(path))
     except configparser.Error as exc:
-        raise DatasetError(f'{path}: not a valid ini file: {exc}') from exc
+        reason = ' '.join(str(exc).split())
+        raise DatasetError(f'{path}: not a valid ini file: {reason}') from None
     if not parser.has_section('Sequence'):
         raise DatasetError(f'{path}: no [Sequence] section')
     sec = parser['Sequence']
@@ -171,10 +206,11 @@ def read_seqinfo(path: Path) -> SeqInfo:
         if key not in sec:
             raise DatasetError(f'{path}: [Sequence] has no {key}')
         try:
-            value = kind(float(sec[key])) if kind is int else float(sec[key])
-        except ValueError as exc:
+            number = float(sec[key])
+            value = int(number) if kind is int else number
+        except (ValueError, OverflowError) as exc:  # OverflowError: int(inf)
             raise DatasetError(f'{path}: {key}={sec[key]!r} is not a number') from exc
-        if not value > 0:
+        if not (value > 0 and math.isfinite(number)):
             raise DatasetError(f'{path}: {key}={sec[key]!r} must be positive')
         return value
 
@@ -209,13 +245,18 @@ def _int(value: str, path: Path, line_no: int, column: str) -> int:
 
 def _rows(path: Path, split: Callable[[str], list[str]]) -> Iterator[tuple[int, list[str]]]:
     """(line number, columns) of every non-blank line of a box file; DatasetError if the file is missing."""
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
-    with path.open(encoding='utf-8') as fh:
-        for line_no, line in enumerate(fh, start=1):
-            text = line.strip()
-            if text:
-                yield line_no, split(text)
+    for line_no, line in text_lines(path):
+        text = line.strip()
+        if text:
+            yield line_no, split(text)
+
+
+def _check_box(box: Box, path: Path, line_no: int) -> None:
+    """The grouping core's box check (:func:`~zone_group_ros.grouping.filtering.box_problem`: finite, and
+    edges and foot point within +-2**52 px) at read time, so that the error names the file and line."""
+    problem = box_problem(Pedestrian(0, box))
+    if problem is not None:
+        raise DatasetError(f'{path}:{line_no}: box {problem}')
 
 
 def _add(frames: dict[int, Frame], frame_no: int, pedestrian: Pedestrian, width: int, height: int) -> None:
@@ -263,6 +304,7 @@ def read_mot_boxes(path: Path, image_width: int = 0, image_height: int = 0) -> d
         x, y, w, h = (_float(cols[i], path, line_no, name) for i, name in zip(range(2, 6), 'xywh'))
         if w <= 0 or h <= 0:
             raise DatasetError(f'{path}:{line_no}: box size {w:g}x{h:g} is not positive')
+        _check_box(Box(x, y, w, h), path, line_no)
         conf = _float(cols[6], path, line_no, 'conf')
         cls = -1
         vis = -1.0
@@ -379,6 +421,7 @@ def read_kitti_boxes(path: Path, image_width: int = 0, image_height: int = 0) ->
                           for i, name in zip(range(6, 10), ('x1', 'y1', 'x2', 'y2')))
         if x2 <= x1 or y2 <= y1:
             raise DatasetError(f'{path}:{line_no}: box ({x1:g}, {y1:g}, {x2:g}, {y2:g}) has x2 <= x1 or y2 <= y1')
+        _check_box(Box(x1, y1, x2 - x1, y2 - y1), path, line_no)
         _add(frames, frame_no, Pedestrian(id=track_id, box=Box(x1, y1, x2 - x1, y2 - y1), score=1.0,
                                           class_name=kind, visibility=-1.0), image_width, image_height)
     return dict(sorted(frames.items()))
@@ -410,11 +453,9 @@ def read_kitti_calib(path: Path) -> KittiCalib:
         If the file is missing, has no P2, or a line has a non-number or the wrong number of values.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
     shapes = {'R_rect': (3, 3), 'R0_rect': (3, 3)}
     mats: dict[str, NDArray[np.float64]] = {}
-    for line_no, line in enumerate(path.read_text(encoding='utf-8').splitlines(), start=1):
+    for line_no, line in text_lines(path):
         parts = line.split()
         if not parts:
             continue
@@ -494,11 +535,9 @@ def read_group_labels(path: Path) -> dict[int, dict[int, int]]:
         number of fields, or a pedestrian appears twice in one frame.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f'{path}: file not found')
     labels: dict[int, dict[int, int]] = {}
-    with path.open(encoding='utf-8', newline='') as fh:
-        reader = csv.reader(fh)
+    reader = csv.reader(io.StringIO(read_text(path), newline=''))
+    try:
         header = next(reader, None)
         if header is None or [h.strip() for h in header] != ['frame', 'id', 'group']:
             raise DatasetError(f'{path}:1: header must be frame,id,group, got {",".join(header or [])!r}')
@@ -515,6 +554,8 @@ def read_group_labels(path: Path) -> dict[int, dict[int, int]]:
             if ped in frame:
                 raise DatasetError(f'{path}:{line_no}: pedestrian {ped} appears twice in frame {frame_no}')
             frame[ped] = group
+    except csv.Error as exc:  # e.g. a field over csv's size limit, an unterminated quote
+        raise DatasetError(f'{path}:{reader.line_num}: not a valid CSV row: {exc}') from None
     return dict(sorted(labels.items()))
 
 

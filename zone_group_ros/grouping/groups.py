@@ -204,15 +204,27 @@ class GroupingParams:
         import yaml
 
         try:
-            data = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f'cannot read parameter file {path}: {exc}') from exc
+            raw = Path(path).read_bytes()
+        except OSError as exc:
+            raise ConfigError(f'cannot read parameter file {path}: {exc.strerror or exc}') from None
+        try:
+            data = yaml.safe_load(raw.decode('utf-8')) or {}
+        except UnicodeDecodeError as exc:
+            line = raw.count(b'\n', 0, exc.start) + 1
+            raise ConfigError(f'parameter file {path}, line {line}: not UTF-8 text (byte 0x{raw[exc.start]:02x})') from None
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, 'problem_mark', None)
+            where = f', line {mark.line + 1}' if mark is not None else ''
+            problem = getattr(exc, 'problem', None) or ' '.join(str(exc).split())
+            raise ConfigError(f'parameter file {path}{where}: not valid YAML: {problem}') from None
         if not isinstance(data, dict):
             raise ConfigError(f'parameter file {path} is not a mapping of node names')
         section = data.get(f'/{node_name}', data.get(node_name))
         if section is None:
             return cls()
-        values = section.get('ros__parameters', {}) if isinstance(section, dict) else None
+        values = section.get('ros__parameters', None) if isinstance(section, dict) else None
+        if isinstance(section, dict) and section.get('ros__parameters', {}) is None:
+            values = {}  # an empty 'ros__parameters:' section
         if not isinstance(values, dict):
             raise ConfigError(f'parameter file {path}: /{node_name} has no ros__parameters mapping')
         try:
