@@ -42,6 +42,11 @@ from zone_group_ros.types import Box, Frame, Group, Pedestrian
 METHODS: tuple[str, ...] = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
 #: Methods that split the image into zones first.
 ZONE_METHODS: frozenset[str] = frozenset({'z-kmeans', 'z-dbscan'})
+#: Largest eps_ratio and zone_gap_ratio: a million box widths already joins (or never splits) everything, and
+#: the bound keeps ratio x width finite for every valid box (widths up to 2**52 px, see filtering.MAX_COORDINATE).
+MAX_RATIO = 1e6
+#: Largest image_width / image_height: the messages' uint32 fields.
+MAX_IMAGE_SIZE = 2 ** 32 - 1
 #: Default node name whose section :meth:`GroupingParams.from_yaml` reads.
 NODE_NAME = 'grouping_node'
 
@@ -130,6 +135,9 @@ class GroupingParams:
             return f'eps_ratio must be positive, got {self.eps_ratio}'
         if self.zone_gap_ratio < 0:
             return f'zone_gap_ratio must not be negative, got {self.zone_gap_ratio}'
+        for name in ('eps_ratio', 'zone_gap_ratio'):
+            if getattr(self, name) > MAX_RATIO:
+                return f'{name} must be at most {MAX_RATIO:g}, got {getattr(self, name)}'
         for low, high in (('kmeans_k_min', 'kmeans_k_max'), ('zone_kmeans_k_min', 'zone_kmeans_k_max')):
             lo, hi = getattr(self, low), getattr(self, high)
             if lo < 1:
@@ -149,6 +157,8 @@ class GroupingParams:
         for name in ('image_width', 'image_height'):
             if getattr(self, name) < 0:
                 return f'{name} must not be negative, got {getattr(self, name)}'
+            if getattr(self, name) > MAX_IMAGE_SIZE:
+                return f'{name} must be at most {MAX_IMAGE_SIZE} (uint32, as in the messages), got {getattr(self, name)}'
         return None
 
     @property
@@ -194,15 +204,27 @@ class GroupingParams:
         import yaml
 
         try:
-            data = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f'cannot read parameter file {path}: {exc}') from exc
+            raw = Path(path).read_bytes()
+        except OSError as exc:
+            raise ConfigError(f'cannot read parameter file {path}: {exc.strerror or exc}') from None
+        try:
+            data = yaml.safe_load(raw.decode('utf-8')) or {}
+        except UnicodeDecodeError as exc:
+            line = raw.count(b'\n', 0, exc.start) + 1
+            raise ConfigError(f'parameter file {path}, line {line}: not UTF-8 text (byte 0x{raw[exc.start]:02x})') from None
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, 'problem_mark', None)
+            where = f', line {mark.line + 1}' if mark is not None else ''
+            problem = getattr(exc, 'problem', None) or ' '.join(str(exc).split())
+            raise ConfigError(f'parameter file {path}{where}: not valid YAML: {problem}') from None
         if not isinstance(data, dict):
             raise ConfigError(f'parameter file {path} is not a mapping of node names')
         section = data.get(f'/{node_name}', data.get(node_name))
         if section is None:
             return cls()
-        values = section.get('ros__parameters', {}) if isinstance(section, dict) else None
+        values = section.get('ros__parameters', None) if isinstance(section, dict) else None
+        if isinstance(section, dict) and section.get('ros__parameters', {}) is None:
+            values = {}  # an empty 'ros__parameters:' section
         if not isinstance(values, dict):
             raise ConfigError(f'parameter file {path}: /{node_name} has no ros__parameters mapping')
         try:
