@@ -199,7 +199,7 @@ def test_recorder_parameter_validation() -> None:
     for name, bad, message in [('topics', [], 'give topics to record, or all_topics'),
                                ('qos_reliability', 'maybe',
                                 "qos_reliability must be auto, reliable or best_effort, got 'maybe'"),
-                               ('duration', -1.0, 'duration must be >= 0 and at most 1e\+06 seconds, got -1.0')]:
+                               ('duration', -1.0, r'duration must be >= 0 and at most 1e\+06 seconds, got -1.0')]:
         with pytest.raises(ConfigError, match=message):
             recorder.validate_values({**values, name: bad})
 
