@@ -50,7 +50,7 @@ def test_detect_on_an_image_file(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 def test_detect_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(['detect', '--backend', 'yolo', str(tmp_path)]) == 1
-    assert "unknown detector backend 'yolo' (known: fasterrcnn, hog, ssdlite)" in capsys.readouterr().err
+    assert "unknown detector backend 'yolo' (known: fasterrcnn, hog, onnx, ssdlite)" in capsys.readouterr().err
     missing = tmp_path / 'nope.jpg'
     assert main(['detect', '--backend', 'hog', str(missing)]) == 1
     assert f'{missing}: cannot read image' in capsys.readouterr().err

@@ -1,7 +1,7 @@
-"""Pedestrian detectors: one ``detect(bgr) -> list[Pedestrian]`` protocol, three backends and a factory.
+"""Pedestrian detectors: one ``detect(bgr) -> list[Pedestrian]`` protocol, four backends and a factory.
 
 Modules: ``base`` (the protocol, checks, NMS, tiling), one module per backend (``ssdlite``, ``hog``,
-``fasterrcnn``), ``factory`` (``make_detector`` by name), ``evaluation`` (recall / precision against ground truth),
+``fasterrcnn``, ``onnx_yolo``), ``factory`` (``make_detector`` by name), ``evaluation`` (recall / precision against ground truth),
 ``stamp_match`` (the ``ground_truth`` oracle's stamp matching).
 
 The paper (Section III-A) detects pedestrians with Faster R-CNN on every keyframe; its groups are then built from the
@@ -14,6 +14,8 @@ boxes' foot points. The backends here:
   window's margin (see :data:`HOG_SHRINK_SIDE`).
 - ``fasterrcnn``: the paper's detector, torchvision ``fasterrcnn_resnet50_fpn`` (optional dependency: torch and
   torchvision), COCO weights from a local state-dict file or torchvision's own download.
+- ``onnx``: a user's YOLO model exported to ONNX (YOLOv8 / YOLO11 ``[1, 4+C, N]`` or end-to-end ``[1, N, 6]``
+  outputs), Ultralytics' letterbox preprocessing, onnxruntime on CPU, CUDA or TensorRT.
 
 Every backend returns the pedestrians sorted by descending score, with ``id`` = index in that order, boxes clipped
 to the image, filtered by score threshold and class and cut to ``max_detections``. The ``ground_truth`` oracle of the

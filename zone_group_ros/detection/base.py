@@ -17,11 +17,11 @@ from zone_group_ros.types import Box, Pedestrian
 
 FloatArray = NDArray[np.float64]
 
-BACKENDS: Final[tuple[str, ...]] = ('fasterrcnn', 'hog', 'ssdlite')
+BACKENDS: Final[tuple[str, ...]] = ('fasterrcnn', 'hog', 'onnx', 'ssdlite')
 DEFAULT_BACKEND: Final[str] = 'ssdlite'
-#: Score thresholds used when none is given. Scores are not comparable between backends: SSDLite and Faster R-CNN
-#: give probabilities, HOG gives the linear SVM's margin (roughly -0.5 to 3).
-DEFAULT_SCORE_THRESHOLDS: Final[dict[str, float]] = {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5}
+#: Score thresholds used when none is given. Scores are not comparable between backends: SSDLite, Faster R-CNN and
+#: YOLO give probabilities, HOG gives the linear SVM's margin (roughly -0.5 to 3). onnx: Ultralytics' default 0.25.
+DEFAULT_SCORE_THRESHOLDS: Final[dict[str, float]] = {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5, 'onnx': 0.25}
 
 
 @runtime_checkable

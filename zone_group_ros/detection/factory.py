@@ -14,6 +14,7 @@ from zone_group_ros.detection.base import (
 )
 from zone_group_ros.detection.fasterrcnn import FasterRCNNDetector
 from zone_group_ros.detection.hog import HOGDetector
+from zone_group_ros.detection.onnx_yolo import OnnxYoloDetector
 from zone_group_ros.detection.ssdlite import SSDLiteDetector
 from zone_group_ros.errors import ConfigError
 
@@ -23,6 +24,7 @@ from zone_group_ros.errors import ConfigError
 _FACTORIES: Final[dict[str, Callable[..., Detector]]] = {
     'fasterrcnn': FasterRCNNDetector,
     'hog': HOGDetector,
+    'onnx': OnnxYoloDetector,
     'ssdlite': SSDLiteDetector,
 }
 
@@ -49,7 +51,8 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
     ConfigError
         On an unknown backend, a parameter the backend does not take, or an invalid value.
     DetectorError
-        When the backend cannot be built (missing model file, torch not installed, bad weights).
+        When the backend cannot be built (missing or unusable model file, torch or an execution provider not
+        installed, bad weights).
     """
     accepted = backend_parameters(name)
     unknown = sorted(set(params) - set(accepted))
