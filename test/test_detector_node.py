@@ -310,8 +310,8 @@ def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> N
     proc = start_node(processes, DOMAIN + 4, 'backend:=yolo')
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
-    assert 'detector_node: error: backend must be one of fasterrcnn, hog, ssdlite, ground_truth, ' \
-           "got 'yolo'" in err
+    assert 'detector_node: error: backend must be one of fasterrcnn, hog, onnx, ssdlite, ground_truth, ' \
+           "recorded, got 'yolo'" in err
 
 
 @pytest.mark.parametrize(('config', 'backend'), [('synthetic', 'hog'), ('mot17', 'ssdlite'), ('kitti', 'ssdlite')])

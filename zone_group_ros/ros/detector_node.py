@@ -7,9 +7,11 @@ tracker node counts frames the same way). Each keyframe's pedestrians are publis
 callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
 (counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames.
 
-Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn`` (``zone_group_ros.detection.base``) and
-``ground_truth``, which republishes the ``ground_truth_topic`` array whose stamp equals the keyframe's (it may
-arrive up to ``ground_truth_wait`` seconds before or after the image). ``/diagnostics`` carries input rate,
+Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn``, ``onnx`` (``zone_group_ros.detection``),
+and two that republish recorded pedestrians instead of detecting: ``ground_truth`` (the ``ground_truth_topic``
+array) and ``recorded`` (any other PedestrianArray topic of the bag, ``pedestrians_topic``: e.g. MOTChallenge's
+public detections), each the array whose stamp equals the keyframe's (it may arrive up to ``ground_truth_wait``
+seconds before or after the image). ``/diagnostics`` carries input rate,
 detections per keyframe, drops and detection latency about once per ``diagnostics_period``.
 """
 
@@ -26,6 +28,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CompressedImage, Image
@@ -34,6 +37,7 @@ from zone_group_msgs.msg import PedestrianArray
 
 from zone_group_ros.detection.base import BACKENDS, DEFAULT_SCORE_THRESHOLDS, Detector
 from zone_group_ros.detection.factory import make_detector
+from zone_group_ros.detection.onnx_yolo import LAYOUTS, parse_device
 from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
@@ -47,7 +51,10 @@ from zone_group_ros.ros.node_base import (
 from zone_group_ros.types import Frame
 
 GROUND_TRUTH = 'ground_truth'
-ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH)
+RECORDED = 'recorded'
+ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH, RECORDED)
+#: string-array parameters with an empty default: declared with their type (rclpy cannot infer it from [])
+_STRING_ARRAYS = ('class_names',)
 
 # name -> (default, description)
 PARAMETERS: dict[str, tuple[Any, str]] = {
@@ -61,33 +68,48 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'keyframe_interval': (10, 'the first image and every Nth after it are keyframes (the paper uses 10), >= 1'),
     'backend': ('ssdlite', f"detector: {', '.join(ALL_BACKENDS)}; read at start-up"),
     'score_threshold': (-1.0, 'least detection score; negative: the backend\'s default '
-                        f'({", ".join(f"{k} {v}" for k, v in DEFAULT_SCORE_THRESHOLDS.items())})'),
+                        f'({", ".join(f"{k} {v}" for k, v in DEFAULT_SCORE_THRESHOLDS.items())}; recorded: keep '
+                        'every pedestrian)'),
     'max_detections': (100, 'most pedestrians per keyframe, >= 1'),
-    'classes': (['person'], 'class names kept (COCO names for fasterrcnn); [\'*\'] keeps every class'),
+    'classes': (['person'], 'class names kept (COCO names for fasterrcnn; onnx: the model\'s, see class_names); '
+                '[\'*\'] keeps every class'),
     'tiling': (False, 'ssdlite: also detect on overlapping tiles and merge with NMS (finds smaller people, ~5x time)'),
     'tile_grid': ([2, 2], 'ssdlite tiling: columns, rows; read at start-up'),
     'tile_overlap': (0.25, 'ssdlite tiling: overlap of neighbouring tiles, in [0, 1); read at start-up'),
     'model_path': ('', 'ssdlite: ONNX model file; empty: the model shipped with the package; read at start-up'),
     'weights_path': ('', 'fasterrcnn: state-dict file; empty: torchvision\'s COCO weights (downloaded once, needs '
-                     'network); none: untrained; read at start-up'),
-    'device': ('cpu', 'fasterrcnn: cpu, cuda or cuda:<index>; read at start-up'),
+                     'network); none: untrained. onnx: the exported .onnx model (required); read at start-up'),
+    'device': ('cpu', 'fasterrcnn: cpu, cuda or cuda:<index>; onnx: cpu, cuda[:<index>] or tensorrt[:<index>] '
+               '(onnxruntime-gpu); read at start-up'),
+    'layout': ('auto', f"onnx: output layout, {', '.join(LAYOUTS)} (auto: [1, 4+C, N] is yolov8, [1, N, 6] end2end); "
+               'read at start-up'),
+    'input_size': (0, 'onnx: input side for a model with dynamic height and width, a multiple of 32; 0: the '
+                   'model\'s fixed size, or 640 when dynamic; read at start-up'),
+    'class_names': ([], 'onnx: names of the model\'s classes by id; empty: the model\'s names metadata, else COCO\'s '
+                    '80; read at start-up'),
+    'nms_iou': (0.7, 'onnx (yolov8 layout): IoU above which the lower-scored box of a class is suppressed, in '
+                '(0, 1]'),
     'fasterrcnn_min_size': (800, 'fasterrcnn: shorter image side after its internal resize; read at start-up'),
     'hog_scale': (1.05, 'hog: image pyramid step, > 1 (1.2 is ~3x faster and misses more); read at start-up'),
     'hog_upscale': (1.0, 'hog: resize the image by this factor first (2 finds people under 100 px); read at '
                     'start-up'),
-    'num_threads': (1, 'ssdlite: onnxruntime threads, 0: one per core; 1 leaves a core to the tracker and is '
-                    'as fast for this small model; read at start-up (fasterrcnn uses torch\'s default)'),
+    'num_threads': (1, 'ssdlite and onnx (on CPU): onnxruntime threads, 0: one per core; 1 leaves a core to the '
+                    'tracker and is as fast for the small ssdlite model; read at start-up (fasterrcnn uses '
+                    'torch\'s default)'),
     'ground_truth_topic': ('/ground_truth/pedestrians', 'ground_truth backend: recorded PedestrianArrays; read at '
                            'start-up'),
-    'ground_truth_wait': (1.0, 'ground_truth backend: seconds a keyframe waits for its array (and an array for '
-                          'its keyframe), >= 0'),
+    'pedestrians_topic': ('/public_detections/pedestrians', 'recorded backend: the bag\'s PedestrianArrays to '
+                          'republish (zone-group convert --detections writes this one); read at start-up'),
+    'ground_truth_wait': (1.0, 'ground_truth and recorded backends: seconds a keyframe waits for its array (and an '
+                          'array for its keyframe), >= 0'),
     'no_publisher_warning_after': (3.0, 'warn when no publisher has matched the image topic for this many '
                                    'seconds, > 0'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
 }
 _STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'output_topic', 'backend',
-                 'tile_grid', 'tile_overlap', 'model_path', 'weights_path', 'device', 'fasterrcnn_min_size',
-                 'hog_scale', 'hog_upscale', 'num_threads', 'ground_truth_topic', 'diagnostics_period')
+                 'tile_grid', 'tile_overlap', 'model_path', 'weights_path', 'device', 'layout', 'input_size',
+                 'class_names', 'fasterrcnn_min_size', 'hog_scale', 'hog_upscale', 'num_threads',
+                 'ground_truth_topic', 'pedestrians_topic', 'diagnostics_period')
 _WARN_PERIOD = 10.0  # seconds between repeated warnings of one kind
 
 
@@ -114,9 +136,15 @@ def validate_values(values: dict[str, Any]) -> None:
         raise ConfigError(f'tile_grid must be two integers >= 1 (columns, rows), got {grid}')
     if not 0.0 <= v['tile_overlap'] < 1.0:
         raise ConfigError(f"tile_overlap must be in [0, 1), got {v['tile_overlap']}")
-    if v['device'] != 'cpu' and v['device'] != 'cuda' and not (
-            v['device'].startswith('cuda:') and v['device'][5:].isdigit()):
-        raise ConfigError(f"device must be cpu, cuda or cuda:<index>, got {v['device']!r}")
+    parse_device(v['device'])  # fasterrcnn refuses tensorrt itself
+    if v['layout'] not in LAYOUTS:
+        raise ConfigError(f"layout must be one of {', '.join(LAYOUTS)}, got {v['layout']!r}")
+    if v['input_size'] < 0:
+        raise ConfigError(f"input_size must be >= 0, got {v['input_size']}")
+    if not 0.0 < v['nms_iou'] <= 1.0:
+        raise ConfigError(f"nms_iou must be in (0, 1], got {v['nms_iou']}")
+    if not all(isinstance(c, str) and c for c in v['class_names']):
+        raise ConfigError(f"class_names must be non-empty names, got {list(v['class_names'])}")
     if v['fasterrcnn_min_size'] < 1:
         raise ConfigError(f"fasterrcnn_min_size must be at least 1, got {v['fasterrcnn_min_size']}")
     if not v['hog_scale'] > 1.0:
@@ -144,6 +172,10 @@ def detector_params(values: dict[str, Any]) -> dict[str, Any]:
                 'tile_overlap': float(v['tile_overlap']), 'num_threads': int(v['num_threads'])}
     if v['backend'] == 'hog':
         return {**common, 'scale': float(v['hog_scale']), 'upscale': float(v['hog_upscale'])}
+    if v['backend'] == 'onnx':
+        return {**common, 'weights_path': v['weights_path'], 'device': v['device'], 'layout': v['layout'],
+                'input_size': int(v['input_size']), 'class_names': tuple(v['class_names']),
+                'nms_iou': float(v['nms_iou']), 'num_threads': int(v['num_threads'])}
     min_size = int(v['fasterrcnn_min_size'])
     return {**common, 'weights_path': v['weights_path'], 'device': v['device'], 'min_size': min_size,
             'max_size': max(1333, min_size)}
@@ -169,13 +201,21 @@ class DetectorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('detector_node')
-        self._values = declare_parameter_table(self, PARAMETERS)
+        self._values = declare_parameter_table(
+            self, {k: d for k, d in PARAMETERS.items() if k not in _STRING_ARRAYS})
+        for name in _STRING_ARRAYS:
+            self.declare_parameter(name, Parameter.Type.STRING_ARRAY,
+                                   ParameterDescriptor(description=PARAMETERS[name][1]))
+            self._values[name] = list(self.get_parameter_or(
+                name, Parameter(name, Parameter.Type.STRING_ARRAY, [])).value or [])
         validate_values(self._values)
         watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
         v = self._values
         self._backend = str(v['backend'])
         self._detector: Detector | None = None
-        if self._backend != GROUND_TRUTH:
+        self._recorded_topic = {GROUND_TRUTH: str(v['ground_truth_topic']),
+                                RECORDED: str(v['pedestrians_topic'])}.get(self._backend, '')
+        if not self._recorded_topic:
             self._detector = make_detector(self._backend, **detector_params(v))
 
         self._lock = threading.Lock()  # the counters below
@@ -206,16 +246,16 @@ class DetectorNode(Node):
         self._matcher: StampMatcher[PedestrianArray, _Keyframe] | None = None
         self._queue: queue.Queue[_Keyframe | None] = queue.Queue(maxsize=1)
         self._worker: threading.Thread | None = None
-        if self._backend == GROUND_TRUTH:
+        if self._recorded_topic:
             self._matcher = StampMatcher(float(v['ground_truth_wait']))
             gt_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-            self.create_subscription(PedestrianArray, v['ground_truth_topic'], self._on_ground_truth, gt_qos)
+            self.create_subscription(PedestrianArray, self._recorded_topic, self._on_ground_truth, gt_qos)
             self.create_timer(0.05, self._expire_ground_truth)
         else:
             self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
             self._worker.start()
         self.create_timer(float(v['diagnostics_period']), self._report)
-        source = (f"ground truth from {v['ground_truth_topic']}" if self._backend == GROUND_TRUTH
+        source = (f'{self._backend} pedestrians from {self._recorded_topic}' if self._recorded_topic
                   else f'backend {self._backend}')
         self.get_logger().info(f"detecting with {source} on {self._image_topic} ({v['qos_reliability']}), "
                                f"keyframe every {v['keyframe_interval']} images, publishing {v['output_topic']}")
@@ -234,6 +274,8 @@ class DetectorNode(Node):
                    'max_detections': params_now['max_detections'], 'classes': params_now['classes']}
             if self._backend == 'ssdlite':
                 new['tiling'] = params_now['tiling']
+            if self._backend == 'onnx':
+                new['nms_iou'] = params_now['nms_iou']
             with self._lock:
                 self._new_filter = new
 
@@ -318,8 +360,12 @@ class DetectorNode(Node):
             self._publish_ground_truth(keyframe, item)
 
     def _publish_ground_truth(self, keyframe: _Keyframe, truth: PedestrianArray) -> None:
+        pedestrians = list(truth.pedestrians)
+        threshold = float(self._values['score_threshold'])
+        if self._backend == RECORDED and threshold >= 0.0:  # ground truth's score is MOT's consider flag: kept
+            pedestrians = [p for p in pedestrians if p.score >= threshold]
         out = PedestrianArray(header=keyframe.header, image_width=keyframe.width, image_height=keyframe.height,
-                              pedestrians=list(truth.pedestrians))
+                              pedestrians=pedestrians, ground_frame_id=truth.ground_frame_id)
         self._pub.publish(out)
         latency = 1000.0 * (time.monotonic() - keyframe.received)
         with self._lock:
@@ -337,7 +383,7 @@ class DetectorNode(Node):
                 missing = self._gt_missing
             stamp = keyframe.header.stamp
             self.get_logger().warning(
-                f'no {self._values["ground_truth_topic"]} array with stamp {stamp.sec}.{stamp.nanosec:09d} within '
+                f'no {self._recorded_topic} array with stamp {stamp.sec}.{stamp.nanosec:09d} within '
                 f'{self._values["ground_truth_wait"]} s of keyframe {keyframe.index}: nothing published for it '
                 f'({missing} so far)', throttle_duration_sec=_WARN_PERIOD)
 
