@@ -28,7 +28,8 @@
     qos_reliability: reliable     # replays lose no image (the bag player publishes reliable); best_effort for a
                                   # sensor-data camera driver
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
-    backend: ssdlite              # ssdlite (offline default) | hog | fasterrcnn (the paper's) | ground_truth
+    backend: ssdlite              # ssdlite (offline default) | hog | fasterrcnn (the paper's) | onnx | ground_truth
+                                  # | recorded (public detections: config/mot17-public.yaml)
     score_threshold: -1.0         # negative: the backend's default (ssdlite 0.3, fasterrcnn 0.5)
     max_detections: 100
     classes: ['person']

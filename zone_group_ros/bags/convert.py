@@ -15,6 +15,8 @@ topic                              type                                content
 ``/camera/camera_info``            ``sensor_msgs/msg/CameraInfo``      size; K/P from KITTI calib P2 when given
 ``/ground_truth/pedestrians``      ``zone_group_msgs/msg/PedestrianArray``  every gt row of the frame, unfiltered
 ``/ground_truth/groups``           ``zone_group_msgs/msg/GroupArray``  only with labels: union box per group
+``/public_detections/pedestrians`` ``zone_group_msgs/msg/PedestrianArray``  only with detections (MOT det.txt):
+                                                                       ids 0.. per frame, class ``person``
 =================================  ==================================  ==========================================
 """
 
@@ -23,7 +25,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +45,7 @@ TOPIC_RAW = '/camera/image_raw'
 TOPIC_CAMERA_INFO = '/camera/camera_info'
 TOPIC_GT_PEDESTRIANS = '/ground_truth/pedestrians'
 TOPIC_GT_GROUPS = '/ground_truth/groups'
+TOPIC_PUBLIC_DETECTIONS = '/public_detections/pedestrians'
 #: ``GroupArray.method`` of ground-truth groups.
 GT_GROUP_METHOD = 'ground_truth'
 
@@ -104,7 +107,7 @@ def _stamp(seconds: float) -> tuple[int, int]:
 def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapping[int, int]] | None = None,
                      frames: str | None = None, raw_images: bool = False, frame_id: str = 'camera',
                      stamp_offset: float = 0.0, include_frames_without_images: bool = False,
-                     progress: bool = True) -> ConvertStats:
+                     progress: bool = True, detections: Mapping[int, Frame] | None = None) -> ConvertStats:
     """Write a dataset sequence to a new MCAP bag at ``out`` (atomically: nothing is left on failure).
 
     Parameters
@@ -127,6 +130,10 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
         with its 4 real frames and 600 frames of gt).
     progress:
         Show a tqdm progress bar on stderr.
+    detections:
+        Public detections by frame (``read_mot_boxes`` of a MOTChallenge ``det/det.txt``); adds
+        ``/public_detections/pedestrians``, one array per frame (empty where the file has no row). det.txt has no
+        ids: the pedestrians are numbered 0.. in file order, class ``person``, score = the file's confidence.
 
     Raises
     ------
@@ -166,6 +173,8 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
         bag.add_topic(TOPIC_GT_PEDESTRIANS, 'zone_group_msgs/msg/PedestrianArray')
         if labels is not None:
             bag.add_topic(TOPIC_GT_GROUPS, 'zone_group_msgs/msg/GroupArray')
+        if detections is not None:
+            bag.add_topic(TOPIC_PUBLIC_DETECTIONS, 'zone_group_msgs/msg/PedestrianArray')
 
         iterator = numbers
         bar = None
@@ -195,6 +204,9 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
                 msg, unmatched = _groups(T, header, frame, labels.get(n, {}), seq)
                 stats.unmatched_labels += unmatched
                 bag.write_message(TOPIC_GT_GROUPS, stamp_ns, msg)
+            if detections is not None:
+                bag.write_message(TOPIC_PUBLIC_DETECTIONS, stamp_ns,
+                                  _pedestrians(T, header, _as_detections(n, detections.get(n), seq), seq))
             stats.frames += 1
         if bar is not None:
             bar.close()
@@ -254,6 +266,13 @@ def _pedestrians(T: dict, header: object, frame: Frame, seq: ImageSequence) -> o
     return T['zone_group_msgs/msg/PedestrianArray'](header=header, image_width=int(seq.width),
                                                     image_height=int(seq.height), pedestrians=peds,
                                                     ground_frame_id='')
+
+
+def _as_detections(n: int, frame: Frame | None, seq: ImageSequence) -> Frame:
+    """A det.txt frame as detector output: ids 0.. in file order, class ``person``, visibility unknown."""
+    rows = frame.pedestrians if frame is not None else []
+    return Frame(index=n, image_width=seq.width, image_height=seq.height,
+                 pedestrians=[replace(p, id=k, class_name='person', visibility=-1.0) for k, p in enumerate(rows)])
 
 
 def _groups(T: dict, header: object, frame: Frame, frame_labels: Mapping[int, int],  # type: ignore[type-arg]

@@ -21,6 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     mot.add_argument('--labels', type=Path, metavar='GROUPS.csv',
                      help='frame,id,group CSV (default: SEQ_DIR/groups.csv if it exists)')
     mot.add_argument('--no-labels', action='store_true', help='do not use SEQ_DIR/groups.csv')
+    mot.add_argument('--detections', metavar='FILE',
+                     help='public detections (MOT det format, relative to SEQ_DIR, e.g. det/det.txt) written as '
+                          '/public_detections/pedestrians (replay them with the detector backend recorded)')
     kitti = sub.add_parser('kitti', help='a KITTI tracking sequence (image_02/<seq>/, label_02/<seq>.txt)',
                            description='Convert a KITTI tracking sequence (10 fps).')
     kitti.add_argument('--images', type=Path, metavar='DIR', help='image_02/<seq> folder')
@@ -50,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     )
 
     labels_path: Path | None
+    detections = None
     if args.dataset in _MOT_KINDS:
         seq = open_mot_sequence(args.seq_dir, gt_file=args.gt)
         if not seq.boxes:
@@ -59,13 +63,16 @@ def run(args: argparse.Namespace) -> int:
         if labels_path is None and not args.no_labels and (args.seq_dir / 'groups.csv').is_file():
             labels_path = args.seq_dir / 'groups.csv'
             print(f'using group labels {labels_path}', file=sys.stderr)
+        if args.detections:
+            detections = open_mot_sequence(args.seq_dir, gt_file=args.detections).boxes
     else:
         seq = open_kitti_sequence(args.images, args.labels, args.calib, frame_rate=args.fps)
         labels_path = args.groups
     labels = read_group_labels(labels_path) if labels_path is not None else None
     stats = convert_sequence(seq, args.out, labels=labels, frames=args.frames, raw_images=args.raw,
                              frame_id=args.frame_id, stamp_offset=args.stamp_offset,
-                             include_frames_without_images=args.all_frames, progress=not args.quiet)
+                             include_frames_without_images=args.all_frames, progress=not args.quiet,
+                             detections=detections)
     counts = ', '.join(f'{t} {n}' for t, n in stats.messages.items())
     print(f'wrote {stats.bag}: {stats.frames} frames ({counts}); {stats.bytes_written / 1e6:.1f} MB in '
           f'{stats.seconds:.2f} s = {stats.fps:.1f} frames/s, {stats.mb_per_s:.1f} MB/s')
