@@ -99,6 +99,8 @@ class DetectionRun:
     frames: int
     detections: int
     milliseconds: tuple[float, ...]  # detect() time per frame
+    #: what was detected in each frame, in the original image's pixels (before ``scale``)
+    pedestrians: tuple[tuple[Pedestrian, ...], ...] = ()
 
     @property
     def mean_ms(self) -> float:
@@ -121,6 +123,7 @@ def evaluate_detector(detector: Detector, samples: Iterable[tuple[NDArray[np.uin
 
     counts = DetectionCounts()
     times: list[float] = []
+    found: list[tuple[Pedestrian, ...]] = []
     n_frames = n_dets = 0
     for image, truth, ignore in samples:
         if scale != 1.0:
@@ -129,9 +132,10 @@ def evaluate_detector(detector: Detector, samples: Iterable[tuple[NDArray[np.uin
         peds = detector.detect(image)
         times.append(1000.0 * (time.perf_counter() - start))
         boxes = [Box(p.box.x / scale, p.box.y / scale, p.box.w / scale, p.box.h / scale) for p in peds]
+        found.append(tuple(Pedestrian(p.id, b, p.score, p.class_name, p.visibility) for p, b in zip(peds, boxes)))
         counts = counts + match_detections(boxes, truth, ignore, iou)
         n_frames += 1
         n_dets += len(boxes)
-    return DetectionRun(counts, n_frames, n_dets, tuple(times))
+    return DetectionRun(counts, n_frames, n_dets, tuple(times), tuple(found))
 
 
