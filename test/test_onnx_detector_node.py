@@ -71,7 +71,7 @@ def _wrong_shape(tmp: Path) -> Path:
     (lambda t: [], 'the onnx backend needs weights_path'),
     (lambda t: ['device:=gpu'], "device must be cpu, cuda, cuda:<index>, tensorrt or tensorrt:<index>, got 'gpu'"),
     (lambda t: ['layout:=yolov5'], "layout must be one of auto, yolov8, end2end, got 'yolov5'"),
-    (lambda t: ['nms_iou:=nan'], 'nms_iou must be in (0, 1], got nan'),
+    (lambda t: ['nms_iou:=nan'], 'nms_iou must be finite, got nan'),
 ], ids=['missing', 'wrong-shape', 'not-onnx', 'no-path', 'device', 'layout', 'nan'])
 def test_onnx_start_up_errors_exit_with_the_reason(processes: Processes, tmp_path: Path, params, reason: str) -> None:
     proc = start_node(processes, DOMAIN + 1, 'backend:=onnx', *params(tmp_path))
