@@ -168,3 +168,51 @@ def test_mutated_sqlite3(good_sqlite: Path, flips: list[tuple[int, int]], cut: i
         (copy / 'sq.db3').write_bytes(bytes(data))
         read_all(copy)
         read_all(copy / 'sq.db3')
+
+
+MSG_LINES = st.sampled_from([
+    'int32 a', 'int32 A=1', 'string S="x=y # z"', 'string<=3 s', 'wstring w', 'wstring<=2 w2', 'float64[<=3] f',
+    'Inner[<=2] inner', 'Inner[3] inner3', 'fuzz_msgs/Inner[] many', 'Missing m', 'std_msgs/Header header',
+    'int32 d 5', 'int32[] e [1, 2]', 'char c', 'byte b', '# comment', '', 'int32', '=', '[<=', 'bad line here x y',
+    'int32[<=x] broken', '\t', 'string NAME = "a"'])
+
+
+@SETTINGS
+@given(lines=st.lists(MSG_LINES, max_size=10), inner=st.lists(MSG_LINES, max_size=4), junk=st.text(max_size=20))
+def test_msg_parser_never_crashes(lines: list[str], inner: list[str], junk: str) -> None:
+    """Any .msg text: the type registers and gets a definition and a hash, or a BagError says why."""
+    import os
+
+    from zone_group_ros.bags.typestore import ensure_types, make_typestore, message_definition, type_hash
+    from zone_group_ros.bags.writer import BagWriter
+
+    with scratch() as root:
+        share = root / 'share' / 'fuzz_msgs' / 'msg'
+        share.mkdir(parents=True)
+        (share / 'Outer.msg').write_text('\n'.join(lines) + '\n' + junk)
+        (share / 'Inner.msg').write_text('\n'.join(inner) or 'int8 x')
+        old = os.environ.get('AMENT_PREFIX_PATH')
+        os.environ['AMENT_PREFIX_PATH'] = str(root)
+        try:
+            store = make_typestore()
+            try:
+                ensure_types(store, ['fuzz_msgs/msg/Outer'])
+                assert 'fuzz_msgs/msg/Outer' in store.fielddefs
+                digest = type_hash('fuzz_msgs/msg/Outer', store)
+                assert digest == '' or digest.startswith('RIHS01_') and len(digest) == 7 + 64
+            except BagError:
+                pass
+            try:
+                assert message_definition('fuzz_msgs/msg/Outer').startswith('\n'.join(lines))
+            except BagError as exc:
+                assert 'is not known' in str(exc)
+            try:
+                with BagWriter(root / 'bag') as bag:
+                    bag.add_topic('/outer', 'fuzz_msgs/msg/Outer')
+            except BagError:
+                pass
+        finally:
+            if old is None:
+                os.environ.pop('AMENT_PREFIX_PATH', None)
+            else:
+                os.environ['AMENT_PREFIX_PATH'] = old
