@@ -16,6 +16,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     'tracking': ('zone_group_ros.bench.tracking', 'tracking time per frame, groups vs individuals, csrt/kcf, full/0.5'),
     'pipeline': ('zone_group_ros.bench.pipeline', 'detect + group + track ms per 10-frame window, groups vs individuals, per method (Table 5)'),
     'bags': ('zone_group_ros.bench.bags', 'converter and player throughput on a 600-frame 1080p synthetic sequence'),
+    'detectors': ('zone_group_ros.bench.detectors', 'fasterrcnn and onnx (YOLO) ms per frame at 960x540 and 1080p, CPU beside --device cuda'),
 }
 
 ALL = 'all'

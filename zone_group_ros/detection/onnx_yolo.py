@@ -106,7 +106,8 @@ def execution_providers(device: str) -> list[Any]:
         raise DetectorError(
             f"device '{device}' needs onnxruntime's {' and '.join(missing)}, which the installed onnxruntime "
             f"{ort.__version__} does not have (it has {', '.join(available)}): pip uninstall onnxruntime && "
-            f"pip install onnxruntime-gpu=={ort.__version__} (with CUDA 12 and cuDNN 9; TensorRT 10 for tensorrt)")
+            f"pip install onnxruntime-gpu=={ort.__version__} (and the CUDA / cuDNN / TensorRT libraries its "
+            f"execution-provider pages name for that version)")
     cuda = ('CUDAExecutionProvider', {'device_id': index})
     if kind == 'cuda':
         return [cuda, 'CPUExecutionProvider']
@@ -375,14 +376,22 @@ class OnnxYoloDetector:
                                        self.nms_iou)
         return order[np.asarray(keep, dtype=np.intp).reshape(-1)]
 
-    def detect(self, bgr: NDArray[np.uint8]) -> list[Pedestrian]:
-        """Detect in a BGR image; boxes in its pixels, sorted by score."""
-        width, height = check_image(bgr)
+    def preprocess(self, bgr: NDArray[np.uint8]) -> tuple[NDArray[Any], float, int, int]:
+        """Letterbox, RGB, 0-1, NCHW: the model's input blob and the letterbox (gain, left, top)."""
         padded, gain, left, top = letterbox(bgr, self.input_w, self.input_h)
         rgb = cv2.cvtColor(padded, cv2.COLOR_BGR2RGB)
         blob = (rgb.transpose(2, 0, 1)[None].astype(np.float32) / np.float32(255.0)).astype(self._dtype, copy=False)
-        out = self._run(np.ascontiguousarray(blob))
-        boxes, scores, ids = self._candidates(out)
+        return np.ascontiguousarray(blob), gain, left, top
+
+    def infer(self, blob: NDArray[Any]) -> NDArray[np.float32]:
+        """The model's raw output for an input blob (:meth:`preprocess`)."""
+        return self._run(blob)
+
+    def detect(self, bgr: NDArray[np.uint8]) -> list[Pedestrian]:
+        """Detect in a BGR image; boxes in its pixels, sorted by score."""
+        width, height = check_image(bgr)
+        blob, gain, left, top = self.preprocess(bgr)
+        boxes, scores, ids = self._candidates(self.infer(blob))
         if self.layout == 'yolov8' and len(boxes):
             keep = self._nms(boxes, scores, ids)
             boxes, scores, ids = boxes[keep], scores[keep], ids[keep]
