@@ -224,9 +224,12 @@ def read_vsp(path: Path) -> list[NDArray[np.float64]]:
     def count() -> int:
         line_no, cols = take()
         try:
-            return int(cols[0])
+            n = int(cols[0])
         except ValueError:
             raise DatasetError(f'{path}:{line_no}: expected a count, got {" ".join(cols)!r}') from None
+        if not 0 <= n <= len(items) - pos:  # a count beyond the lines left cannot be right (nor allocated)
+            raise DatasetError(f'{path}:{line_no}: count {n} is negative or beyond the {len(items) - pos} lines left')
+        return n
 
     splines: list[NDArray[np.float64]] = []
     for _ in range(count()):
@@ -238,6 +241,8 @@ def read_vsp(path: Path) -> list[NDArray[np.float64]]:
                 pts[j] = [float(c) for c in cols[:3]]
             except ValueError:
                 raise DatasetError(f'{path}:{line_no}: expected x y frame gaze, got {" ".join(cols)!r}') from None
+            if not np.isfinite(pts[j]).all():
+                raise DatasetError(f'{path}:{line_no}: x y frame must be finite, got {" ".join(cols[:3])!r}')
         splines.append(pts)
     return splines
 

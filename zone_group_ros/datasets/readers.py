@@ -464,6 +464,8 @@ def read_kitti_calib(path: Path) -> KittiCalib:
             arr = np.array([float(v) for v in values], dtype=np.float64)
         except ValueError:
             raise DatasetError(f'{path}:{line_no}: {name} has a value that is not a number') from None
+        if not np.isfinite(arr).all():
+            raise DatasetError(f'{path}:{line_no}: {name} has a value that is not finite')
         shape = shapes.get(name, (3, 4))
         if arr.size != shape[0] * shape[1]:
             raise DatasetError(f'{path}:{line_no}: {name} has {arr.size} values, expected {shape[0] * shape[1]}')

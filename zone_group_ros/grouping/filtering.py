@@ -57,7 +57,7 @@ def box_problem(pedestrian: Pedestrian) -> str | None:
     for name, value in (('x', box.x), ('y', box.y), ('width', box.w), ('height', box.h), ('x + width', box.x2),
                         ('y + height', box.y2), ('foot point x', foot_x)):
         if not abs(value) <= MAX_COORDINATE:  # also catches an overflow to inf
-            return f'{name} {value} is beyond +-2**52 px'
+            return f'{name} {value:g} is beyond +-2**52 px'
     return None
 
 
