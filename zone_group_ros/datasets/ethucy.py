@@ -227,8 +227,11 @@ def read_vsp(path: Path) -> list[NDArray[np.float64]]:
             n = int(cols[0])
         except ValueError:
             raise DatasetError(f'{path}:{line_no}: expected a count, got {" ".join(cols)!r}') from None
-        if not 0 <= n <= len(items) - pos:  # a count beyond the lines left cannot be right (nor allocated)
-            raise DatasetError(f'{path}:{line_no}: count {n} is negative or beyond the {len(items) - pos} lines left')
+        if n < 0:
+            raise DatasetError(f'{path}:{line_no}: count {n} is negative')
+        if n > len(items) - pos:  # cannot be right, and must not be allocated (np.empty of a huge count)
+            raise DatasetError(f'{path}: truncated (ended inside a spline): line {line_no} counts {n}, '
+                               f'{len(items) - pos} lines are left')
         return n
 
     splines: list[NDArray[np.float64]] = []
