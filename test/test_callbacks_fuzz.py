@@ -1,6 +1,6 @@
 """Property-based tests of every message callback of the grouping and detector nodes (issue 13).
 
-The real nodes are built in this process (rclpy on a private ROS_DOMAIN_ID: this file owns 230-233) and their
+The real nodes are built in this process (rclpy on a private ROS_DOMAIN_ID: this file owns 230) and their
 real subscription callbacks (the guarded ones rclpy calls) are fed random and mutated messages by hypothesis.
 Invariants: no exception escapes; each input is handled *by design* (answered, dropped with a count), not by the
 last-resort guard (``callback_errors`` stays 0); and right after any input, a valid message gets its correct
@@ -30,7 +30,7 @@ from zone_group_msgs.msg import Pedestrian as PedestrianMsg  # noqa: E402
 
 from zone_group_ros.images import SUPPORTED_ENCODINGS, encode_compressed  # noqa: E402
 
-DOMAIN = 230  # this file uses 230-233
+DOMAIN = 230  # this file uses 230 (Fast DDS refuses ids above 232)
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
 
 # ---------------------------------------------------------------------------------------------------- helpers

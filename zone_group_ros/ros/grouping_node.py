@@ -35,7 +35,7 @@ from zone_group_ros.errors import ConfigError, ZoneGroupError
 from zone_group_ros.grouping.filtering import split_valid
 from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
-from zone_group_ros.ros.node_base import CallbackErrors, declare_parameter_table, guarded, run_node
+from zone_group_ros.ros.node_base import CallbackErrors, check_seconds, declare_parameter_table, guarded, run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
@@ -63,7 +63,7 @@ NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
     'input_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
     'output_topic': ('/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up'),
     'qos_depth': (10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up'),
 }
 _WARN_PERIOD = 5.0  # seconds between repeated warnings of one kind
 
@@ -79,8 +79,7 @@ class GroupingNode(Node):
         node_values = declare_parameter_table(self, NODE_PARAMETERS, read_only=NODE_PARAMETERS)
         if node_values['qos_depth'] < 1:
             raise ConfigError(f"qos_depth must be at least 1, got {node_values['qos_depth']}")
-        if not node_values['diagnostics_period'] > 0:
-            raise ConfigError(f"diagnostics_period must be > 0 seconds, got {node_values['diagnostics_period']}")
+        check_seconds(node_values, 'diagnostics_period')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
 
