@@ -174,6 +174,47 @@ def test_evaluate_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert 'header must be frame,id,group' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('method', METHODS)
+def test_group_overflowing_boxes_is_one_line_naming_file_and_line(method: str, tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 13 item 1: y = h = 1e308 (each finite, the sum not) raised IndexError (z-dbscan) or ValueError
+    (kmeans, in scikit-learn) from deep inside the clustering."""
+    boxes = tmp_path / 'gt.txt'
+    boxes.write_text('1,1,100,200,50,120,1,1,1\n1,2,300,1e308,50,1e308,1,1,1\n', encoding='utf-8')
+    assert cli.main(['group', '--boxes', str(boxes), '--method', method, '--image-size', '1920x1080',
+                     '--out', str(tmp_path / 'out.csv')]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f'zone-group group: error: {boxes}:2: box y 1e+308 is beyond +-2**52 px']
+
+
+@pytest.mark.parametrize('which', ['boxes', 'seqinfo', 'truth', 'config'])
+def test_non_utf8_input_files_are_one_line(which: str, mot_seq: Path, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 13 item 7: a Latin-1 byte in any input file was a UnicodeDecodeError traceback."""
+    gt = mot_seq
+    labels = tmp_path / 'labels.csv'
+    labels.write_text('frame,id,group\n1,1,0\n', encoding='utf-8')
+    config = tmp_path / 'params.yaml'
+    config.write_text('/grouping_node:\n  ros__parameters:\n    method: kmeans\n', encoding='utf-8')
+    target = {'boxes': gt, 'seqinfo': gt.parent.parent / 'seqinfo.ini', 'truth': labels, 'config': config}[which]
+    lines = target.read_bytes().split(b'\n')
+    lines[1] += b' caf\xe9'
+    target.write_bytes(b'\n'.join(lines))
+    if which == 'truth':
+        labels.with_name('pred.csv').write_text('frame,id,group\n1,1,0\n', encoding='utf-8')
+        code = cli.main(['evaluate', '--pred', str(labels.with_name('pred.csv')), '--truth', str(labels)])
+        command = 'evaluate'
+    else:
+        args = ['group', '--boxes', str(gt), '--method', 'z-dbscan', '--out', str(tmp_path / 'out.csv')]
+        code = cli.main([*args, '--config', str(config)] if which == 'config' else args)
+        command = 'group'
+    assert code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    where = f'parameter file {target}, line 2' if which == 'config' else f'{target}:2'
+    assert err[-1].startswith(f'zone-group {command}: error: {where}: not UTF-8 text (byte 0xe9'), err
+    assert not any('Traceback' in line for line in err)
+
+
 def test_console_script_help_lists_the_commands() -> None:
     out = subprocess.run([str(VENV_BIN / 'zone-group'), '--help'], capture_output=True, text=True, timeout=60).stdout
     for name in ('group', 'evaluate', 'bench'):

@@ -151,6 +151,18 @@ def test_malformed_pedestrians_are_dropped_and_the_node_keeps_running(driver: Dr
     assert (sized.image_width, sized.image_height) == (1920, 1080)
 
 
+def test_overflowing_boxes_are_dropped_and_the_node_goes_on(driver: Driver) -> None:
+    """Issue 13 item 1: fields finite, sums not (y = h = 1e308; x = w = 1.7e308): the process died with an
+    IndexError in graph_components (z-dbscan, this config) before; now the boxes are dropped and counted."""
+    bad = [pedestrian(40, 700, 900, 40), pedestrian(41, 800, 900, 40)]
+    bad[0].box.y, bad[0].box.height = 1e308, 1e308
+    bad[1].box.x, bad[1].box.width = 1.7e308, 1.7e308
+    out = driver.exchange(array(20, [*bad, *[pedestrian(*p) for p in FIG7]]))
+    assert members(out) == [(10, 11), (12,), (13, 14), (15, 16)]
+    again = driver.exchange(array(21, [pedestrian(5, 300, 900, 50)]))  # still alive, still grouping
+    assert members(again) == [(5,)]
+
+
 def test_parameters_change_and_bad_values_are_refused(driver: Driver) -> None:
     (ok,) = driver.set_parameters(method='dbscan')
     assert ok.successful  # type: ignore[attr-defined]
