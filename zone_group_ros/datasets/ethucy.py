@@ -224,9 +224,15 @@ def read_vsp(path: Path) -> list[NDArray[np.float64]]:
     def count() -> int:
         line_no, cols = take()
         try:
-            return int(cols[0])
+            n = int(cols[0])
         except ValueError:
             raise DatasetError(f'{path}:{line_no}: expected a count, got {" ".join(cols)!r}') from None
+        if n < 0:
+            raise DatasetError(f'{path}:{line_no}: count {n} is negative')
+        if n > len(items) - pos:  # cannot be right, and must not be allocated (np.empty of a huge count)
+            raise DatasetError(f'{path}: truncated (ended inside a spline): line {line_no} counts {n}, '
+                               f'{len(items) - pos} lines are left')
+        return n
 
     splines: list[NDArray[np.float64]] = []
     for _ in range(count()):
@@ -238,6 +244,8 @@ def read_vsp(path: Path) -> list[NDArray[np.float64]]:
                 pts[j] = [float(c) for c in cols[:3]]
             except ValueError:
                 raise DatasetError(f'{path}:{line_no}: expected x y frame gaze, got {" ".join(cols)!r}') from None
+            if not np.isfinite(pts[j]).all():
+                raise DatasetError(f'{path}:{line_no}: x y frame must be finite, got {" ".join(cols[:3])!r}')
         splines.append(pts)
     return splines
 
