@@ -362,22 +362,19 @@ def test_convert_refuses_undecodable_and_truncated_images(tmp_path: Path) -> Non
 
 def test_bag_info_lists_service_events_apart(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = make_typestore()
-    event = 'rcl_interfaces/srv/GetParameters_Event'
-    ensure_types(store, [STRING])
+    event = 'example_interfaces/srv/AddTwoInts_Event'  # as rosbag2 records a service: /<service>/_service_event
     with BagWriter(tmp_path / 'bag', typestore=store) as bag:
         bag.add_topic('/chatter', STRING)
-        if event in store.fielddefs:
-            bag.add_topic('/node/get_parameters/_service_event', event,
-                          msgdef=store.generate_msgdef(event, ros_version=2)[0])
-            bag.write('/node/get_parameters/_service_event', 5, b'\0\1\0\0')
+        bag.add_topic('/add_two_ints/_service_event', event, msgdef='int64 a\n', rihs01='')
+        bag.write('/add_two_ints/_service_event', 5, b'\0\1\0\0' + bytes(8))
+        bag.write('/add_two_ints/_service_event', 6, b'\0\1\0\0' + bytes(8))
         bag.write('/chatter', 1, bytes(store.serialize_cdr(store.types[STRING](data='a'), STRING)))
     assert cli_main(['bag-info', str(tmp_path / 'bag')]) == 0
     out = capsys.readouterr().out
     assert 'ROS Distro:        jazzy' in out and 'Serialization Format: cdr' in out
-    if event in store.fielddefs:
-        assert 'Services:          1' in out
-        assert ('Service information: Service: /node/get_parameters | Type: rcl_interfaces/srv/GetParameters | '
-                'Event Count: 1') in out
-        assert 'Topic: /node/get_parameters/_service_event' not in out
-    else:
-        assert 'Services:          0' in out
+    assert 'Messages:          3' in out
+    assert 'Services:          1' in out
+    assert ('Service information: Service: /add_two_ints | Type: example_interfaces/srv/AddTwoInts | '
+            'Event Count: 2 | Serialization Format: cdr') in out
+    assert 'Topic: /add_two_ints/_service_event' not in out
+    assert 'Topic information: Topic: /chatter | Type: std_msgs/msg/String | Count: 1' in out

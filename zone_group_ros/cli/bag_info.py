@@ -48,7 +48,7 @@ def format_info(reader: BagReader) -> str:
     if not topics:
         lines.append('Topic information: ')
     lines.append(f'Services:          {len(services)}')
-    width = max((len(t.name) for t in services), default=0)
+    width = max((len(t.name) - len(SERVICE_EVENT_SUFFIX) for t in services), default=0)
     for i, info in enumerate(services):
         label = 'Service information: ' if i == 0 else ' ' * 21
         name = info.name[:-len(SERVICE_EVENT_SUFFIX)]
