@@ -17,6 +17,7 @@ optional dependency).
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -157,7 +158,9 @@ def export_standin(path: Path, seed: int = 0, opset: int = 17) -> tuple[Path, fl
     gflops = count_gflops(model)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with torch.no_grad():
+    # The TorchScript exporter (dynamo=False), as Ultralytics' own export uses; torch warns that it is legacy.
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter('ignore', DeprecationWarning)
         torch.onnx.export(model, (torch.zeros(1, 3, INPUT_SIZE, INPUT_SIZE),), str(path), input_names=['images'],
                           output_names=['output0'], opset_version=opset, dynamo=False)
     proto = onnx.load(str(path))
