@@ -13,7 +13,7 @@ from yolo_onnx_models import constant_model, yolov8_output
 from zone_group_ros.cli.bench import BENCHES
 from zone_group_ros.cli.main import main
 
-ROW = re.compile(r'^onnx +cpu +(\d+x\d+) +1 +(\d+\.\d) +(\d+\.\d) +(\d+\.\d)$')
+ROW = re.compile(r'^onnx +cpu +(\d+x\d+) +1 +(\d+\.\d) +(\d+\.\d) +(\d+\.\d) +(\d+\.\d)$')
 
 
 def test_bench_detectors_prints_one_row_per_size_and_device(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -8,7 +8,8 @@ TensorRT provider; Faster R-CNN then runs on CUDA)::
 
 For each backend, on the CPU and then on ``--device``, at each ``--sizes`` (default 960x540 and 1920x1080): the
 mean and median ``detect()`` time per frame after ``--warmup`` untimed frames (the image's letterbox / resize,
-inference, post-processing and NMS included), and for ``onnx`` the model's own run time (``session.run`` on the
+inference, post-processing and NMS included), its median in process CPU time (all threads: steadier than wall time
+on a shared machine, meaningless on a GPU), and for ``onnx`` the model's own run time (``session.run`` on the
 prepared input). A device that cannot run (no CUDA in torch, no CUDAExecutionProvider in onnxruntime) is printed
 as ``n/a`` with the reason, and the exit code is then 1.
 
@@ -74,15 +75,17 @@ def bench_frame(width: int, height: int) -> NDArray[np.uint8]:
     return cv2.resize(base, (width, height), interpolation=cv2.INTER_AREA)
 
 
-def _time(fn: Callable[[], Any], frames: int, warmup: int) -> list[float]:
+def _time(fn: Callable[[], Any], frames: int, warmup: int) -> tuple[list[float], list[float]]:
+    """Wall and process-CPU milliseconds of each call after ``warmup`` untimed ones."""
     for _ in range(warmup):
         fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(frames):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         fn()
-        times.append(1000.0 * (time.perf_counter() - start))
-    return times
+        wall.append(1000.0 * (time.perf_counter() - start))
+        cpu.append(1000.0 * (time.process_time() - start_cpu))
+    return wall, cpu
 
 
 def _environment(args: argparse.Namespace) -> str:
@@ -132,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
         elif 'onnx' in backends:
             print(f'onnx model: {model}', flush=True)
         print(f"{'backend':11s} {'device':10s} {'size':>9s}  {'frames':>6s}  {'detect ms mean':>14s} "
-              f"{'median':>8s}  {'inference ms median':>19s}", flush=True)
+              f"{'median':>8s}  {'cpu ms median':>13s}  {'inference ms median':>19s}", flush=True)
         for backend in backends:
             for device in devices:
                 try:
@@ -145,16 +148,16 @@ def run(args: argparse.Namespace) -> int:
                 for w, h in args.sizes:
                     image = bench_frame(w, h)
                     try:
-                        total = _time(lambda: detector.detect(image), frames, args.warmup)
+                        total, cpu = _time(lambda: detector.detect(image), frames, args.warmup)
                         infer = '-'
                         if backend == 'onnx':
                             blob = detector.preprocess(image)[0]
-                            infer = f'{float(np.median(_time(lambda: detector.infer(blob), frames, 1))):19.1f}'
+                            infer = f'{float(np.median(_time(lambda: detector.infer(blob), frames, 1)[0])):.1f}'
                     except ZoneGroupError as exc:
                         print(f'{backend:11s} {device:10s} {w}x{h}: failed: {exc}', flush=True)
                         status = 1
                         continue
                     print(f'{backend:11s} {device:10s} {f"{w}x{h}":>9s}  {frames:6d}  {np.mean(total):14.1f} '
-                          f'{np.median(total):8.1f}  {infer:>19s}', flush=True)
+                          f'{np.median(total):8.1f}  {np.median(cpu):13.1f}  {infer:>19s}', flush=True)
                 del detector
     return status
