@@ -33,11 +33,13 @@ DEFAULT_MOT = Path(__file__).resolve().parents[2] / '..' / 'shared' / 'data' / '
 
 @dataclass(frozen=True, slots=True)
 class BenchFrame:
-    """One frame of a bench scene: image (resized), stamp, and the pedestrians (on keyframes only)."""
+    """One frame of a bench scene: image (resized), stamp, the pedestrians (on keyframes only), and the
+    ground-truth pedestrians of every frame (for the tracked-box IoU; None when unknown)."""
 
     image: NDArray[np.uint8]
     stamp: float
     pedestrians: Frame | None
+    truth: Frame | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +58,8 @@ class BenchResult:
     ms_per_update: float  # ms_per_frame / trackers per frame
     ms_keyframe: float  # mean time to (re)start the trackers on a keyframe
     total_ms: float
+    iou: float = float('nan')  # mean IoU of tracked group boxes with the truth between keyframes (lost = 0)
+    lost: float = float('nan')  # fraction of those group-frames where the group was lost
 
 
 def _resize_frame(frame: Frame, factor: float, width: int, height: int) -> Frame:
@@ -75,7 +79,7 @@ def _resize(image: NDArray[np.uint8], width: int) -> tuple[NDArray[np.uint8], fl
 
 
 def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0) -> list[BenchFrame]:
-    """The synthetic street (rendered at ``width`` x 9/16 width), ground truth on keyframes."""
+    """The synthetic street (rendered at ``width`` x 9/16 width): exact boxes on every frame, given on keyframes."""
     from zone_group_ros.datasets.synth import iter_frame_images
     from zone_group_ros.datasets.synth_scene import SynthConfig, simulate
 
@@ -85,12 +89,12 @@ def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0) -> li
     out = []
     for index, image in iter_frame_images(scene):
         k = index - 1
-        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if k % interval == 0 else None))
+        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if k % interval == 0 else None, truth[index]))
     return out
 
 
 def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[BenchFrame]:
-    """The first ``frames`` consecutive images present of a MOT17 sequence, resized, gt boxes on keyframes."""
+    """The first ``frames`` consecutive images present of a MOT17 sequence, resized, gt boxes on every frame."""
     import cv2
 
     from zone_group_ros.datasets.readers import open_mot_sequence
@@ -102,44 +106,135 @@ def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[Ben
             break
         image = cv2.imread(str(seq.images[n]), cv2.IMREAD_COLOR)
         small, factor = _resize(image, width)
-        peds = None
-        if k % interval == 0:
-            gt = seq.boxes.get(n, Frame(n, [], seq.width, seq.height))
-            peds = _resize_frame(gt, factor, small.shape[1], small.shape[0])
-        out.append(BenchFrame(small, seq.stamp(n), peds))
+        gt = _resize_frame(seq.boxes.get(n, Frame(n, [], seq.width, seq.height)), factor, small.shape[1],
+                           small.shape[0])
+        out.append(BenchFrame(small, seq.stamp(n), gt if k % interval == 0 else None, gt))
     return out
+
+
+# Trackers measured here but not offered to the nodes (docs/tracker.md says why): OpenCV's own MOSSE and
+# MedianFlow (cv2.legacy, opencv-contrib) and CSRT with cheaper settings than OpenCV's defaults.
+class _LegacyTracker:
+    def __init__(self, create: Any) -> None:
+        self._tracker = create()
+
+    def init(self, image: NDArray[np.uint8], box: Box) -> None:
+        self._tracker.init(image, (float(box.x), float(box.y), max(2.0, float(box.w)), max(2.0, float(box.h))))
+
+    def update(self, image: NDArray[np.uint8]) -> Box | None:
+        ok, rect = self._tracker.update(image)
+        if not ok:
+            return None
+        return Box(*(float(v) for v in rect))
+
+
+class _CheapCSRT:
+    """CSRT with fewer ADMM iterations and scales, no segmentation, and a 0.5 x (at least 48 px) template."""
+
+    def __init__(self, scale: float) -> None:
+        import cv2
+
+        params = cv2.TrackerCSRT.Params()
+        params.template_size = max(48, int(round(params.template_size * scale * 0.5)))
+        params.admm_iterations = 2
+        params.number_of_scales = 9
+        params.use_segmentation = False
+        self._tracker = cv2.TrackerCSRT.create(params)
+
+    def init(self, image: NDArray[np.uint8], box: Box) -> None:
+        self._tracker.init(image, (int(round(box.x)), int(round(box.y)), max(2, int(round(box.w))),
+                                   max(2, int(round(box.h)))))
+
+    def update(self, image: NDArray[np.uint8]) -> Box | None:
+        ok, rect = self._tracker.update(image)
+        return Box(*(float(v) for v in rect)) if ok else None
+
+
+def _variant_factory(name: str) -> Any:
+    import cv2
+
+    if name == 'mosse':
+        return lambda _backend, _scale: _LegacyTracker(cv2.legacy.TrackerMOSSE_create)
+    if name == 'medianflow':
+        return lambda _backend, _scale: _LegacyTracker(cv2.legacy.TrackerMedianFlow_create)
+    if name == 'csrt-cheap':
+        return lambda _backend, scale: _CheapCSRT(scale)
+    return None
+
+
+BENCH_VARIANTS: tuple[str, ...] = ('mosse', 'medianflow', 'csrt-cheap')
+
+
+def _box_quality(out: Any, truth: Frame | None, key_members: dict[int, tuple[int, ...]],
+                 ious: list[float]) -> int:
+    """Append the IoU of every keyframe group with its true box on this tracked frame (0 when lost).
+
+    The true box of a group is the union of the true boxes of its keyframe members in this frame; returns
+    how many groups were lost (scored 0).
+    """
+    if truth is None:
+        return 0
+    true_boxes = {p.id: p.box for p in truth.pedestrians}
+    tracked = {tg.group.id: tg.group.box for tg in out.groups}
+    lost = 0
+    for gid, members in key_members.items():
+        boxes = [true_boxes[m] for m in members if m in true_boxes]
+        if not boxes:
+            continue
+        if gid in tracked:
+            ious.append(tracked[gid].iou(Box.union(boxes)))
+        else:
+            ious.append(0.0)
+            lost += 1
+    return lost
 
 
 def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, individuals: bool, interval: int,
                   threads: int = 1, scene_name: str = '') -> BenchResult:
-    """Run a fresh GroupTracker over every segment, keyframe groups given at once; time every call."""
+    """Run a fresh GroupTracker over every segment, keyframe groups given at once; time every call.
+
+    ``backend`` is one of the node's (``TRACKER_BACKENDS``) or of ``BENCH_VARIANTS``. The box quality is the
+    mean IoU, over every tracked frame with known truth and every group of the latest keyframe, of the
+    tracked box with the group's true box (a lost group scores 0).
+    """
     from zone_group_ros.grouping.groups import GroupingParams, group_frame
     from zone_group_ros.tracking.group_tracker import GroupTracker, TrackingConfig
 
     params = GroupingParams(method='z-dbscan', min_visibility=0.25)
-    config = TrackingConfig(backend=backend, scale=scale, threads=threads, keyframe_interval=interval,
-                            buffer_size=max(2, interval), track_individuals=individuals)
+    factory = _variant_factory(backend)
+    config = TrackingConfig(backend='csrt' if factory is not None else backend, scale=scale, threads=threads,
+                            keyframe_interval=interval, buffer_size=max(2, interval),
+                            track_individuals=individuals)
     frame_ms: list[float] = []
     frame_cpu_ms: list[float] = []
     frame_updates: list[int] = []
     key_ms: list[float] = []
+    ious: list[float] = []
+    lost = 0
     n_frames = 0
     for scene in segments:
         n_frames += len(scene)
-        with GroupTracker(config) as tracker:
-            for bf in scene:
+        key_members: dict[int, tuple[int, ...]] = {}
+        with GroupTracker(config, factory) as tracker:
+            for k, bf in enumerate(scene):
                 before = tracker.stats.tracker_updates
                 t0, c0 = time.perf_counter(), time.process_time()
-                tracker.on_frame(bf.stamp, bf.image)
+                outs = tracker.on_frame(bf.stamp, bf.image, tag=k)
                 if bf.pedestrians is not None:
                     result = group_frame(bf.pedestrians, params)
                     t1 = time.perf_counter()  # the clustering is not tracking time
-                    tracker.on_keyframe_groups(bf.stamp, result.groups, 'z-dbscan', pedestrians=result.pedestrians)
+                    outs += tracker.on_keyframe_groups(bf.stamp, result.groups, 'z-dbscan',
+                                                       pedestrians=result.pedestrians)
                     key_ms.append(1e3 * (time.perf_counter() - t1))
                 else:
                     frame_ms.append(1e3 * (time.perf_counter() - t0))
                     frame_cpu_ms.append(1e3 * (time.process_time() - c0))
                     frame_updates.append(tracker.stats.tracker_updates - before)
+                for out in outs:
+                    if out.keyframe:
+                        key_members = {tg.group.id: tg.group.member_ids for tg in out.groups}
+                    else:
+                        lost += _box_quality(out, scene[out.tag].truth, key_members, ious)
     per_frame = float(np.mean(frame_ms)) if frame_ms else 0.0
     tracks = float(np.mean(frame_updates)) if frame_updates else 0.0
     return BenchResult(scene=scene_name, backend=backend, scale=scale,
@@ -148,19 +243,22 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
                        cpu_ms_per_frame=float(np.mean(frame_cpu_ms)) if frame_cpu_ms else 0.0,
                        ms_per_update=per_frame / tracks if tracks else 0.0,
                        ms_keyframe=float(np.mean(key_ms)) if key_ms else 0.0,
-                       total_ms=float(sum(frame_ms) + sum(key_ms)))
+                       total_ms=float(sum(frame_ms) + sum(key_ms)),
+                       iou=float(np.mean(ious)) if ious else float('nan'),
+                       lost=lost / len(ious) if ious else float('nan'))
 
 
 def bench_tracking(scenes: dict[str, list[list[BenchFrame]]], backends: tuple[str, ...] = ('csrt', 'kcf'),
-                   scales: tuple[float, ...] = (1.0, 0.5), interval: int = 10,
-                   threads: int = 1) -> list[BenchResult]:
-    """Every scene x backend x scale x (groups, individuals), in that order."""
+                   scales: tuple[float, ...] = (1.0, 0.5), interval: int = 10, threads: int = 1,
+                   modes: tuple[str, ...] = ('groups', 'individuals')) -> list[BenchResult]:
+    """Every scene x backend x scale x mode (``groups``, ``individuals``), in that order."""
     results = []
     for name, scene in scenes.items():
         for backend in backends:
             for scale in scales:
-                for individuals in (False, True):
-                    results.append(time_tracking(scene, backend, scale, individuals, interval, threads, name))
+                for mode in modes:
+                    results.append(time_tracking(scene, backend, scale, mode == 'individuals', interval, threads,
+                                                 name))
     return results
 
 
@@ -174,24 +272,27 @@ def _pairs(results: list[BenchResult]) -> Iterator[tuple[BenchResult, BenchResul
 
 
 def format_table(results: list[BenchResult]) -> str:
-    """The results as a plain-text table, then groups / individuals ratios."""
-    lines = [f"{'scene':<16} {'tracker':<5} {'scale':>5} {'mode':<11} {'tracks':>6} {'ms/frame':>9} "
-             f"{'ms/update':>9} {'cpu/frame':>9} {'ms/keyfr':>8} {'total ms':>9} {'fps':>6}"]
+    """The results as a plain-text table, then groups / individuals ratios (when both modes ran)."""
+    lines = [f"{'scene':<14} {'tracker':<10} {'scale':>5} {'mode':<11} {'tracks':>6} {'ms/frame':>9} "
+             f"{'ms/update':>9} {'cpu/frame':>9} {'ms/keyfr':>8} {'total ms':>9} {'fps':>6} {'IoU':>5} "
+             f"{'lost':>5}"]
     for r in results:
         fps = 1e3 / r.ms_per_frame if r.ms_per_frame > 0 else float('inf')
-        lines.append(f'{r.scene:<16} {r.backend:<5} {r.scale:>5.2f} {r.mode:<11} {r.tracks_per_frame:>6.1f} '
-                     f'{r.ms_per_frame:>9.2f} {r.ms_per_update:>9.2f} {r.cpu_ms_per_frame:>9.2f} {r.ms_keyframe:>8.2f} {r.total_ms:>9.1f} '
-                     f'{fps:>6.1f}')
-    lines.append('')
-    lines.append('groups / individuals (wall time per tracked frame, CPU time per tracked frame, wall total '
-                 'incl. keyframe starts; "less" = time saved by tracking groups):')
-    for g, i in _pairs(results):
+        lines.append(f'{r.scene:<14} {r.backend:<10} {r.scale:>5.2f} {r.mode:<11} {r.tracks_per_frame:>6.1f} '
+                     f'{r.ms_per_frame:>9.2f} {r.ms_per_update:>9.2f} {r.cpu_ms_per_frame:>9.2f} '
+                     f'{r.ms_keyframe:>8.2f} {r.total_ms:>9.1f} {fps:>6.1f} {r.iou:>5.3f} {100 * r.lost:>4.1f}%')
+    pairs = list(_pairs(results))
+    if pairs:
+        lines.append('')
+        lines.append('groups / individuals (wall time per tracked frame, CPU time per tracked frame, wall total '
+                     'incl. keyframe starts; "less" = time saved by tracking groups):')
+    for g, i in pairs:
         ratios = [a / b if b else float('nan') for a, b in ((g.ms_per_frame, i.ms_per_frame),
                                                                (g.cpu_ms_per_frame, i.cpu_ms_per_frame),
                                                                (g.total_ms, i.total_ms))]
         text = ', '.join(f'{name} {r:.3f} ({100 * (1 - r):.1f}% less)'
                          for name, r in zip(('per frame', 'cpu', 'total'), ratios, strict=True))
-        lines.append(f'  {g.scene:<16} {g.backend:<5} scale {g.scale:.2f}: {text}')
+        lines.append(f'  {g.scene:<14} {g.backend:<10} scale {g.scale:.2f}: {text}')
     return '\n'.join(lines)
 
 
@@ -199,33 +300,64 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``zone-group bench tracking``."""
     parser.add_argument('--frames', type=int, default=30, help='frames per scene (default 30)')
     parser.add_argument('--interval', type=int, default=10, help='keyframe interval (default 10, the paper\'s)')
-    parser.add_argument('--width', type=int, default=960, help='frames are resized to this width (default 960)')
+    parser.add_argument('--widths', default='960', help='comma-separated frame widths: every scene is run at each '
+                        '(synthetic rendered at width x 9/16, MOT17 resized down, never up; default 960)')
     parser.add_argument('--threads', type=int, default=1, help='tracker threads (default 1)')
     parser.add_argument('--mot', type=Path, default=DEFAULT_MOT, help='MOT17 folder of sequences, or one sequence (default ../shared/data/mot17)')
     parser.add_argument('--no-synthetic', action='store_true', help='skip the synthetic scene')
     parser.add_argument('--no-mot', action='store_true', help='skip the MOT17 scene')
-    parser.add_argument('--backends', default='csrt,kcf', help='comma-separated (default csrt,kcf)')
+    parser.add_argument('--backends', default='csrt,kcf,flow',
+                        help='comma-separated node trackers (csrt, kcf, flow) and bench-only variants '
+                        f'({", ".join(BENCH_VARIANTS)}); default csrt,kcf,flow')
     parser.add_argument('--scales', default='1.0,0.5', help='comma-separated (default 1.0,0.5)')
+    parser.add_argument('--modes', default='groups,individuals',
+                        help='comma-separated: groups, individuals (default both: the paper\'s comparison)')
+
+
+def _split(text: str, what: str, cast: Any, allowed: tuple[Any, ...] | None = None) -> tuple[Any, ...]:
+    from zone_group_ros.errors import ConfigError
+
+    try:
+        values = tuple(cast(v.strip()) for v in str(text).split(',') if v.strip())
+    except ValueError:
+        raise ConfigError(f'--{what}: cannot read {text!r}') from None
+    if not values:
+        raise ConfigError(f'--{what}: nothing given')
+    bad = [v for v in values if allowed is not None and v not in allowed]
+    if bad:
+        raise ConfigError(f'--{what}: unknown {bad[0]!r} (choose from {", ".join(map(str, allowed or ()))})')
+    return values
 
 
 def run(args: Any) -> int:
     """Build the scenes, time every configuration, print the table."""
-    from zone_group_ros.errors import ConfigError
+    import math
 
-    if args.frames < 2 or args.interval < 1 or args.width < 64:
-        raise ConfigError('need --frames >= 2, --interval >= 1 and --width >= 64')
-    scenes: dict[str, list[list[BenchFrame]]] = {}
-    if not args.no_synthetic:
-        scenes['synthetic'] = [synthetic_scene(args.frames, args.width, args.interval)]
+    from zone_group_ros.errors import ConfigError
+    from zone_group_ros.tracking.visual import TRACKER_BACKENDS
+
+    widths = _split(args.widths, 'widths', int)
+    if args.frames < 2 or args.interval < 1 or min(widths) < 64:
+        raise ConfigError('need --frames >= 2, --interval >= 1 and --widths >= 64')
+    backends = _split(args.backends, 'backends', str, TRACKER_BACKENDS + BENCH_VARIANTS)
+    scales = _split(args.scales, 'scales', float)
+    if not all(math.isfinite(s) and 0.0 < s <= 1.0 for s in scales):
+        raise ConfigError(f'--scales must be in (0, 1], got {args.scales}')
+    modes = _split(args.modes, 'modes', str, ('groups', 'individuals'))
+    seqs: list[Path] = []
     if not args.no_mot:
         mot = Path(args.mot).resolve()
         seqs = sorted(p for p in mot.glob('MOT17-*') if (p / 'img1').is_dir()) if mot.is_dir() else []
         if (mot / 'img1').is_dir():
             seqs = [mot]
-        if seqs:
-            scenes['MOT17'] = [mot_scene(p, args.frames, args.width, args.interval) for p in seqs]
-        else:
+        if not seqs:
             print(f'skipping MOT17: no sequence under {mot} (the shared data folder is only on the project machines)')
+    scenes: dict[str, list[list[BenchFrame]]] = {}
+    for width in widths:
+        if not args.no_synthetic:
+            scenes[f'synthetic-{width}'] = [synthetic_scene(args.frames, width, args.interval)]
+        if seqs:
+            scenes[f'MOT17-{width}'] = [mot_scene(p, args.frames, width, args.interval) for p in seqs]
     if not scenes:
         print('no scene to run')
         return 1
@@ -233,8 +365,7 @@ def run(args: Any) -> int:
         sizes = sorted({f'{seg[0].image.shape[1]}x{seg[0].image.shape[0]}' for seg in segments})
         print(f'{name}: {len(segments)} segment(s), {sum(len(seg) for seg in segments)} frames '
               f'({", ".join(sizes)}), keyframe every {args.interval}')
-    results = bench_tracking(scenes, tuple(args.backends.split(',')),
-                             tuple(float(s) for s in args.scales.split(',')), args.interval, args.threads)
+    results = bench_tracking(scenes, backends, scales, args.interval, args.threads, modes)
     print(format_table(results))
     return 0
 

@@ -1,4 +1,5 @@
-"""Single-object visual trackers (the ``VisualTracker`` protocol) and the default factory: OpenCV CSRT and KCF."""
+"""Single-object visual trackers (the ``VisualTracker`` protocol) and the default factory: OpenCV CSRT and KCF,
+and the median-flow tracker of ``zone_group_ros.tracking.flow``."""
 
 from __future__ import annotations
 
@@ -10,10 +11,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from zone_group_ros.errors import TrackingError
+from zone_group_ros.tracking.flow import FlowTracker
 from zone_group_ros.types import Box
 
-TRACKER_BACKENDS: tuple[str, ...] = ('csrt', 'kcf')
+TRACKER_BACKENDS: tuple[str, ...] = ('csrt', 'kcf', 'flow')
 _MIN_WORK_BOX = 2  # pixels: OpenCV trackers refuse smaller boxes
+
+
 class VisualTracker(Protocol):
     """A single-object visual tracker (boxes in the pixels of the image it is given)."""
 
@@ -45,7 +49,7 @@ class OpenCVTracker:
         elif backend == 'kcf':
             self._tracker = cv2.TrackerKCF.create()
         else:
-            raise TrackingError(f'unknown tracker backend {backend!r} (choose from {", ".join(TRACKER_BACKENDS)})')
+            raise TrackingError(f'unknown OpenCV tracker backend {backend!r} (choose from csrt, kcf)')
         self.backend = backend
 
     def init(self, image: NDArray[np.uint8], box: Box) -> None:
@@ -64,6 +68,18 @@ class OpenCVTracker:
 
 
 def make_tracker(backend: str, scale: float = 1.0) -> VisualTracker:
-    """The default tracker factory: an ``OpenCVTracker`` of the given backend for frames scaled by ``scale``."""
+    """The default tracker factory: a tracker of the given backend (``TRACKER_BACKENDS``) for frames scaled by
+    ``scale``: ``OpenCVTracker`` for csrt and kcf, ``FlowTracker`` for flow (which needs no scale: it
+    downsamples each box to its own template size).
+
+    Raises
+    ------
+    TrackingError
+        On an unknown backend.
+    """
+    if backend == 'flow':
+        return FlowTracker()
+    if backend not in TRACKER_BACKENDS:
+        raise TrackingError(f'unknown tracker backend {backend!r} (choose from {", ".join(TRACKER_BACKENDS)})')
     return OpenCVTracker(backend, scale)
 
