@@ -20,9 +20,40 @@ def test_bench_on_a_tiny_synthetic_scene_pairs_groups_with_individuals() -> None
     assert all(r.frames == 4 and r.tracked_frames == 2 for r in results)
     groups, individuals = results[0], results[1]
     assert groups.tracks_per_frame <= individuals.tracks_per_frame
+    assert all(0.0 <= r.iou <= 1.0 and 0.0 <= r.lost <= 1.0 for r in results)
     table = bench.format_table(results)
     assert 'groups / individuals' in table
-    assert table.count('synthetic        kcf   scale') == 2
+    assert table.count('synthetic      kcf        scale') == 2
+    header = table.splitlines()[0].split()
+    assert header[-2:] == ['IoU', 'lost'] and 'ms/update' in header and 'ms/frame' in header
+
+
+def test_bench_variants_and_flow_run_and_score_against_the_truth() -> None:
+    scene = bench.synthetic_scene(frames=5, width=480, interval=4)
+    assert all(f.truth is not None for f in scene)
+    results = bench.bench_tracking({'synthetic': [scene]}, backends=('flow', 'mosse', 'medianflow', 'csrt-cheap'),
+                                   scales=(1.0,), interval=4, modes=('groups',))
+    assert [r.backend for r in results] == ['flow', 'mosse', 'medianflow', 'csrt-cheap']
+    assert all(r.tracked_frames == 3 and r.tracks_per_frame >= 0 for r in results)
+    assert 'individuals' not in bench.format_table(results)
+
+
+def test_box_quality_by_hand() -> None:
+    from zone_group_ros.tracking.group_tracker import GroupSource, TrackedFrame, TrackedGroup
+    from zone_group_ros.types import Box, Frame, Group, Pedestrian
+
+    def tg(gid: int, box: Box) -> TrackedGroup:
+        return TrackedGroup(Group(gid, box, ()), GroupSource.TRACKED, 1, 0.1, (0.0, 0.0))
+
+    truth = Frame(3, [Pedestrian(1, Box(0, 0, 10, 5)), Pedestrian(2, Box(0, 5, 10, 5)), Pedestrian(3, Box(20, 0, 10, 10))])
+    out = TrackedFrame(0.3, 3, False, 'z-dbscan', (tg(0, Box(0, 0, 10, 10)), tg(5, Box(25, 0, 10, 10))), (), 100, 100)
+    ious: list[float] = []
+    # group 0 = people 1 + 2, exactly tracked; group 5 = person 3, half off (IoU 50 / 150); group 7 lost;
+    # group 9's members are not in the truth of this frame: not scored
+    lost = bench._box_quality(out, truth, {0: (1, 2), 5: (3,), 7: (3,), 9: (4,)}, ious)
+    assert lost == 1
+    assert ious == pytest.approx([1.0, 50 / 150, 0.0])
+    assert bench._box_quality(out, None, {0: (1, 2)}, ious) == 0 and len(ious) == 3
 
 
 def test_bench_reads_the_real_mot17_frames() -> None:
@@ -38,5 +69,13 @@ def test_bench_reads_the_real_mot17_frames() -> None:
 def test_run_rejects_bad_options() -> None:
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
-    with pytest.raises(ConfigError, match='need --frames >= 2, --interval >= 1 and --width >= 64'):
+    with pytest.raises(ConfigError, match='need --frames >= 2, --interval >= 1 and --widths >= 64'):
         bench.run(parser.parse_args(['--frames', '1']))
+    with pytest.raises(ConfigError, match=r"--backends: unknown 'mil' \(choose from csrt, kcf, flow, mosse, "):
+        bench.run(parser.parse_args(['--backends', 'flow,mil']))
+    with pytest.raises(ConfigError, match=r'--scales must be in \(0, 1\], got 0.5,nan'):
+        bench.run(parser.parse_args(['--scales', '0.5,nan']))
+    with pytest.raises(ConfigError, match="--widths: cannot read 'wide'"):
+        bench.run(parser.parse_args(['--widths', 'wide']))
+    with pytest.raises(ConfigError, match="--modes: unknown 'both'"):
+        bench.run(parser.parse_args(['--modes', 'both']))

@@ -13,7 +13,7 @@ from zone_group_ros.tracking.group_tracker import (
     TrackingConfig,
 )
 from zone_group_ros.tracking.matching import jaccard, match_groups, match_scores
-from zone_group_ros.tracking.visual import OpenCVTracker
+from zone_group_ros.tracking.visual import OpenCVTracker, make_tracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
 W, H = 320, 240
@@ -240,7 +240,8 @@ def moving_scene(i: int, dx: float = 6.0) -> np.ndarray:
     return img
 
 
-@pytest.mark.parametrize(('backend', 'scale'), [('csrt', 1.0), ('kcf', 1.0), ('csrt', 0.5)])
+@pytest.mark.parametrize(('backend', 'scale'), [('csrt', 1.0), ('kcf', 1.0), ('csrt', 0.5), ('flow', 1.0),
+                                               ('flow', 0.5)])
 def test_velocity_sign_on_a_moving_rectangle(backend: str, scale: float) -> None:
     tr = GroupTracker(TrackingConfig(backend=backend, scale=scale, keyframe_interval=20))
     out = tr.on_frame(stamp(0), moving_scene(0)) + tr.on_keyframe_groups(stamp(0), [g(0, 40, 90, 30, 60, (0,))])
@@ -292,12 +293,14 @@ def test_bad_input_errors() -> None:
         tr.on_frame(1.0, blank())
     with pytest.raises(TrackingError, match=r'group 3 has an invalid box \(x=0, y=0, w=0, h=5\)'):
         tr.on_keyframe_groups(1.0, [Group(3, Box(0, 0, 0, 5), (1,))])
-    with pytest.raises(TrackingError, match="unknown tracker backend 'mil' \\(choose from csrt, kcf\\)"):
-        OpenCVTracker('mil')
+    with pytest.raises(TrackingError, match="unknown OpenCV tracker backend 'flow' \\(choose from csrt, kcf\\)"):
+        OpenCVTracker('flow')  # flow is a backend of make_tracker, not an OpenCV tracker
+    with pytest.raises(TrackingError, match="unknown tracker backend 'mil' \\(choose from csrt, kcf, flow\\)"):
+        make_tracker('mil')
 
 
 @pytest.mark.parametrize(('kwargs', 'message'), [
-    ({'backend': 'mil'}, "backend must be one of csrt, kcf, got 'mil'"),
+    ({'backend': 'mil'}, "backend must be one of csrt, kcf, flow, got 'mil'"),
     ({'scale': 0.0}, r'scale must be in \(0, 1\], got 0.0'),
     ({'threads': 0}, 'threads must be at least 1, got 0'),
     ({'buffer_size': 0}, 'buffer_size must be at least 1, got 0'),

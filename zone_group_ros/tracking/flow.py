@@ -24,7 +24,7 @@ docs/tracker.md):
 
 Failure (``update`` returns None): fewer than ``min_points`` corners in the box, fewer than ``min_points`` (or
 than the fraction ``min_reliable``) of the tracked points come back within ``max_fb_error`` pixels of the crop
-in the forward-backward check, the surviving displacements disagree
+in the forward-backward check with a residual of at most ``max_residual``, the surviving displacements disagree
 (median distance to the median displacement above ``max_spread`` of the box's longer side, MedianFlow's test),
 or the box leaves the image. Degenerate input (an empty, non-finite or outside box, an image too small to
 track in, an image of another size than the one before) is a failure too, never an exception; only an image
@@ -74,8 +74,12 @@ class FlowParams:
     background_tolerance : float
         A point moves "like the background" when its displacement is within this many crop pixels of the
         background's; 0 disables background suppression.
+    max_residual : float
+        A point is reliable only when Lucas-Kanade's residual (mean absolute grey difference of its window
+        between the frames, 0-255) is at most this; content that changed (an occluder) fails it.
     min_reliable : float
-        Failure when fewer than this fraction of the tracked box points pass the forward-backward check.
+        Failure when fewer than this fraction of the tracked box points pass the forward-backward and the
+        residual checks.
     min_moving : float
         Background suppression applies only when at least this fraction of the voting points move unlike
         the background.
@@ -93,6 +97,7 @@ class FlowParams:
     max_spread: float = 0.15
     max_scale_change: float = 1.1
     background_tolerance: float = 0.5
+    max_residual: float = 16.0
     min_reliable: float = 0.15
     min_moving: float = 0.2
     max_zoom: float = 2.0
@@ -107,7 +112,8 @@ class FlowParams:
             (self.win_size >= 3 and self.win_size % 2 == 1, f'win_size must be odd and at least 3, got {self.win_size}'),
             (0 <= self.max_level <= 6, f'max_level must be in [0, 6], got {self.max_level}'),
         ]
-        for name in ('margin', 'max_fb_error', 'max_spread', 'background_tolerance', 'min_reliable', 'min_moving'):
+        for name in ('margin', 'max_fb_error', 'max_spread', 'background_tolerance', 'max_residual', 'min_reliable',
+                     'min_moving'):
             value = getattr(self, name)
             checks.append((math.isfinite(value) and value >= 0.0, f'{name} must be finite and >= 0, got {value}'))
         for name in ('max_scale_change', 'max_zoom'):
@@ -314,10 +320,10 @@ class FlowTracker:
         d = p1 - p0
         inside = np.zeros(len(p0), bool)
         inside[:n_in] = True
-        reliable = ok & inside & (fb <= p.max_fb_error)
+        reliable = ok & inside & (fb <= p.max_fb_error) & (res <= p.max_residual)
         n_ok, n_reliable = int((ok & inside).sum()), int(reliable.sum())
         if n_reliable < p.min_points or n_reliable < p.min_reliable * n_ok:
-            return self._fail(f'{n_reliable} of {n_ok} points within the forward-backward error')
+            return self._fail(f'{n_reliable} of {n_ok} points passed the forward-backward and residual checks')
         # MedianFlow's filter: the better half by forward-backward error and by the photometric residual
         sel = reliable & (fb <= np.median(fb[reliable])) & (res <= np.median(res[reliable]))
         if sel.sum() < 3:
