@@ -1,17 +1,20 @@
-"""``zone-group bench tracking``: tracking time per frame with groups vs with individuals (the paper's Table 5).
+"""``zone-group bench tracking``: tracker cost and tracked-box quality, groups vs individuals (the paper's Table 5).
 
-Two scenes: the synthetic street of ``zone_group_ros.datasets.synth_scene``, and the real MOT17 frames in
-``../shared/data/mot17/*/img1`` (only the first 4-8 images of each sequence are shipped there, so every sequence
-is one segment: a keyframe on its first image, then its other images tracked; segments are timed together).
-Frames wider than ``--width`` (960 by default, so 1080p MOT becomes 960x540) are resized to it, and the
-ground-truth pedestrians of every keyframe (every ``--interval``-th frame) are grouped with the
-project's zone-based clustering (``group_frame``, z-dbscan, default filter plus visibility >= 0.25 so that
-hidden people are not tracked). Then, side by side on the same frames, the
-``GroupTracker`` follows them with one tracker per group and with one tracker per pedestrian, for CSRT and KCF,
-on the full frame and on the frame downscaled by 0.5. Keyframe groups are handed over at once (no pipeline
-latency), so the times are the tracker's own. Printed per configuration: trackers per frame, ms per tracked
-frame (wall, and process CPU time, which is steadier on a shared machine), ms per update per tracker, keyframe
-(re)start ms, total ms, frames per second, and the ratios groups / individuals.
+Two scenes: the synthetic street of ``zone_group_ros.datasets.synth_scene`` (exact boxes on every frame), and the
+real MOT17 frames in ``../shared/data/mot17/*/img1`` (only the first 4-8 images of each sequence are shipped
+there, so every sequence is one segment: a keyframe on its first image, then its other images tracked; segments
+are timed together; the truth is ``gt/gt.txt``). Each scene is run at every width of ``--widths`` (the synthetic
+street rendered at width x 9/16, MOT frames wider than it resized down, never up), and the ground-truth
+pedestrians of every keyframe (every ``--interval``-th frame) are grouped with the project's zone-based
+clustering (``group_frame``, z-dbscan, default filter plus visibility >= 0.25 so that hidden people are not
+tracked). Then, side by side on the same frames, the ``GroupTracker`` follows them with one tracker per group
+and (``--modes``) with one tracker per pedestrian, for every backend of ``--backends`` (the node's csrt, kcf,
+flow, and the bench-only OpenCV variants of ``BENCH_VARIANTS``) and every scale of ``--scales``. Keyframe groups
+are handed over at once (no pipeline latency), so the times are the tracker's own. Printed per configuration:
+trackers per frame, ms per tracked frame (wall, and process CPU time, which is steadier on a shared machine),
+ms per update per tracker, keyframe (re)start ms, total ms, frames per second, the tracked-box IoU with the
+truth between keyframes (a lost group scores 0) and the share of lost group-frames; then the ratios
+groups / individuals.
 """
 
 from __future__ import annotations
