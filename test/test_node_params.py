@@ -110,7 +110,7 @@ SECONDS = [('detector_node', 'ground_truth_wait'), ('detector_node', 'no_publish
 def test_seconds_beyond_what_timers_hold_are_refused(node: str, name: str) -> None:
     """A finite 1e300 s made rclpy's timer int(1e309 ns) overflow: bounded at MAX_SECONDS."""
     factory, _, needs = FACTORIES[node]
-    with pytest.raises(ConfigError, match=rf'^{name} must be .* at most {re.escape(f"{MAX_SECONDS:g}")} seconds, got 1e\+300$'):
+    with pytest.raises(ConfigError, match=rf'^{name} must be .* seconds and at most {re.escape(f"{MAX_SECONDS:g}")}, got 1e\+300$'):
         build(factory, *needs, f'{name}:=1e300')
 
 
@@ -121,7 +121,7 @@ def test_other_finite_bounds() -> None:
         build(grouping_node.GroupingNode, 'eps_ratio:=1e300')
     with pytest.raises(ConfigError, match=r'^image_width must be at most 4294967295'):
         build(grouping_node.GroupingNode, 'image_width:=4294967296')
-    with pytest.raises(ConfigError, match=r'^clock_hz must be in \[0.001, 1e6\], got 1e-300$'):
+    with pytest.raises(ConfigError, match=r'^clock_hz must be > 0 \(in \[0.001, 1e6\]\), got 1e-300$'):
         build(bag_player_node.BagPlayerNode, 'bag:=/x.mcap', 'clock_hz:=1e-300')
 
 
@@ -253,7 +253,7 @@ def test_params_files_and_values_helpers() -> None:
         coerce_parameter('d', [0.5, float('nan')], [0.6])
     check_seconds({'t': 0.0}, 't', zero_ok=True)
     for values in ({'t': 0.0}, {'t': float('nan')}, {'t': MAX_SECONDS * 2}):
-        with pytest.raises(ConfigError, match='^t must be > 0 and at most'):
+        with pytest.raises(ConfigError, match='^t must be > 0 seconds and at most'):
             check_seconds(values, 't')
 
 

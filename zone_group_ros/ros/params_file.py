@@ -221,4 +221,4 @@ def check_seconds(values: Mapping[str, Any], *names: str, zero_ok: bool = False)
         low_ok = value >= 0 if zero_ok else value > 0
         if not (low_ok and value <= MAX_SECONDS):
             bound = '>= 0' if zero_ok else '> 0'
-            raise ConfigError(f'{name} must be {bound} and at most {MAX_SECONDS:g} seconds, got {value}')
+            raise ConfigError(f'{name} must be {bound} seconds and at most {MAX_SECONDS:g}, got {value}')

@@ -69,7 +69,7 @@ def validate_values(values: dict[str, Any]) -> None:
     check_seconds(values, 'start', 'delay', zero_ok=True)
     check_seconds(values, 'wait_timeout')
     if not 0.001 <= values['clock_hz'] <= 1e6:
-        raise ConfigError(f"clock_hz must be in [0.001, 1e6], got {values['clock_hz']}")
+        raise ConfigError(f"clock_hz must be > 0 (in [0.001, 1e6]), got {values['clock_hz']}")
     if values['qos_depth'] < 1:
         raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
     if values['wait_for_subscribers'] < 0:
