@@ -197,7 +197,6 @@ def test_an_unexpected_error_is_counted_reported_and_the_node_goes_on(grouping: 
     on_pedestrians(two_groups(1))  # must not raise
     assert grouping.callback_errors.values()['callback_errors.pedestrians'] == '1'
     assert grouping._pub.messages[-1].groups == [] and grouping._pub.messages[-1].header.stamp.sec == 1
-    reports: list[Any] = []
     grouping._diag_pub = Capture(grouping._diag_pub)
     grouping._report()
     reports = grouping._diag_pub.messages

@@ -260,6 +260,8 @@ def read_homography(path: Path) -> NDArray[np.float64]:
     """
     path = Path(path)
     text = read_text(path)
+    if not text.strip():
+        raise DatasetError(f'{path}: empty, expected a 3x3 matrix')
     try:
         h = np.loadtxt(io.StringIO(text), dtype=np.float64)
     except ValueError as exc:

@@ -19,7 +19,6 @@ node with one ``<node>: error: ...`` line and exit status 1 (:func:`run_node`), 
 from __future__ import annotations
 
 import functools
-import math
 import signal
 import sys
 import threading
