@@ -186,7 +186,7 @@ def test_player_parameter_validation() -> None:
     values['bag'] = 'x'
     bag_player_node.validate_values(values)
     for name, bad, message in [('bag', '', 'bag must name a bag folder'), ('start', -1.0, 'start must be >= 0'),
-                               ('qos_depth', 0, 'qos_depth must be >= 1'), ('clock_hz', 0.0, r'clock_hz must be in \[0.001, 1e6\], got 0.0'),
+                               ('qos_depth', 0, 'qos_depth must be >= 1'), ('clock_hz', 0.0, 'clock_hz must be > 0'),
                                ('wait_timeout', 0.0, 'wait_timeout must be > 0')]:
         with pytest.raises(ConfigError, match=message):
             bag_player_node.validate_values({**values, name: bad})
@@ -199,7 +199,7 @@ def test_recorder_parameter_validation() -> None:
     for name, bad, message in [('topics', [], 'give topics to record, or all_topics'),
                                ('qos_reliability', 'maybe',
                                 "qos_reliability must be auto, reliable or best_effort, got 'maybe'"),
-                               ('duration', -1.0, r'duration must be >= 0 and at most 1e\+06 seconds, got -1.0')]:
+                               ('duration', -1.0, 'duration must be >= 0 seconds')]:
         with pytest.raises(ConfigError, match=message):
             recorder.validate_values({**values, name: bad})
 
