@@ -35,3 +35,7 @@ class MissingImageSizeError(ConfigError):
 
 class DetectorError(ZoneGroupError):
     """A detector backend cannot be built or run: missing model file or optional dependency, bad weights."""
+
+
+class GeometryError(ZoneGroupError, ValueError):
+    """A camera model cannot be built (zero, NaN or missing intrinsics, bad mounting) or self-calibration failed."""
