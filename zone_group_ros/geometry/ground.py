@@ -146,6 +146,7 @@ def locate_boxes(camera: CameraModel, boxes_xywh: ArrayLike, cues: CueModel | No
             depth, sigma_depth = depth_foot, sigma_foot
         ok &= np.isfinite(depth) & (depth > 0)
         points = rays * depth[:, None] - camera.offset           # reference frame
+        ok &= np.isfinite(points).all(axis=1)
         ray_len = np.linalg.norm(rays, axis=1)
         sigma_range = sigma_depth * ray_len
         sigma_lateral = depth * ray_len * np.hypot(cues.sigma_lateral_px, 0.1 * w) / camera.fx

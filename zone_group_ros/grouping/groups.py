@@ -39,7 +39,12 @@ from zone_group_ros.grouping.zones import (
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 #: Method names, as in ``zone_group_msgs/GroupArray.method``.
+#: The paper's five image-plane methods (what the evaluation, benchmarks and ``zone-group group`` iterate over).
 METHODS: tuple[str, ...] = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
+#: Methods that cluster ground positions (metres) and need ``group_frame(..., ground=...)``.
+GROUND_METHODS: tuple[str, ...] = ('ground-dbscan',)
+#: Every method ``group_frame`` and the grouping node accept.
+ALL_METHODS: tuple[str, ...] = METHODS + GROUND_METHODS
 #: Methods that split the image into zones first.
 ZONE_METHODS: frozenset[str] = frozenset({'z-kmeans', 'z-dbscan'})
 #: Default node name whose section :meth:`GroupingParams.from_yaml` reads.
@@ -53,7 +58,7 @@ class GroupingParams:
     Attributes
     ----------
     method
-        One of :data:`METHODS`.
+        One of :data:`ALL_METHODS`.
     pedestrian_classes
         Class names kept by the filter (case-insensitive); empty keeps every class.
     require_consider
@@ -82,6 +87,10 @@ class GroupingParams:
         The fixed fallback dividers as fractions of the image height (paper: three unspecified values).
     image_width, image_height
         Image size used when the input does not carry one (0: unknown).
+    ground_eps
+        ground-dbscan: DBSCAN epsilon (MinPts 1) on the ground positions, metres. 1.5 m: people walking together
+        keep within about 1-1.5 m of their nearest companion (social-force and group-walking studies put the
+        mean companion distance near 0.75-1 m), while strangers passing keep more than 2 m when they can.
     """
 
     method: str = 'z-dbscan'
@@ -101,6 +110,7 @@ class GroupingParams:
     fixed_zone_dividers: tuple[float, ...] = field(default=DEFAULT_FIXED_DIVIDERS)
     image_width: int = 0
     image_height: int = 0
+    ground_eps: float = 1.5
 
     def __post_init__(self) -> None:
         """Check every value; raises ConfigError naming the parameter and the reason."""
@@ -116,9 +126,9 @@ class GroupingParams:
             raise ConfigError(problem)
 
     def _problem(self) -> str | None:
-        if self.method not in METHODS:
-            return f"method '{self.method}' is not one of {', '.join(METHODS)}"
-        for name in ('min_visibility', 'horizon_ratio', 'eps_ratio', 'zone_gap_ratio'):
+        if self.method not in ALL_METHODS:
+            return f"method '{self.method}' is not one of {', '.join(ALL_METHODS)}"
+        for name in ('min_visibility', 'horizon_ratio', 'eps_ratio', 'zone_gap_ratio', 'ground_eps'):
             value = getattr(self, name)
             if not math.isfinite(value):
                 return f'{name} must be finite, got {value}'
@@ -128,6 +138,8 @@ class GroupingParams:
             return f'horizon_ratio must be in [0, 1), got {self.horizon_ratio}'
         if self.eps_ratio <= 0:
             return f'eps_ratio must be positive, got {self.eps_ratio}'
+        if self.ground_eps <= 0:
+            return f'ground_eps must be positive metres, got {self.ground_eps}'
         if self.zone_gap_ratio < 0:
             return f'zone_gap_ratio must not be negative, got {self.zone_gap_ratio}'
         for low, high in (('kmeans_k_min', 'kmeans_k_max'), ('zone_kmeans_k_min', 'zone_kmeans_k_max')):
@@ -294,8 +306,18 @@ def build_groups(pedestrians: tuple[Pedestrian, ...] | list[Pedestrian], labels:
     return tuple(groups)
 
 
+def ground_dbscan(positions: NDArray[np.float64], eps: float) -> NDArray[np.int64]:
+    """DBSCAN (MinPts 1) on ground positions (N, 2) in metres; rows with NaN (no position) are groups of one."""
+    ok = np.isfinite(positions).all(axis=1)
+    labels = np.empty(len(positions), dtype=np.int64)
+    labels[ok] = clustering.dbscan_min_pts_1(positions[ok], eps) if ok.any() else np.zeros(0, dtype=np.int64)
+    start = int(labels[ok].max()) + 1 if ok.any() else 0
+    labels[~ok] = np.arange(start, start + int((~ok).sum()))
+    return clustering.relabel_first_appearance(labels)
+
+
 def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: str | None = None,
-                apply_filter: bool = True) -> GroupingResult:
+                apply_filter: bool = True, ground: NDArray[np.float64] | None = None) -> GroupingResult:
     """Group the pedestrians of one frame.
 
     Parameters
@@ -308,6 +330,10 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         Overrides ``params.method`` when given.
     apply_filter
         False skips the object filtering (all valid pedestrians are grouped).
+    ground
+        Ground positions of ``frame.pedestrians`` (N, 2: x right, z forward; or N, 3 camera-frame points, whose
+        x and z are used), metres, NaN rows for pedestrians without one: needed by ``ground-dbscan`` only
+        (see :mod:`zone_group_ros.geometry`); the other methods ignore it.
 
     Returns
     -------
@@ -322,20 +348,29 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
     MissingImageSizeError
         When the far-away filter or the grid method needs an image size and none is known.
     ConfigError
-        On an unknown method.
+        On an unknown method, or ``ground-dbscan`` without ``ground`` (or with one of the wrong shape).
     """
     params = params or GroupingParams()
     chosen = params.method if method is None else method
-    if chosen not in METHODS:
-        raise ConfigError(f"method '{chosen}' is not one of {', '.join(METHODS)}")
+    if chosen not in ALL_METHODS:
+        raise ConfigError(f"method '{chosen}' is not one of {', '.join(ALL_METHODS)}")
     validate_frame(frame)
     width = frame.image_width or params.image_width
     height = frame.image_height or params.image_height
     if apply_filter:
-        mask = keep_mask(frame.pedestrians, params.filter_rules, height)
-        kept = tuple(p for p, keep in zip(frame.pedestrians, mask) if keep)
+        mask = np.asarray(keep_mask(frame.pedestrians, params.filter_rules, height), dtype=bool)
     else:
-        kept = tuple(frame.pedestrians)
+        mask = np.ones(len(frame.pedestrians), dtype=bool)
+    kept = tuple(p for p, keep in zip(frame.pedestrians, mask) if keep)
+    kept_ground = None
+    if chosen in GROUND_METHODS and (kept or ground is not None):
+        if ground is None:
+            raise ConfigError(f'{chosen} needs ground positions (a camera model: CameraInfo and mounting)')
+        g = np.asarray(ground, dtype=np.float64)
+        if g.ndim != 2 or g.shape[0] != len(frame.pedestrians) or g.shape[1] not in (2, 3):
+            raise ConfigError(f'ground positions must be (N, 2) or (N, 3) for {len(frame.pedestrians)} '
+                              f'pedestrians, got shape {g.shape}')
+        kept_ground = (g[:, [0, 2]] if g.shape[1] == 3 else g)[mask]
     points = foot_points(kept)
     widths = np.array([p.box.w for p in kept], dtype=np.float64)
     dividers = np.zeros(0, dtype=np.float64)
@@ -354,6 +389,8 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         labels = clustering.grid_cells(points, width, height, params.grid_columns, params.grid_rows)
     elif chosen == 'z-kmeans':
         labels = clustering.zone_kmeans(points, zones, params.zone_kmeans_k_min, params.zone_kmeans_k_max)
+    elif kept_ground is not None:
+        labels = ground_dbscan(kept_ground, params.ground_eps)
     else:
         labels = clustering.zone_dbscan(points, widths, zones, params.eps_ratio)
     return GroupingResult(kept, labels, zones, build_groups(kept, labels, zones), dividers)

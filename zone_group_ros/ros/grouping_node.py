@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -30,13 +31,14 @@ from zone_group_msgs.msg import GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
 from zone_group_ros.grouping.filtering import split_valid
-from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
+from zone_group_ros.grouping.groups import ALL_METHODS, GroupingParams, group_frame
+from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
 from zone_group_ros.ros.node_base import run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
-    'method': f"clustering method: {', '.join(METHODS)}",
+    'method': f"clustering method: {', '.join(ALL_METHODS)} (ground-dbscan needs the camera)",
     'pedestrian_classes': "class names kept (exact match): COCO 'person', KITTI 'Pedestrian', MOT '1' "
                           "('-1': class absent, as in MOT det.txt); [] keeps every class",
     'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
@@ -54,6 +56,8 @@ GROUPING_DESCRIPTIONS: dict[str, str] = {
     'fixed_zone_dividers': 'zones: fallback dividers as fractions of the image height, each in (0, 1)',
     'image_width': 'image width used when the input carries none (0: unknown), >= 0',
     'image_height': 'image height used when the input carries none (0: unknown), >= 0',
+    'ground_eps': 'ground-dbscan: DBSCAN epsilon on the ground positions, metres, > 0 (needs the camera: '
+                  'camera_info_topic and the mounting parameters)',
 }
 #: Node-only parameters: name -> (default, description). Read at start-up.
 NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
@@ -83,6 +87,7 @@ class GroupingNode(Node):
             raise ConfigError(f"diagnostics_period must be > 0 seconds, got {node_values['diagnostics_period']}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
+        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
 
         self.messages_in = 0
         self.messages_out = 0
@@ -132,8 +137,10 @@ class GroupingNode(Node):
                 f'{problems[0]}', throttle_duration_sec=_WARN_PERIOD)
         start = time.perf_counter()
         groups: tuple[Any, ...] = ()
+        estimate = self._ground.locate_pedestrians(frame.boxes_xywh())
+        ground = None if estimate is None else np.where(estimate.valid[:, None], estimate.position, np.nan)
         try:
-            groups = group_frame(frame, params).groups
+            groups = group_frame(frame, params, ground=ground).groups
         except ZoneGroupError as exc:
             self.failed_messages += 1
             self._problems_since_report += 1
@@ -145,6 +152,7 @@ class GroupingNode(Node):
         out = groups_to_msg(groups, msg.header, params.method, keyframe=True,
                             image_width=msg.image_width or params.image_width,
                             image_height=msg.image_height or params.image_height)
+        self._ground.fill_groups_from_members(out, frame.ids(), estimate)
         self._pub.publish(out)
         self.messages_out += 1
 

@@ -12,10 +12,13 @@ from typing import Any
 def _tables() -> list[tuple[str, str, list[tuple[str, Any, str]]]]:
     from zone_group_ros.grouping.groups import GroupingParams
     from zone_group_ros.ros import detector_node, grouping_node, tracker_node
+    from zone_group_ros.ros import ground as ground_ros
     from zone_group_ros.ros.tools import bag_player_node, recorder
 
     grouping = [(n, v, grouping_node.GROUPING_DESCRIPTIONS[n]) for n, v in GroupingParams().to_dict().items()]
     grouping += [(n, v, d) for n, (v, d) in grouping_node.NODE_PARAMETERS.items()]
+    ground = [(n, v, d) for n, (v, d) in ground_ros.PARAMETERS.items()]
+    grouping += ground
     player = [(n, v, d) for n, (v, d) in bag_player_node.PARAMETERS.items()]
     player += [('topics', [], bag_player_node.TOPICS_DESCRIPTION),
                ('wait_topics', [], bag_player_node.WAIT_TOPICS_DESCRIPTION)]
@@ -25,7 +28,8 @@ def _tables() -> list[tuple[str, str, list[tuple[str, Any, str]]]]:
         ('grouping_node', '`/pedestrians` in, `/keyframe_groups` (zone_group_msgs/GroupArray) out, one for one, '
          '`/diagnostics`', grouping),
         ('tracker_node', 'images and `/keyframe_groups` in, `/pedestrian_groups` (GroupArray) out for every image, '
-         'optional `/pedestrian_groups/debug_image`', [(n, v, d) for n, (v, d) in tracker_node.PARAMETERS.items()]),
+         'optional `/pedestrian_groups/debug_image`',
+         [(n, v, d) for n, (v, d) in tracker_node.PARAMETERS.items()] + ground),
         ('bag_player (`bag_player_node`, `zone-group play`)', 'a bag\'s serialized messages out at recorded timing',
          player),
         ('bag_recorder (`zone-group record`)', 'subscribed topics to an MCAP bag',

@@ -22,6 +22,7 @@ from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
+from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import (
     frame_from_msg,
     groups_from_msg,
@@ -118,6 +119,7 @@ class TrackerNode(Node):
         validate_values(self._values)
         watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
         self._tracker = GroupTracker(tracking_config(self._values))
+        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
         self._pedestrians: OrderedDict[float, list[Pedestrian]] = OrderedDict()
         self._groups_waiting: OrderedDict[float, tuple[list[Group], str]] = OrderedDict()
         self._pending_since: tuple[int, float] | None = None
@@ -224,7 +226,9 @@ class TrackerNode(Node):
     def _publish(self, frames: list[TrackedFrame]) -> None:
         for frame in frames:
             header, image = frame.tag if frame.tag is not None else (Header(), None)
-            self._pub.publish(tracked_frame_to_msg(frame, header))
+            msg = tracked_frame_to_msg(frame, header)
+            self._ground.fill_groups_from_boxes(msg, stamp_to_sec(header))
+            self._pub.publish(msg)
             if image is not None and self._values['publish_debug_image']:
                 caption = f"{frame.method or '?'} {'keyframe' if frame.keyframe else 'tracked'} #{frame.index}"
                 annotated = draw_groups(image, frame.groups, horizon_ratio=float(self._values['horizon_ratio']),

@@ -1,0 +1,260 @@
+"""Ground positions in the nodes' messages: CameraInfo in, GroundPoint fields out (the geometry is ROS-free, in
+``zone_group_ros.geometry``).
+
+:class:`GroundFiller` declares its parameters on a node (:data:`PARAMETERS`), subscribes ``camera_info_topic``
+and fills the GroundPoint fields of outgoing messages. Frames (see ``msg_defs/msg/GroundPoint.msg``): with
+``ground_frame_id`` empty the positions are in the camera's optical frame and ``ground_frame_id`` of the message is
+the header's ``frame_id`` (or the CameraInfo's, or ``camera`` when both are empty); otherwise they are in a
+base_footprint-style frame of that name below the camera (x forward, y left, z up).
+
+A bad CameraInfo (K and P zero, NaN, wrong sizes) or none at all gives a throttled warning and ground points with
+``valid`` false; nothing raises out of here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo
+from zone_group_msgs.msg import GroundPoint, GroupArray, PedestrianArray
+
+from zone_group_ros.errors import ConfigError, ZoneGroupError
+from zone_group_ros.geometry.calibrate import calibrate_person_height, self_calibrate
+from zone_group_ros.geometry.camera import CameraModel, mounting_from_degrees
+from zone_group_ros.geometry.ground import (
+    CueModel,
+    GroundEstimate,
+    GroundVelocity,
+    GroupGround,
+    box_ground,
+    group_ground,
+    locate_boxes,
+)
+
+#: name -> (default, description); declared by :class:`GroundFiller` on its node.
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    'camera_info_topic': ('/camera/camera_info', 'sensor_msgs/CameraInfo of the camera (K / P), subscribed '
+                          'best-effort; without a valid one ground positions are marked invalid; read at start-up'),
+    'camera_height': (1.65, 'camera height above the ground, metres, in (0, 100]'),
+    'camera_pitch': (0.0, 'camera pitch, degrees (positive: looking down), within +-60'),
+    'camera_roll': (0.0, 'camera roll about the optical axis, degrees, within +-60'),
+    'auto_calibrate': (False, 'estimate camera height and pitch from the pedestrian boxes seen (Hoiem et al. 2006; '
+                       'needs 50 boxes, refreshed every 20 messages; the given mounting is used until then)'),
+    'person_height': (1.70, 'prior mean height of a pedestrian box, metres, > 0 (with a known mounting it is '
+                      're-measured on the pedestrians nearer than 10 m)'),
+    'ground_frame_id': ('', "frame of the ground positions: '' = the camera's optical frame (header.frame_id); "
+                        'a name = a base_footprint-style frame below the camera (x forward, y left, z up)'),
+}
+_WARN = 5.0
+_HISTORY = 3000      # pedestrian boxes kept for the calibrations
+_REFRESH = 20        # messages between calibrations
+_MIN_AUTO_BOXES = 50
+
+
+def validate_values(values: Mapping[str, Any]) -> None:
+    """Raise ConfigError naming the first bad ground parameter."""
+    for name in ('camera_height', 'camera_pitch', 'camera_roll', 'person_height'):
+        v = values[name]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f'{name} must be a finite number, got {v!r}')
+    if not 0.0 < values['camera_height'] <= 100.0:
+        raise ConfigError(f"camera_height must be in (0, 100] m, got {values['camera_height']}")
+    for name in ('camera_pitch', 'camera_roll'):
+        if abs(values[name]) >= 60.0:
+            raise ConfigError(f'{name} must be within +-60 degrees, got {values[name]}')
+    if values['person_height'] <= 0:
+        raise ConfigError(f"person_height must be > 0 m, got {values['person_height']}")
+    if not isinstance(values['auto_calibrate'], bool):
+        raise ConfigError(f"auto_calibrate must be a boolean, got {values['auto_calibrate']!r}")
+
+
+def _point(valid: bool, pos: NDArray[np.float64], s_range: float, s_lat: float,
+           vel: NDArray[np.float64] | None = None) -> GroundPoint:
+    gp = GroundPoint(valid=bool(valid))
+    if valid:
+        gp.position.x, gp.position.y, gp.position.z = (float(v) for v in pos)
+        gp.sigma_range, gp.sigma_lateral = float(s_range), float(s_lat)
+        if vel is not None:
+            gp.velocity_valid = True
+            gp.velocity.x, gp.velocity.y, gp.velocity.z = (float(v) for v in vel)
+    return gp
+
+
+class GroundFiller:
+    """Camera model from CameraInfo + the mounting parameters; fills the GroundPoint fields of messages.
+
+    ``values`` is the node's parameter dict (it must hold :data:`PARAMETERS`; it is read on every use, so
+    parameter changes apply at once).
+    """
+
+    def __init__(self, node: Node, values: dict[str, Any]) -> None:
+        self._node = node
+        self._values = values
+        self._info: CameraInfo | None = None
+        self._camera: CameraModel | None = None
+        self._problem: str | None = f"no CameraInfo received on {values['camera_info_topic']} yet"
+        self.bad_camera_infos = 0
+        self.invalid_messages = 0
+        self._boxes: deque[tuple[float, float, float, float]] = deque(maxlen=_HISTORY)
+        self._since_calibration = 0
+        self._person_height: float | None = None
+        self.calibration: Any = None
+        self._velocity = GroundVelocity()
+        node.create_subscription(CameraInfo, str(values['camera_info_topic']), self._on_camera_info,
+                                 qos_profile_sensor_data)
+
+    # ------------------------------------------------------------------ camera
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        try:
+            intrinsics = CameraModel.from_camera_info(msg)
+        except ZoneGroupError as exc:
+            self.bad_camera_infos += 1
+            self._info, self._camera = None, None
+            self._problem = f"bad CameraInfo on {self._values['camera_info_topic']}: {exc}"
+            self._node.get_logger().warning(f'{self._problem}; ground positions are marked invalid '
+                                            f'({self.bad_camera_infos} bad so far)', throttle_duration_sec=_WARN)
+            return
+        self._info, self._camera, self._problem = msg, intrinsics, None
+
+    def camera(self) -> CameraModel | None:
+        """The camera model with the current mounting, or None (with a throttled warning saying why)."""
+        if self._camera is None:
+            self.invalid_messages += 1
+            self._node.get_logger().warning(f'{self._problem}; ground positions are marked invalid',
+                                            throttle_duration_sec=_WARN)
+            return None
+        v = self._values
+        if v['auto_calibrate'] and self.calibration is not None:
+            return self._camera.with_mounting(self.calibration.mounting)
+        try:
+            mounting = mounting_from_degrees(v['camera_height'], v['camera_pitch'], v['camera_roll'])
+        except ZoneGroupError as exc:  # validated parameters make this unreachable; never raise from a callback
+            self._node.get_logger().warning(f'bad mounting: {exc}', throttle_duration_sec=_WARN)
+            return None
+        return self._camera.with_mounting(mounting)
+
+    def frame_id(self, header_frame: str) -> str:
+        """The ground_frame_id the messages carry."""
+        name = str(self._values['ground_frame_id'])
+        if name:
+            return name
+        info_frame = self._info.header.frame_id if self._info is not None else ''
+        return header_frame or info_frame or 'camera'
+
+    def _cues(self) -> CueModel:
+        height = self._person_height or float(self._values['person_height'])
+        return CueModel(person_height=height)
+
+    def _learn(self, boxes: NDArray[np.float64], camera: CameraModel) -> None:
+        """Keep the boxes; every _REFRESH messages re-measure the person height (known mounting) or
+        self-calibrate (auto_calibrate)."""
+        self._boxes.extend(map(tuple, boxes))
+        self._since_calibration += 1
+        if self._since_calibration < _REFRESH and (self.calibration is not None or not self._values['auto_calibrate']):
+            return
+        if self._since_calibration < _REFRESH and len(self._boxes) < _MIN_AUTO_BOXES:
+            return
+        self._since_calibration = 0
+        history = np.array(self._boxes, dtype=np.float64).reshape(-1, 4)
+        prior = CueModel(person_height=float(self._values['person_height']))
+        try:
+            if self._values['auto_calibrate']:
+                if len(history) >= _MIN_AUTO_BOXES:
+                    self.calibration = self_calibrate(history, camera, prior)
+                    self._node.get_logger().info(f'self-calibration: {self.calibration.describe()}',
+                                                 throttle_duration_sec=60.0)
+            else:
+                scale = calibrate_person_height(history, camera, prior)
+                self._person_height = scale.height if scale.boxes else None
+        except ZoneGroupError as exc:
+            self._node.get_logger().warning(f'calibration skipped: {exc}', throttle_duration_sec=_WARN)
+
+    # ------------------------------------------------------------------ messages
+
+    def _convert(self, camera: CameraModel, points: NDArray[np.float64],
+                 vectors: NDArray[np.float64] | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        if not self._values['ground_frame_id']:
+            return points, vectors
+        return camera.to_base_footprint(points), (None if vectors is None else camera.vectors_to_base_footprint(vectors))
+
+    def locate_pedestrians(self, boxes_xywh: NDArray[np.float64], learn: bool = True) -> GroundEstimate | None:
+        """Ground positions of pedestrian boxes in the camera frame (None without a camera)."""
+        camera = self.camera()
+        if camera is None:
+            return None
+        try:
+            if learn and len(boxes_xywh):
+                self._learn(boxes_xywh, camera)
+            return locate_boxes(camera, boxes_xywh, self._cues())
+        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
+            self._node.get_logger().warning(f'ground positions failed: {exc}', throttle_duration_sec=_WARN)
+            return None
+
+    def fill_pedestrians(self, msg: PedestrianArray, estimate: GroundEstimate | None) -> None:
+        """Set each pedestrian's ground point (message order = estimate order) and the ground_frame_id."""
+        camera = self.camera() if estimate is not None else None
+        if estimate is None or camera is None or len(estimate) != len(msg.pedestrians):
+            for p in msg.pedestrians:
+                p.ground = GroundPoint()
+            return
+        pos, _ = self._convert(camera, estimate.position)
+        for i, p in enumerate(msg.pedestrians):
+            p.ground = _point(estimate.valid[i], pos[i], estimate.sigma_range[i], estimate.sigma_lateral[i])
+        msg.ground_frame_id = self.frame_id(msg.header.frame_id)
+
+    def fill_groups_from_members(self, out: GroupArray, member_ids: list[int],
+                                 estimate: GroundEstimate | None) -> None:
+        """Groups' ground points and extents from their members' (``member_ids[i]`` is row i of ``estimate``)."""
+        camera = self.camera() if estimate is not None else None
+        if estimate is None or camera is None:
+            return
+        row = {pid: i for i, pid in enumerate(member_ids)}
+        labels = np.full(len(estimate), -1, dtype=np.int64)
+        for g_index, g in enumerate(out.groups):
+            for m in g.member_ids:
+                if int(m) in row:
+                    labels[row[int(m)]] = g_index
+        self._set_groups(out, camera, group_ground(estimate, labels, len(out.groups)), velocity=False)
+
+    def fill_groups_from_boxes(self, out: GroupArray, stamp: float) -> None:
+        """Groups' ground points from their (tracked) boxes' foot lines, and their ground velocity (m/s)."""
+        try:
+            camera = self.camera()
+            if camera is None:
+                return
+            boxes = np.array([[g.box.x, g.box.y, g.box.width, g.box.height] for g in out.groups],
+                             dtype=np.float64).reshape(-1, 4)
+            self._set_groups(out, camera, box_ground(camera, boxes), velocity=True, stamp=stamp)
+        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
+            self._node.get_logger().warning(f'group ground positions failed: {exc}', throttle_duration_sec=_WARN)
+
+    def _set_groups(self, out: GroupArray, camera: CameraModel, gg: GroupGround, velocity: bool,
+                    stamp: float = 0.0) -> None:
+        vel, vel_ok = (None, None)
+        if velocity:
+            vel, vel_ok = self._velocity.update([g.id for g in out.groups], stamp, gg.position, gg.valid)
+        pos, vel_out = self._convert(camera, gg.position, vel)
+        for i, g in enumerate(out.groups):
+            v = vel_out[i] if vel_out is not None and vel_ok is not None and vel_ok[i] else None
+            g.ground = _point(gg.valid[i], pos[i], gg.sigma_range[i], gg.sigma_lateral[i], v)
+            g.extent_radius = float(gg.extent_radius[i]) if gg.valid[i] else 0.0
+        out.ground_frame_id = self.frame_id(out.header.frame_id)
+
+
+def attach(node: Node) -> GroundFiller:
+    """Declare :data:`PARAMETERS` on ``node`` (validated at start-up: a bad value raises ConfigError, refused
+    with the reason at run time; ``camera_info_topic`` is read at start-up only) and return its GroundFiller."""
+    from zone_group_ros.ros.node_base import declare_parameter_table, watch_parameters  # noqa: PLC0415
+
+    values = declare_parameter_table(node, PARAMETERS)
+    validate_values(values)
+    watch_parameters(node, values, ('camera_info_topic',), validate_values)
+    return GroundFiller(node, values)
