@@ -19,6 +19,12 @@
     fixed_zone_dividers: [0.6, 0.7, 0.85]
     image_width: 0                # the synthetic sequences carry their size in seqinfo.ini / the messages
     image_height: 0
+    # Ground positions (zone_group_ros.ros.ground): the synthetic camera is level at eye height 1.5 m over an
+    # exactly flat ground, and its K comes with the bag's /camera/camera_info (calib.txt of zone-group synth).
+    camera_height: 1.5
+    camera_pitch: 0.0
+    height_cue: false             # flat ground, known mounting: the foot line is exact
+    ground_eps: 1.5               # ground-dbscan: metres
 
 # Detector (zone_group_ros.ros.detector_node): the rendered walkers are simple silhouettes that HOG finds and
 # SSDLite does not, so the synthetic scene uses hog (or ground_truth, the oracle). Bags carry JPEG images.
@@ -50,3 +56,9 @@
     threads: 2                    # update the group trackers of a frame in parallel
     max_misses: 3
     keyframe_wait_timeout: 2.0
+    # Ground positions (zone_group_ros.ros.ground): the synthetic camera is level at eye height 1.5 m over an
+    # exactly flat ground, and its K comes with the bag's /camera/camera_info (calib.txt of zone-group synth).
+    camera_height: 1.5
+    camera_pitch: 0.0
+    height_cue: false             # flat ground, known mounting: the foot line is exact
+

@@ -1,6 +1,6 @@
 """ros2 launch zone_group_ros pipeline.launch.py [config:=/path/to/params.yaml]
 
-The same three nodes that ``zone-group launch`` starts (detector, grouping, tracker), for ROS 2 installs that
+The same nodes that ``zone-group launch`` starts (detector, grouping, tracker, markers), for ROS 2 installs that
 have ``launch_ros``. Play a converted bag beside it with ``ros2 bag play BAG`` or ``zone-group play BAG``.
 """
 
@@ -19,10 +19,10 @@ def generate_launch_description() -> LaunchDescription:
     config = LaunchConfiguration('config')
     nodes = [
         Node(package='zone_group_ros', executable=name, name=name, parameters=[config], output='screen')
-        for name in ('detector_node', 'grouping_node', 'tracker_node')
+        for name in ('detector_node', 'grouping_node', 'tracker_node', 'markers_node')
     ]
     return LaunchDescription([
         DeclareLaunchArgument('config', default_value=str(default_config),
-                              description='parameter YAML for the three nodes'),
+                              description='parameter YAML for the nodes'),
         *nodes,
     ])

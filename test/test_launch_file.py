@@ -8,7 +8,7 @@ import pytest
 from conftest import REPO
 
 
-def test_launch_file_describes_the_three_nodes() -> None:
+def test_launch_file_describes_the_four_nodes() -> None:
     if importlib.util.find_spec('launch_ros') is None:
         pytest.skip('launch_ros is not installed (no ROS 2 launch wheels on PyPI); runs on a full ROS install')
     spec = importlib.util.spec_from_file_location('pipeline_launch', REPO / 'launch' / 'pipeline.launch.py')
@@ -19,7 +19,7 @@ def test_launch_file_describes_the_three_nodes() -> None:
     from launch_ros.actions import Node
 
     names = sorted(e.node_executable for e in description.entities if isinstance(e, Node))
-    assert names == ['detector_node', 'grouping_node', 'tracker_node']
+    assert names == ['detector_node', 'grouping_node', 'markers_node', 'tracker_node']
 
 
 def test_launch_file_is_valid_python() -> None:

@@ -299,4 +299,4 @@ def test_failure_leaves_nothing_behind(tmp_path: Path, monkeypatch: pytest.Monke
 def test_writes_into_an_existing_empty_folder(tmp_path: Path) -> None:
     result = generate_sequence(tmp_path, SynthConfig(frames=2, width=64, height=64))
     assert result.out_dir == tmp_path
-    assert sorted(p.name for p in tmp_path.iterdir()) == ['groups.csv', 'gt', 'img1', 'seqinfo.ini']
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['calib.txt', 'groups.csv', 'gt', 'img1', 'seqinfo.ini']

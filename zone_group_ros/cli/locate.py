@@ -33,6 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--pitch', type=float, default=0.0, help='camera pitch, degrees, positive looking down '
                         '(default %(default)s; ignored with --camera-height auto)')
     parser.add_argument('--roll', type=float, default=0.0, help='camera roll, degrees (default %(default)s)')
+    parser.add_argument('--ground-sigma', type=float, default=0.5,
+                        help='ground flatness as a ray-angle error, degrees: weights the foot line against the box '
+                        'height (default %(default)s; 0: exactly flat)')
+    parser.add_argument('--no-height-cue', action='store_true',
+                        help='foot line only (exact for a flat ground and a known mounting)')
     parser.add_argument('--person-height', type=float, default=None,
                         help='prior mean person (box) height, metres (default: 1.79 for kitti, 1.70 for mot)')
 
@@ -55,13 +60,14 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError(f"--camera-height must be a number of metres or 'auto', got {args.camera_height!r}") \
                 from None
-    for name, value in (('--pitch', args.pitch), ('--roll', args.roll)):
+    for name, value in (('--pitch', args.pitch), ('--roll', args.roll), ('--ground-sigma', args.ground_sigma)):
         if not math.isfinite(value):
             raise ConfigError(f'{name} must be finite, got {value}')
     mounting = mounting_from_degrees(height, args.pitch, args.roll)
     person = args.person_height if args.person_height is not None else (
         KITTI_PERSON_HEIGHT if args.format == 'kitti' else 1.70)
-    cues = CueModel(person_height=float(person))
+    cues = CueModel(person_height=float(person), sigma_ground_deg=float(args.ground_sigma),
+                    use_height=not args.no_height_cue)
     if args.calib is not None:
         camera = camera_from_kitti(readers.read_kitti_calib(args.calib).p2, mounting)
     else:

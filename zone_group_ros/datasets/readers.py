@@ -299,7 +299,7 @@ def write_mot_boxes(path: Path, frames: Mapping[int, Frame]) -> None:
 
 
 def open_mot_sequence(seq_dir: Path, gt_file: str | None = 'gt/gt.txt') -> ImageSequence:
-    """Open a MOTChallenge sequence folder (``seqinfo.ini``, ``img1/``, ``gt/gt.txt``).
+    """Open a MOTChallenge sequence folder (``seqinfo.ini``, ``img1/``, ``gt/gt.txt``, optional ``calib.txt``).
 
     Parameters
     ----------
@@ -339,9 +339,10 @@ def open_mot_sequence(seq_dir: Path, gt_file: str | None = 'gt/gt.txt') -> Image
             beyond = [n for n in boxes if n > info.length]
             if beyond:
                 raise DatasetError(f'{gt_path}: frames {frame_ranges(beyond)} are beyond seqLength={info.length}')
+    calib = seq_dir / 'calib.txt'  # optional camera (KITTI calib format), written by ``zone-group synth``
     return ImageSequence(name=info.name, frame_rate=info.frame_rate, width=info.width, height=info.height,
                          first_frame=1, length=info.length, images=images, missing_frames=tuple(missing),
-                         boxes=boxes)
+                         boxes=boxes, calib_path=calib if calib.is_file() else None)
 
 
 # --- KITTI tracking ---------------------------------------------------------------------------------------------

@@ -32,6 +32,14 @@ def _write_seqinfo(path: Path, config: SynthConfig) -> None:
     )
 
 
+def _write_calib(path: Path, scene: SynthScene) -> None:
+    """The camera as a KITTI-format calib file (``P2``: K with no translation), which ``open_mot_sequence`` and
+    the bag converter pick up (``/camera/camera_info`` then carries K and P; the eye height is in the config)."""
+    c = scene.camera
+    p2 = [c.focal, 0.0, c.cx, 0.0, 0.0, c.focal, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    path.write_text('P2: ' + ' '.join(f'{v:.12e}' for v in p2) + '\n', encoding='utf-8')
+
+
 @dataclass(frozen=True, slots=True)
 class SynthResult:
     """What ``generate_sequence`` wrote."""
@@ -82,6 +90,7 @@ def generate_sequence(out_dir: Path, config: SynthConfig,
         write_mot_boxes(tmp / 'gt' / 'gt.txt', annotations)
         write_group_labels(tmp / 'groups.csv', labels)
         _write_seqinfo(tmp / 'seqinfo.ini', config)
+        _write_calib(tmp / 'calib.txt', scene)
         tmp.replace(out_dir)  # an empty existing out_dir is replaced too
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)

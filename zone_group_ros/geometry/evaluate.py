@@ -14,6 +14,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -169,3 +170,41 @@ def format_table(scores: Sequence[LocateScore]) -> str:
                      f'({100 * s.coverage:.0f} %) | {100 * s.median_range_rel:.1f} % | {s.median_lateral:.2f} m | '
                      f'{cal} |')
     return '\n'.join(lines)
+
+
+@dataclass(frozen=True)
+class SynthScore:
+    """Relative ground-position error on the synthetic scene: ``|p_est - p_true| / range_true`` (x-z plane)."""
+
+    people: int
+    placed: int
+    median_rel: float
+    p95_rel: float
+    max_rel: float
+
+
+def synth_camera_model(camera: object) -> CameraModel:
+    """The geometry model of ``zone_group_ros.datasets.synth_scene.Camera`` (level, at its eye height)."""
+    c: Any = camera
+    k = [c.focal, 0.0, c.cx, 0.0, c.focal, c.cy, 0.0, 0.0, 1.0]
+    return CameraModel.from_matrices(k, None, Mounting(float(c.eye_height)), int(c.width), int(c.height))
+
+
+def evaluate_synth(scene: object, cues: CueModel | None = None) -> SynthScore:
+    """Every unclipped person of every frame of a simulated scene (``synth_scene.simulate``): the position from
+    its box against the generator's own ground point (x, z), with the camera known exactly."""
+    s: Any = scene
+    width, height = s.config.width, s.config.height
+    rows = [(p.x, p.z, p.full_box.x, p.full_box.y, p.full_box.w, p.full_box.h) for people in s.frames.values()
+            for p in people if p.full_box.x >= 0 and p.full_box.y >= 0 and p.full_box.x2 <= width
+            and p.full_box.y2 <= height]
+    a = np.array(rows, dtype=np.float64).reshape(-1, 6)
+    camera = synth_camera_model(s.camera)
+    base = cues or CueModel()
+    scale = calibrate_person_height(a[:, 2:], camera, base)
+    est = locate_boxes(camera, a[:, 2:], dataclasses.replace(base, person_height=scale.height))
+    ok = est.valid
+    err = np.hypot(est.position[ok, 0] - a[ok, 0], est.position[ok, 2] - a[ok, 1]) / np.hypot(a[ok, 0], a[ok, 1])
+    if not err.size:
+        return SynthScore(len(a), 0, float('nan'), float('nan'), float('nan'))
+    return SynthScore(len(a), int(ok.sum()), float(np.median(err)), float(np.percentile(err, 95)), float(err.max()))

@@ -217,6 +217,9 @@ class GroupingParams:
         values = section.get('ros__parameters', {}) if isinstance(section, dict) else None
         if not isinstance(values, dict):
             raise ConfigError(f'parameter file {path}: /{node_name} has no ros__parameters mapping')
+        from zone_group_ros.geometry.parameters import PARAMETERS as GROUND_PARAMETERS  # noqa: PLC0415
+
+        values = {k: v for k, v in values.items() if k not in GROUND_PARAMETERS}  # the node's camera parameters
         try:
             return cls.from_mapping(values)
         except ConfigError as exc:

@@ -13,9 +13,7 @@ A bad CameraInfo (K and P zero, NaN, wrong sizes) or none at all gives a throttl
 
 from __future__ import annotations
 
-import math
 from collections import deque
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -25,7 +23,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo
 from zone_group_msgs.msg import GroundPoint, GroupArray, PedestrianArray
 
-from zone_group_ros.errors import ConfigError, ZoneGroupError
+from zone_group_ros.errors import ZoneGroupError
 from zone_group_ros.geometry.calibrate import calibrate_person_height, self_calibrate
 from zone_group_ros.geometry.camera import CameraModel, mounting_from_degrees
 from zone_group_ros.geometry.ground import (
@@ -37,42 +35,12 @@ from zone_group_ros.geometry.ground import (
     group_ground,
     locate_boxes,
 )
+from zone_group_ros.geometry.parameters import PARAMETERS, validate_values
 
-#: name -> (default, description); declared by :class:`GroundFiller` on its node.
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    'camera_info_topic': ('/camera/camera_info', 'sensor_msgs/CameraInfo of the camera (K / P), subscribed '
-                          'best-effort; without a valid one ground positions are marked invalid; read at start-up'),
-    'camera_height': (1.65, 'camera height above the ground, metres, in (0, 100]'),
-    'camera_pitch': (0.0, 'camera pitch, degrees (positive: looking down), within +-60'),
-    'camera_roll': (0.0, 'camera roll about the optical axis, degrees, within +-60'),
-    'auto_calibrate': (False, 'estimate camera height and pitch from the pedestrian boxes seen (Hoiem et al. 2006; '
-                       'needs 50 boxes, refreshed every 20 messages; the given mounting is used until then)'),
-    'person_height': (1.70, 'prior mean height of a pedestrian box, metres, > 0 (with a known mounting it is '
-                      're-measured on the pedestrians nearer than 10 m)'),
-    'ground_frame_id': ('', "frame of the ground positions: '' = the camera's optical frame (header.frame_id); "
-                        'a name = a base_footprint-style frame below the camera (x forward, y left, z up)'),
-}
 _WARN = 5.0
 _HISTORY = 3000      # pedestrian boxes kept for the calibrations
 _REFRESH = 20        # messages between calibrations
 _MIN_AUTO_BOXES = 50
-
-
-def validate_values(values: Mapping[str, Any]) -> None:
-    """Raise ConfigError naming the first bad ground parameter."""
-    for name in ('camera_height', 'camera_pitch', 'camera_roll', 'person_height'):
-        v = values[name]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ConfigError(f'{name} must be a finite number, got {v!r}')
-    if not 0.0 < values['camera_height'] <= 100.0:
-        raise ConfigError(f"camera_height must be in (0, 100] m, got {values['camera_height']}")
-    for name in ('camera_pitch', 'camera_roll'):
-        if abs(values[name]) >= 60.0:
-            raise ConfigError(f'{name} must be within +-60 degrees, got {values[name]}')
-    if values['person_height'] <= 0:
-        raise ConfigError(f"person_height must be > 0 m, got {values['person_height']}")
-    if not isinstance(values['auto_calibrate'], bool):
-        raise ConfigError(f"auto_calibrate must be a boolean, got {values['auto_calibrate']!r}")
 
 
 def _point(valid: bool, pos: NDArray[np.float64], s_range: float, s_lat: float,
@@ -151,7 +119,8 @@ class GroundFiller:
 
     def _cues(self) -> CueModel:
         height = self._person_height or float(self._values['person_height'])
-        return CueModel(person_height=height)
+        return CueModel(person_height=height, sigma_ground_deg=float(self._values['ground_sigma_deg']),
+                        use_height=bool(self._values['height_cue']))
 
     def _learn(self, boxes: NDArray[np.float64], camera: CameraModel) -> None:
         """Keep the boxes; every _REFRESH messages re-measure the person height (known mounting) or

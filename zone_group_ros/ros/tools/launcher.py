@@ -1,6 +1,7 @@
 """``zone-group launch``: the whole pipeline as separate processes, without ``ros2 launch``.
 
-Starts ``detector_node``, ``grouping_node`` and ``tracker_node`` (each its own process, parameters from one YAML
+Starts ``detector_node``, ``grouping_node``, ``tracker_node`` and ``markers_node`` (RViz / Foxglove markers of
+``/pedestrian_groups``; each its own process, parameters from one YAML
 file in the ``/node_name: ros__parameters:`` form), optionally ``zone-group record`` and ``zone-group play``,
 waits until every node is on the graph, and stops them all cleanly (SIGINT, then SIGKILL after a grace period)
 on Ctrl-C or when the bag has been played and the pipeline has drained. Exits non-zero if a node died.
@@ -25,7 +26,7 @@ from typing import Any
 
 from zone_group_ros.errors import ZoneGroupError
 
-NODES = ('detector_node', 'grouping_node', 'tracker_node')
+NODES = ('detector_node', 'grouping_node', 'tracker_node', 'markers_node')
 RECORD_TOPICS = ('/pedestrian_groups', '/keyframe_groups', '/pedestrians')
 
 
