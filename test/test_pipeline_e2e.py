@@ -109,3 +109,7 @@ def test_demo_writes_video_sheet_and_sane_summary(tmp_path: Path) -> None:
     sheet = cv2.imread(str(out / 'contact_sheet.png'))
     assert sheet is not None and sheet.shape[0] > 0
     assert 'ARI on keyframes' in result.stdout
+    # the bag's CameraInfo carries the synthetic K: every published group has a ground position
+    assert summary['ground_points'] >= 0.9 * summary['groups_per_frame'] * 30
+    birds = cv2.imread(str(out / 'birds_eye.png'))
+    assert birds is not None and birds.shape[0] > 100

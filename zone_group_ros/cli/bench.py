@@ -13,6 +13,7 @@ import importlib
 # name -> (module, one-line help). ``bench all`` runs them in this order with their default options.
 BENCHES: dict[str, tuple[str, str]] = {
     'grouping': ('zone_group_ros.bench.grouping', 'grouping latency per method and pedestrian count'),
+    'geometry': ('zone_group_ros.bench.geometry', 'ground-position geometry per frame (locate, group, box), 5-200 people'),
     'tracking': ('zone_group_ros.bench.tracking', 'tracking time per frame, groups vs individuals, csrt/kcf, full/0.5'),
     'pipeline': ('zone_group_ros.bench.pipeline', 'detect + group + track ms per 10-frame window, groups vs individuals, per method (Table 5)'),
     'bags': ('zone_group_ros.bench.bags', 'converter and player throughput on a 600-frame 1080p synthetic sequence'),

@@ -5,7 +5,8 @@
 3. run the pipeline (``zone-group launch``: detector, grouping and tracker nodes as processes, the player and
    the recorder) with a real detector, recording ``/pedestrian_groups``, ``/keyframe_groups`` and ``/pedestrians``;
 4. score the recording against the scene's truth (ARI / F1 on keyframes, group-id switches, box IoU) and write
-   ``out/demo/``: ``demo.mp4`` (annotated video), ``contact_sheet.png``, ``summary.json``, and print a table.
+   ``out/demo/``: ``demo.mp4`` (annotated video), ``contact_sheet.png``, ``birds_eye.png`` (the groups' ground
+   positions over time, from the GroundPoint fields), ``summary.json``, and print a table.
 
 Nothing is downloaded: the scene is generated, the detectors are OpenCV's HOG or the packaged SSDLite model.
 """
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     summary['timings'] = {**timings, 'total_s': round(time.monotonic() - started, 1)}
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     print(format_summary(summary))
-    print(f'\nwrote {out}/demo.mp4, contact_sheet.png, summary.json', file=sys.stderr)
+    print(f'\nwrote {out}/demo.mp4, contact_sheet.png, birds_eye.png, summary.json', file=sys.stderr)
     return 0
 
 
@@ -154,6 +155,25 @@ def read_recording(record: Path, fps: float, first_frame: int) -> tuple[list[Any
     return outputs, detections, methods
 
 
+def read_ground_tracks(record: Path) -> dict[int, list[tuple[float, float, float]]]:
+    """Per group id, (stamp s, lateral m, forward m) of every valid ground point recorded on /pedestrian_groups
+    (optical frame: x right, z forward; a base_footprint-style frame: -y, x)."""
+    from zone_group_ros.bags.reader import BagReader
+
+    tracks: dict[int, list[tuple[float, float, float]]] = {}
+    with BagReader(record) as reader:
+        for message in reader.messages(['/pedestrian_groups']):
+            msg: Any = reader.deserialize(message)
+            optical = not msg.ground_frame_id or msg.ground_frame_id == msg.header.frame_id
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            for g in msg.groups:
+                if g.ground.valid:
+                    p = g.ground.position
+                    lateral, forward = (p.x, p.z) if optical else (-p.y, p.x)
+                    tracks.setdefault(int(g.id), []).append((t, float(lateral), float(forward)))
+    return tracks
+
+
 def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: dict[str, Any], out: Path,
               args: argparse.Namespace) -> dict[str, Any]:
     """Score the recording, write the video and contact sheet, and return the summary."""
@@ -165,6 +185,10 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
     per_frame = [len(o.groups) for o in outputs]
     frames_with_output = {o.frame for o in outputs}
     write_video(seq, outputs, out)
+    tracks = read_ground_tracks(record)
+    from zone_group_ros.evaluation.plots import birds_eye
+
+    birds_eye(out / 'birds_eye.png', tracks, f'groups on the ground ({sum(map(len, tracks.values()))} positions)')
     truth_groups = [len(set(v.values())) for v in labels.values()]
 
     def nan_none(x: float) -> float | None:
@@ -191,6 +215,7 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'tracked_box_iou': nan_none(scores.tracked_box_iou),
         'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
         'output_fps': stats.get('output_fps'),
+        'ground_points': sum(len(v) for v in tracks.values()),
     }
 
 
@@ -249,6 +274,7 @@ def format_summary(s: dict[str, Any]) -> str:
         ('                         grouping', ms('grouping')),
         ('                         image -> /pedestrian_groups', ms('tracker')),
         ('output fps', s['output_fps']),
+        ('group ground positions (birds_eye.png)', s.get('ground_points', 0)),
     ]
     width = max(len(k) for k, _ in rows)
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)

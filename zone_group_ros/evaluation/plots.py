@@ -74,3 +74,28 @@ def foot_point_scatter(path: Path, frame: int, per_method: Mapping[str, Grouping
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def birds_eye(path: Path, tracks: Mapping[int, Sequence[tuple[float, float, float]]], title: str) -> None:
+    """Bird's-eye plot of the groups' ground positions over time: per group id its (time, lateral, forward)
+    points in metres (lateral: right of the camera, forward: along its axis), a line coloured by id, points
+    fading from old to new, the camera at the origin."""
+    fig, ax = plt.subplots(figsize=(6, 7))
+    cmap = plt.get_cmap('tab20')
+    for k, (gid, pts) in enumerate(sorted(tracks.items())):
+        if not pts:
+            continue
+        t, x, z = zip(*sorted(pts))
+        color = cmap(k % 20)
+        ax.plot(x, z, '-', color=color, lw=1.2, alpha=0.8)
+        ax.scatter(x, z, s=8, color=color, alpha=0.5)
+        ax.annotate(str(gid), (x[-1], z[-1]), fontsize=7, color=color)
+    ax.plot([0], [0], marker='^', color='k', ms=10)
+    ax.set_xlabel('lateral (m, right of the camera)')
+    ax.set_ylabel('forward (m)')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -7,7 +7,9 @@ on the data that is at hand and writes one Markdown page:
   human labels were never released), on the first ten frames (the paper's "ten-frame sequence") and on all frames;
 - the ETH/UCY scenes with their *human* group labels (boxes synthesised from the ground plane);
 - the synthetic street scene with its exact labels;
-- the detection + tracking time of the paper's Table 5 (``bench pipeline``).
+- the detection + tracking time of the paper's Table 5 (``bench pipeline``);
+- ground positions on KITTI 0013 / 0016 against the labels' 3-D locations (``evaluate-locate``), and the metric
+  method ground-dbscan against Z-DBSCAN (``zone_group_ros.evaluation.ground_compare``).
 
 Datasets that are absent are listed as skipped. Nothing here is typed by hand: rerun the command to update.
 """
@@ -27,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.grouping.groups import METHODS
+from zone_group_ros.grouping.groups import METHODS, GroupingParams
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = {'MOT17-02': 0.635, 'KITTI-0013': 0.781}
@@ -123,6 +125,22 @@ def run(args: argparse.Namespace) -> int:
     rows.append(('synthetic (seed 0)', 'all', 'exact', _evaluate('mot17', synth, synth / 'groups.csv',
                                                                 work / 'synth-eval', cfg / 'synthetic.yaml')))
 
+    from zone_group_ros.evaluation import ground_compare
+    from zone_group_ros.geometry.evaluate import format_table, kitti_table
+    from zone_group_ros.geometry.evaluate import evaluate_synth as _synth_score
+
+    kitti_labels = work / 'kitti-0013-groups.csv'
+    metric = ground_compare.run_all(data, synth, kitti_labels if kitti_labels.is_file() else None, cfg)
+    locate_rows = kitti_table(data / 'kitti-tracking')
+    from zone_group_ros.datasets.synth_scene import SynthConfig, simulate
+    from zone_group_ros.geometry.ground import CueModel
+
+    scene = simulate(SynthConfig(frames=args.synth_frames, seed=0))
+    synth_scores = {'foot line only (the configured synthetic setting)': _synth_score(scene, CueModel(use_height=False)),
+                    'foot line + box height (defaults)': _synth_score(scene)}
+    ground_md = render_ground(locate_rows, format_table(locate_rows) if locate_rows else '', synth_scores) \
+        + ground_compare.render(metric, GroupingParams.from_yaml(cfg / 'synthetic.yaml').ground_eps)
+
     bench: dict[str, Any] | None = None
     if args.bench_json is not None:
         bench = json.loads(args.bench_json.read_text())
@@ -133,9 +151,28 @@ def run(args: argparse.Namespace) -> int:
         bench = json.loads(bench_file.read_text())
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(render(rows, skipped, bench, proposer, time.monotonic() - started), encoding='utf-8')
+    page = render(rows, skipped, bench, proposer, time.monotonic() - started)
+    args.out.write_text(page.rstrip('\n') + '\n\n' + '\n'.join(ground_md).rstrip('\n') + '\n', encoding='utf-8')
     print(f'wrote {args.out}', file=sys.stderr)
     return 0
+
+
+def render_ground(locate_rows: list[Any], table: str, synth: dict[str, Any]) -> list[str]:
+    """The ground-position section: the KITTI table (``zone-group evaluate-locate`` prints it) and the synthetic
+    scene's errors."""
+    out = ['## Ground positions (zone_group_ros.geometry)', '',
+           'KITTI tracking 0013 and 0016, label boxes of pedestrians not truncated, occlusion <= 1, closer than 40 m, '
+           'against the labels\' own 3-D `location`: relative range error |r - r_true| / r_true and lateral error '
+           '(across the true viewing direction), medians. `zone-group evaluate-locate` prints this table. The box '
+           'height cue\'s scale is measured on the pedestrians nearer than 10 m (known mounting); the '
+           'self-calibration uses a 1.79 m box-height prior measured on the other KITTI sequences.', '']
+    out += [table if table else 'KITTI absent: skipped.', '']
+    out += ['Synthetic scene (seed 0, the generator\'s exact camera), every unclipped person of every frame, '
+            'error |p - p_true| / range_true:', '', '| cues | people | median | p95 | max |', '|---|---:|---:|---:|---:|']
+    for name, sc in synth.items():
+        out.append(f'| {name} | {sc.placed}/{sc.people} | {100 * sc.median_rel:.2f} % | {100 * sc.p95_rel:.2f} % | '
+                   f'{100 * sc.max_rel:.2f} % |')
+    return out + ['']
 
 
 def _commit() -> str:

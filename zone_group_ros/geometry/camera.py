@@ -97,6 +97,13 @@ class CameraModel:
         if self.fx <= 0 or self.fy <= 0:
             raise GeometryError(f'camera focal lengths must be positive, got fx={self.fx} fy={self.fy} (an '
                                 'all-zero CameraInfo K/P means an uncalibrated camera)')
+        object.__setattr__(self, 'offset', np.asarray(self.offset, dtype=np.float64).reshape(3))
+        object.__setattr__(self, '_rotation', self.mounting.rotation)
+
+    @property
+    def rotation(self) -> NDArray[np.float64]:
+        """The mounting's level-to-camera rotation (computed once)."""
+        return self._rotation  # type: ignore[attr-defined,no-any-return]
 
     # ------------------------------------------------------------------ construction
 

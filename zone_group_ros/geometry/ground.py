@@ -76,6 +76,9 @@ class CueModel:
             raise GeometryError(f'person_height must be > 0, got {self.person_height}')
 
 
+_DEFAULT_CUES = CueModel()
+
+
 @dataclass(frozen=True)
 class GroundEstimate:
     """Ground positions of N boxes (reference frame of the camera model, metres); rows with ``valid`` False are 0.
@@ -116,45 +119,54 @@ def locate_boxes(camera: CameraModel, boxes_xywh: ArrayLike, cues: CueModel | No
     """Ground positions of pedestrian boxes (x, y, w, h pixels, (N, 4)).
 
     Boxes with NaN, infinite or non-positive sizes, and boxes whose foot line is at or above the horizon, come
-    back invalid; nothing raises for a bad row.
+    back invalid; nothing raises for a bad row. (Written as few whole-array operations as possible: at 50 boxes
+    the cost is NumPy's per-call overhead, not arithmetic.)
     """
-    cues = cues or CueModel()
+    cues = cues or _DEFAULT_CUES
     b = _boxes(boxes_xywh)
     n = b.shape[0]
-    x, y, w, h = b.T if n else (np.zeros(0),) * 4
-    with np.errstate(invalid='ignore', divide='ignore'):
-        ok = np.isfinite(b).all(axis=1) & (w > 0) & (h > 0) if n else np.zeros(0, dtype=bool)
-        u_foot, v_foot = x + w / 2.0, y + h
-        rays = camera.rays(u_foot, v_foot)                       # camera frame, z = 1
-        rot = camera.mounting.rotation
-        level_y = rays @ rot[:, 1]                               # y of the level-frame ray
-        cam_h = camera.mounting.height
-        below = level_y > 1e-6
-        ok &= below
-        depth_foot = np.where(below, cam_h / level_y, np.nan)    # camera z at which the ray meets the ground
+    x, y, w, h = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    rot = camera.rotation
+    cam_h = camera.mounting.height
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
+        rays = np.empty((n, 3))
+        rays[:, 0] = (x + 0.5 * w - camera.cx) / camera.fx   # foot point (bottom centre), camera frame, z = 1
+        rays[:, 1] = (y + h - camera.cy) / camera.fy
+        rays[:, 2] = 1.0
+        level_y = rays @ rot[:, 1]                            # y of the level-frame ray
+        ok = (w > 0) & (h > 0) & (level_y > 1e-6)             # NaN compares False: non-finite rows drop out
+        depth_foot = cam_h / level_y                          # camera z at which the ray meets the ground
         # d(depth)/d(row) = depth^2 / (fy * cam_h) for a level camera (rows per ray angle: fy).
-        slope = depth_foot ** 2 / (camera.fy * cam_h)
         sigma_row = math.hypot(cues.sigma_foot_px, camera.fy * math.radians(cues.sigma_ground_deg))
-        sigma_foot = np.hypot(slope * sigma_row, depth_foot * cues.sigma_camera_height / cam_h)
-        depth_height = camera.fy * cues.person_height / h
-        sigma_height = depth_height * np.hypot(cues.sigma_person / cues.person_height, cues.sigma_box_px / h)
+        k_row = sigma_row / (camera.fy * cam_h)
+        k_h = cues.sigma_camera_height / cam_h
+        var_foot = depth_foot ** 2 * ((depth_foot * k_row) ** 2 + k_h ** 2)
         if cues.use_height:
-            w_f, w_h = 1.0 / sigma_foot ** 2, 1.0 / sigma_height ** 2
-            depth = (depth_foot * w_f + depth_height * w_h) / (w_f + w_h)
-            sigma_depth = 1.0 / np.sqrt(w_f + w_h)
+            depth_height = (camera.fy * cues.person_height) / h
+            rel = cues.sigma_person / cues.person_height
+            var_height = depth_height ** 2 * (rel * rel + (cues.sigma_box_px / h) ** 2)
+            w_f, w_h = 1.0 / var_foot, 1.0 / var_height
+            total = w_f + w_h
+            depth = (depth_foot * w_f + depth_height * w_h) / total
+            sigma_depth = np.sqrt(1.0 / total)
         else:
-            depth, sigma_depth = depth_foot, sigma_foot
-        ok &= np.isfinite(depth) & (depth > 0)
-        points = rays * depth[:, None] - camera.offset           # reference frame
-        ok &= np.isfinite(points).all(axis=1)
-        ray_len = np.linalg.norm(rays, axis=1)
+            depth_height = (camera.fy * cues.person_height) / h
+            depth, sigma_depth = depth_foot, np.sqrt(var_foot)
+        points = rays * depth[:, None]
+        if camera.offset.any():
+            points -= camera.offset                           # reference frame
+        ok &= np.isfinite(points).all(axis=1) & (depth > 0)
+        ray_len = np.sqrt(rays[:, 0] ** 2 + rays[:, 1] ** 2 + 1.0)
         sigma_range = sigma_depth * ray_len
-        sigma_lateral = depth * ray_len * np.hypot(cues.sigma_lateral_px, 0.1 * w) / camera.fx
-    zero = np.zeros(n)
-    return GroundEstimate(
-        valid=ok, position=np.where(ok[:, None], points, 0.0),
-        sigma_range=np.where(ok, sigma_range, zero), sigma_lateral=np.where(ok, sigma_lateral, zero),
-        depth_foot=np.where(ok, depth_foot, np.nan), depth_height=np.where(ok, depth_height, np.nan))
+        sigma_lateral = depth * ray_len * np.sqrt(cues.sigma_lateral_px ** 2 + (0.1 * w) ** 2) / camera.fx
+    bad = ~ok
+    if bad.any():
+        points[bad] = 0.0
+        sigma_range[bad] = 0.0
+        sigma_lateral[bad] = 0.0
+        depth_foot[bad] = np.nan
+        depth_height[bad] = np.nan
+    return GroundEstimate(ok, points, sigma_range, sigma_lateral, depth_foot, depth_height)
 
 
 @dataclass(frozen=True)
@@ -177,21 +189,20 @@ def group_ground(estimate: GroundEstimate, labels: ArrayLike, n_groups: int) -> 
         raise GeometryError(f'{lab.size} labels for {len(estimate)} ground points')
     valid = estimate.valid & (lab >= 0) & (lab < n_groups)
     idx = lab[valid]
-    count = np.bincount(idx, minlength=n_groups).astype(np.float64)
-    sums = np.zeros((n_groups, 3))
-    np.add.at(sums, idx, estimate.position[valid])
+    pos = estimate.position[valid]
+    count = np.bincount(idx, minlength=n_groups)
     has = count > 0
-    mean = np.where(has[:, None], sums / np.maximum(count, 1)[:, None], 0.0)
-    dist = np.linalg.norm(estimate.position[valid] - mean[idx], axis=1)
+    inv = 1.0 / np.maximum(count, 1)
+    mean = np.empty((n_groups, 3))
+    for k in range(3):
+        mean[:, k] = np.bincount(idx, pos[:, k], n_groups) * inv
+    diff = pos - mean[idx]
+    dist = np.sqrt((diff * diff).sum(axis=1))
     radius = np.zeros(n_groups)
     np.maximum.at(radius, idx, dist)
-
-    def mean_of(values: NDArray[np.float64]) -> NDArray[np.float64]:
-        s = np.bincount(idx, weights=values[valid], minlength=n_groups)
-        return np.where(has, s / np.maximum(count, 1), 0.0)
-
-    return GroupGround(has, mean, mean_of(estimate.sigma_range), mean_of(estimate.sigma_lateral),
-                       np.where(has, radius + BODY_RADIUS, 0.0))
+    s_range = np.bincount(idx, estimate.sigma_range[valid], n_groups) * inv
+    s_lat = np.bincount(idx, estimate.sigma_lateral[valid], n_groups) * inv
+    return GroupGround(has, mean, s_range, s_lat, np.where(has, radius + BODY_RADIUS, 0.0))
 
 
 def box_ground(camera: CameraModel, boxes_xywh: ArrayLike) -> GroupGround:
