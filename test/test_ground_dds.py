@@ -81,6 +81,10 @@ def spin_until(executor: object, cond: Callable[[], bool], timeout: float = 60.0
     return cond()
 
 
+LOCATED: list[PedestrianArray] = []
+DIAGNOSTICS: dict[str, str] = {}
+
+
 def grouping_exchange(domain: int, processes: Processes, k: list[float] | None, method: str,
                       ) -> tuple[GroupArray, str]:
     """Start a grouping node, send CameraInfo (unless None) and pedestrians until the groups come back; stop the
@@ -92,16 +96,29 @@ def grouping_exchange(domain: int, processes: Processes, k: list[float] | None, 
         ped_pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
         got: list[GroupArray] = []
         node.create_subscription(GroupArray, '/keyframe_groups', got.append, 10)
+        LOCATED.clear()
+        DIAGNOSTICS.clear()
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+
+        def on_diag(m: DiagnosticArray) -> None:
+            for st in m.status:
+                values = {kv.key: kv.value for kv in st.values}
+                if values.get('messages_in', '0') != '0':
+                    DIAGNOSTICS.update(values)
+
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+        node.create_subscription(PedestrianArray, '/located_pedestrians', LOCATED.append, 10)
         assert spin_until(ex, lambda: ped_pub.get_subscription_count() >= 1 and info_pub.get_subscription_count() >= 1)
         for i in range(1, 40):
             if k is not None:
                 info_pub.publish(camera_info(k))
                 spin_until(ex, lambda: False, 0.2)
             ped_pub.publish(people_msg(i))
-            spin_until(ex, lambda: len(got) >= i, 10.0)
+            spin_until(ex, lambda: len(got) >= i and len(LOCATED) >= i, 10.0)
             if k is None or (got and got[-1].groups and got[-1].groups[0].ground.valid) or (i > 5 and got):
                 break
         assert got, 'no GroupArray came back'
+        spin_until(ex, lambda: bool(DIAGNOSTICS), 5.0)
     assert proc.poll() is None, 'the grouping node died'
     proc.send_signal(2)
     _, err = proc.communicate(timeout=20)
@@ -120,6 +137,11 @@ def test_grouping_node_fills_ground_points_and_groups_in_metres(processes: Proce
     assert pair.extent_radius == pytest.approx(0.3 + math.hypot(0.45, 0.1), abs=0.05)
     far = by[(4,)].ground
     assert far.position.z == pytest.approx(25.0, rel=0.02) and far.sigma_range > pair.ground.sigma_range > 0
+    located = LOCATED[-1]
+    assert located.header.stamp.sec == out.header.stamp.sec and located.ground_frame_id == 'camera_optical'
+    for p, (pid, x, z, _) in zip(located.pedestrians, PEOPLE):
+        assert p.id == pid and p.ground.valid
+        assert (p.ground.position.x, p.ground.position.z) == (pytest.approx(x, abs=0.02 * z), pytest.approx(z, rel=0.02))
 
 
 @pytest.mark.parametrize('offset,k,message', [
@@ -131,6 +153,9 @@ def test_bad_camera_info_warns_and_marks_invalid(processes: Processes, offset: i
                                                  message: str) -> None:
     out, err = grouping_exchange(DOMAIN + offset, processes, k, 'z-dbscan')
     assert out.groups and all(not g.ground.valid and g.extent_radius == 0.0 for g in out.groups)
+    assert LOCATED and all(not p.ground.valid for p in LOCATED[-1].pedestrians)
+    assert int(DIAGNOSTICS['messages_without_camera']) > 0
+    assert (int(DIAGNOSTICS['bad_camera_infos']) > 0) == (k is not None)
     assert message in err and 'ground positions are marked invalid' in err, err[-2000:]
     assert 'Traceback' not in err
 

@@ -92,11 +92,12 @@ def run(args: argparse.Namespace) -> int:
             cells.append(f'{med:7.1f} / {p95:7.1f}')
         if n == TARGET_SIZE:
             at_target = _stats(cols['locate'])[0] + _stats(cols['group'])[0]
+            best = min(cols['locate']) + min(cols['group'])
         print(f'{n:>11}  {cells[0]:>18}  {cells[1]:>16}  {cells[2]:>14}  {cells[3]:>15}  '
               f'{_stats(cols["cpu"])[0]:>13.1f}')
     print('(median / p95 wall-clock microseconds per frame; shared machines inflate the p95)')
     if at_target is not None:
         verdict = 'meets' if at_target < TARGET_US else 'misses'
         print(f'per-pedestrian geometry at {TARGET_SIZE} pedestrians (locate_boxes + group_ground, medians): '
-              f'{at_target:.1f} us; target < {TARGET_US:.0f} us: {verdict}')
+              f'{at_target:.1f} us (fastest frames: {best:.1f} us); target < {TARGET_US:.0f} us: {verdict}')
     return 0

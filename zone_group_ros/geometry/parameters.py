@@ -17,7 +17,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'camera_pitch': (0.0, 'camera pitch, degrees (positive: looking down), within +-60'),
     'camera_roll': (0.0, 'camera roll about the optical axis, degrees, within +-60'),
     'auto_calibrate': (False, 'estimate camera height and pitch from the pedestrian boxes seen (Hoiem et al. 2006; '
-                       'needs 50 boxes, refreshed every 20 messages; the given mounting is used until then)'),
+                       'needs 50 boxes, refreshed every 20 messages; the given mounting is used until then; the grouping node only, '
+                       'which sees the pedestrians: the tracker node keeps the given mounting)'),
     'person_height': (1.70, 'prior mean height of a pedestrian box, metres, > 0 (with a known mounting it is '
                       're-measured on the pedestrians nearer than 10 m)'),
     'ground_sigma_deg': (0.5, 'how far the ground may be from the plane of the mounting, as a ray-angle error, '

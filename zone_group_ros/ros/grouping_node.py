@@ -63,6 +63,8 @@ GROUPING_DESCRIPTIONS: dict[str, str] = {
 NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
     'input_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
     'output_topic': ('/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up'),
+    'located_pedestrians_topic': ('/located_pedestrians', 'the input pedestrians with their ground points filled '
+                                  '(PedestrianArray); empty: not published; read at start-up'),
     'qos_depth': (10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
 }
@@ -88,6 +90,8 @@ class GroupingNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
+        located_topic = str(self.get_parameter('located_pedestrians_topic').value)
+        self._located_pub = self.create_publisher(PedestrianArray, located_topic, 10) if located_topic else None
 
         self.messages_in = 0
         self.messages_out = 0
@@ -154,6 +158,10 @@ class GroupingNode(Node):
                             image_height=msg.image_height or params.image_height)
         self._ground.fill_groups_from_members(out, frame.ids(), estimate)
         self._pub.publish(out)
+        if self._located_pub is not None:  # every input pedestrian (malformed ones get invalid ground points)
+            boxes = np.array([[p.box.x, p.box.y, p.box.width, p.box.height] for p in msg.pedestrians]).reshape(-1, 4)
+            self._ground.fill_pedestrians(msg, self._ground.locate_pedestrians(boxes, learn=False))
+            self._located_pub.publish(msg)
         self.messages_out += 1
 
     # ------------------------------------------------------------------ diagnostics
@@ -170,6 +178,8 @@ class GroupingNode(Node):
             'groups_last_message': str(self._groups_last),
             'grouping_latency_ms_last': f'{self._latency_last_ms:.3f}',
             'grouping_latency_ms_mean': f'{mean:.3f}',
+            'bad_camera_infos': str(self._ground.bad_camera_infos),
+            'messages_without_camera': str(self._ground.invalid_messages),
         }
         problems, self._problems_since_report = self._problems_since_report, 0
         status = DiagnosticStatus(
