@@ -185,13 +185,16 @@ class GroundFiller:
         camera = self.camera() if estimate is not None else None
         if estimate is None or camera is None:
             return
-        row = {pid: i for i, pid in enumerate(member_ids)}
-        labels = np.full(len(estimate), -1, dtype=np.int64)
-        for g_index, g in enumerate(out.groups):
-            for m in g.member_ids:
-                if int(m) in row:
-                    labels[row[int(m)]] = g_index
-        self._set_groups(out, camera, group_ground(estimate, labels, len(out.groups)), velocity=False)
+        try:
+            row = {pid: i for i, pid in enumerate(member_ids)}
+            labels = np.full(len(estimate), -1, dtype=np.int64)
+            for g_index, g in enumerate(out.groups):
+                for m in g.member_ids:
+                    if int(m) in row:
+                        labels[row[int(m)]] = g_index
+            self._set_groups(out, camera, group_ground(estimate, labels, len(out.groups)), velocity=False)
+        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
+            self._node.get_logger().warning(f'group ground positions failed: {exc}', throttle_duration_sec=_WARN)
 
     def fill_groups_from_boxes(self, out: GroupArray, stamp: float) -> None:
         """Groups' ground points from their (tracked) boxes' foot lines, and their ground velocity (m/s)."""

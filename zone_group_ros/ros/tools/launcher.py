@@ -208,10 +208,13 @@ def run(args: argparse.Namespace) -> int:
                   f'nodes {", ".join(NODES)} did not all come up')
         print(f'launch: {", ".join(NODES)} up (logs: {pipe.log_dir})', file=sys.stderr)
         if args.record is not None:
+            # The monitor and the markers node subscribe /pedestrian_groups too: wait for the recorder's own.
             pipe.start('recorder', _venv_command('zone-group') + ['record', '--out', str(args.record), '--topics',
                                                                    *RECORD_TOPICS])
             _wait_for(monitor, spin_for, check_alive,
-                      lambda: monitor.count_subscribers('/pedestrian_groups') >= 2, args.startup_timeout,
+                      lambda: any(i.node_name == 'bag_recorder'
+                                  for i in monitor.get_subscriptions_info_by_topic('/pedestrian_groups')),
+                      args.startup_timeout,
                       'the recorder did not subscribe')
         if args.bag is None:
             print('launch: running; Ctrl-C stops', file=sys.stderr)
