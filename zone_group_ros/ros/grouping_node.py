@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -33,13 +34,14 @@ from zone_group_msgs.msg import GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
 from zone_group_ros.grouping.filtering import split_valid
-from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
+from zone_group_ros.grouping.groups import ALL_METHODS, GroupingParams, group_frame
+from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
 from zone_group_ros.ros.node_base import CallbackErrors, check_seconds, declare_parameter_table, guarded, run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
-    'method': f"clustering method: {', '.join(METHODS)}",
+    'method': f"clustering method: {', '.join(ALL_METHODS)} (ground-dbscan needs the camera)",
     'pedestrian_classes': "class names kept (exact match): COCO 'person', KITTI 'Pedestrian', MOT '1' "
                           "('-1': class absent, as in MOT det.txt); [] keeps every class",
     'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
@@ -57,11 +59,15 @@ GROUPING_DESCRIPTIONS: dict[str, str] = {
     'fixed_zone_dividers': 'zones: fallback dividers as fractions of the image height, each in (0, 1)',
     'image_width': 'image width used when the input carries none (0: unknown), in [0, 2**32 - 1]',
     'image_height': 'image height used when the input carries none (0: unknown), in [0, 2**32 - 1]',
+    'ground_eps': 'ground-dbscan: DBSCAN epsilon on the ground positions, metres, > 0 (needs the camera: '
+                  'camera_info_topic and the mounting parameters)',
 }
 #: Node-only parameters: name -> (default, description). Read at start-up.
 NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
     'input_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
     'output_topic': ('/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up'),
+    'located_pedestrians_topic': ('/located_pedestrians', 'the input pedestrians with their ground points filled '
+                                  '(PedestrianArray); empty: not published; read at start-up'),
     'qos_depth': (10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up'),
 }
@@ -82,6 +88,9 @@ class GroupingNode(Node):
         check_seconds(node_values, 'diagnostics_period')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
+        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
+        located_topic = str(self.get_parameter('located_pedestrians_topic').value)
+        self._located_pub = self.create_publisher(PedestrianArray, located_topic, 10) if located_topic else None
 
         self.messages_in = 0
         self.messages_out = 0
@@ -150,8 +159,10 @@ class GroupingNode(Node):
                 f'{problems[0]}', throttle_duration_sec=_WARN_PERIOD)
         start = time.perf_counter()
         groups: tuple[Any, ...] = ()
+        estimate = self._ground.locate_pedestrians(frame.boxes_xywh())
+        ground = None if estimate is None else np.where(estimate.valid[:, None], estimate.position, np.nan)
         try:
-            groups = group_frame(frame, params).groups
+            groups = group_frame(frame, params, ground=ground).groups
         except ZoneGroupError as exc:
             self.failed_messages += 1
             self._problems_since_report += 1
@@ -163,7 +174,12 @@ class GroupingNode(Node):
         out = groups_to_msg(groups, msg.header, params.method, keyframe=True,
                             image_width=msg.image_width or params.image_width,
                             image_height=msg.image_height or params.image_height)
+        self._ground.fill_groups_from_members(out, frame.ids(), estimate)
         self._pub.publish(out)
+        if self._located_pub is not None:  # every input pedestrian (malformed ones get invalid ground points)
+            boxes = np.array([[p.box.x, p.box.y, p.box.width, p.box.height] for p in msg.pedestrians]).reshape(-1, 4)
+            self._ground.fill_pedestrians(msg, self._ground.locate_pedestrians(boxes, learn=False))
+            self._located_pub.publish(msg)
         self.messages_out += 1
 
     # ------------------------------------------------------------------ diagnostics
@@ -181,6 +197,8 @@ class GroupingNode(Node):
             'grouping_latency_ms_last': f'{self._latency_last_ms:.3f}',
             'grouping_latency_ms_mean': f'{mean:.3f}',
             **self.callback_errors.values(),
+            'bad_camera_infos': str(self._ground.bad_camera_infos),
+            'messages_without_camera': str(self._ground.invalid_messages),
         }
         problems, self._problems_since_report = self._problems_since_report, 0
         status = DiagnosticStatus(
