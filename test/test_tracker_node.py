@@ -119,7 +119,7 @@ def test_one_message_per_image_with_stable_ids(processes: Processes, driver: obj
     node, executor = driver  # type: ignore[misc]
     proc = processes.start(
         [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=100',
-         '-p', f'keyframe_interval:={INTERVAL}', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=60.0',
+         '-p', f'keyframe_interval:={INTERVAL}', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=60.0', '-p', 'max_latency:=0.0',
          '-p', 'publish_debug_image:=true'],
         ros_env(DOMAIN))
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -206,7 +206,8 @@ def test_compressed_input_and_track_individuals(processes: Processes) -> None:
     proc = processes.start(
         [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'input_type:=compressed', '-p', 'image_topic:=/cam',
          '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50', '-p', f'keyframe_interval:={interval}',
-         '-p', 'tracker:=kcf', '-p', 'track_individuals:=true', '-p', 'keyframe_wait_timeout:=60.0'],
+         '-p', 'tracker:=kcf', '-p', 'track_individuals:=true', '-p', 'keyframe_wait_timeout:=60.0',
+         '-p', 'max_latency:=0.0'],
         ros_env(DOMAIN + 1))
     with own_node(DOMAIN + 1, 'tracker_test_driver2') as (own, ex):
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -263,7 +264,8 @@ def test_missing_keyframe_groups_are_waited_for_at_most_the_timeout(processes: P
     """No grouping node at all: every image still gets its message once keyframe_wait_timeout has passed."""
     proc = processes.start(
         [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50',
-         '-p', 'keyframe_interval:=4', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.5'],
+         '-p', 'keyframe_interval:=4', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.5',
+         '-p', 'max_latency:=0.0'],
         ros_env(DOMAIN + 2))
     with own_node(DOMAIN + 2, 'tracker_test_driver3') as (own, ex):
         image_pub, received = start_images_and_output(own, ex)
@@ -291,7 +293,8 @@ def test_frames_held_for_a_keyframe_are_published_at_shutdown(processes: Process
     tracks them with the groups it has (none) and publishes one message per image before it exits."""
     proc = processes.start(
         [str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable', '-p', 'qos_depth:=50',
-         '-p', 'keyframe_interval:=100', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.0'],
+         '-p', 'keyframe_interval:=100', '-p', 'tracker:=kcf', '-p', 'keyframe_wait_timeout:=0.0',
+         '-p', 'max_latency:=0.0'],
         ros_env(DOMAIN + 4))
     with own_node(DOMAIN + 4, 'tracker_test_driver5') as (own, ex):
         image_pub, received = start_images_and_output(own, ex)

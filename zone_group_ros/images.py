@@ -34,6 +34,13 @@ _RAW_ENCODINGS: Final[dict[str, tuple[int, int, int | None]]] = {
 
 SUPPORTED_ENCODINGS: Final[tuple[str, ...]] = tuple(sorted(_RAW_ENCODINGS))
 
+#: largest image decoded (pixels); a header that declares more is refused before OpenCV allocates it
+MAX_PIXELS: Final[int] = 1 << 28
+#: reduction factor -> OpenCV's reduced-size JPEG decode flag (the IDCT is done at 1/N: cheaper than decode + resize)
+_REDUCED: Final[dict[int, int]] = {1: cv2.IMREAD_COLOR, 2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4,
+                                   8: cv2.IMREAD_REDUCED_COLOR_8}
+_SOF_MARKERS: Final[frozenset[int]] = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+
 
 def _as_uint8(data: ImageBytes | list[int]) -> NDArray[np.uint8]:
     """View (or, for a list, copy) the payload as a flat uint8 array."""
@@ -96,6 +103,67 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
     return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)
 
 
+def jpeg_size(data: ImageBytes) -> tuple[int, int] | None:
+    """(width, height) from a JPEG's frame header (SOFn), or None when ``data`` is not a JPEG or has none.
+
+    Hand-written on purpose: OpenCV reads the size only by decoding, and no installed library reads a JPEG
+    header from memory without decoding it; the marker walk is a few lines (ITU T.81, B.1.1).
+    """
+    buf = memoryview(_as_uint8(data))
+    n = len(buf)
+    if n < 4 or buf[0] != 0xFF or buf[1] != 0xD8:
+        return None
+    i = 2
+    while i + 4 <= n:
+        if buf[i] != 0xFF:
+            return None
+        marker = buf[i + 1]
+        if marker == 0xFF:  # fill byte
+            i += 1
+            continue
+        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:  # no length field
+            i += 2
+            continue
+        length = (buf[i + 2] << 8) | buf[i + 3]
+        if marker in _SOF_MARKERS:
+            if i + 9 > n:
+                return None
+            return (buf[i + 7] << 8) | buf[i + 8], (buf[i + 5] << 8) | buf[i + 6]
+        if marker == 0xDA or length < 2:  # start of scan before a frame header, or a broken length
+            return None
+        i += 2 + length
+    return None
+
+
+def reduction_for_scale(scale: float) -> int:
+    """The largest JPEG reduced-decode factor N (1, 2, 4 or 8) with N x scale <= 1 (the tracking scale)."""
+    return max(n for n in _REDUCED if n * scale <= 1.0 + 1e-9) if scale > 0 else 1
+
+
+def decode_compressed_reduced(data: ImageBytes, format: str = '', reduce: int = 1  # noqa: A002
+                              ) -> tuple[NDArray[np.uint8], tuple[int, int]]:
+    """Decode a CompressedImage payload at 1/``reduce`` of its size where the codec allows (JPEG).
+
+    Returns
+    -------
+    (image, (width, height))
+        The decoded BGR array (smaller than the camera image when a JPEG was decoded reduced) and the size of
+        the full image, which boxes refer to. Other formats (PNG) are decoded full size.
+
+    Raises
+    ------
+    ImageDecodeError
+        As :func:`decode_compressed`; also on a reduction other than 1, 2, 4 or 8.
+    """
+    if reduce not in _REDUCED:
+        raise ImageDecodeError(f'reduced decode factor must be 1, 2, 4 or 8, got {reduce}')
+    size = jpeg_size(data) if reduce > 1 else None
+    if size is None:
+        image = decode_compressed(data, format)
+        return image, (int(image.shape[1]), int(image.shape[0]))
+    return _decode(data, format, _REDUCED[reduce], size), size
+
+
 def decode_compressed(data: ImageBytes, format: str = '') -> NDArray[np.uint8]:  # noqa: A002 (the msg field)
     """Decode the fields of a sensor_msgs/CompressedImage (JPEG, PNG, ...) into a uint8 BGR array.
 
@@ -118,16 +186,32 @@ def decode_compressed(data: ImageBytes, format: str = '') -> NDArray[np.uint8]: 
     ImageDecodeError
         When the data is empty, is a compressedDepth payload, or OpenCV cannot decode it.
     """
+    return _decode(data, format, cv2.IMREAD_COLOR, None)
+
+
+def _decode(data: ImageBytes, format: str, flag: int, size: tuple[int, int] | None  # noqa: A002
+            ) -> NDArray[np.uint8]:
+    """cv2.imdecode with ``flag``, every failure an ImageDecodeError; ``size``: the JPEG's, when known."""
     if 'compressedDepth' in format:
         raise ImageDecodeError(f"compressedDepth images are not supported (format '{format}')")
     flat = _as_uint8(data)
     if flat.size == 0:
         raise ImageDecodeError('compressed image data is empty')
-    bgr = cv2.imdecode(flat, cv2.IMREAD_COLOR)
+    size = size if size is not None else jpeg_size(flat)
+    if size is not None and (size[0] < 1 or size[1] < 1 or size[0] * size[1] > MAX_PIXELS):
+        raise ImageDecodeError(f'compressed image declares {size[0]}x{size[1]} pixels (at most {MAX_PIXELS} '
+                               f'and at least 1x1 are decoded)')
+    try:  # OpenCV raises (not returns None) on some corrupt payloads, e.g. a header declaring a huge image
+        bgr = cv2.imdecode(flat, flag)
+    except cv2.error as exc:
+        raise ImageDecodeError(f"cannot decode compressed image (format '{format}', {flat.size} bytes): "
+                               f"{str(exc).strip().splitlines()[-1]}") from None
     if bgr is None or bgr.size == 0:
         raise ImageDecodeError(f"cannot decode compressed image (format '{format}', {flat.size} bytes)")
+    if bgr.ndim == 2:
+        bgr = cv2.cvtColor(bgr, cv2.COLOR_GRAY2BGR)
     if format.replace(' ', '').endswith('compressedrgb8'):
-        bgr = cv2.cvtColor(bgr, cv2.COLOR_RGB2BGR)
+        bgr = cv2.cvtColor(bgr, cv2.COLOR_RGB2BGR, dst=bgr)
     return bgr
 
 

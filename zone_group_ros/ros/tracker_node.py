@@ -2,18 +2,27 @@
 
 Subscribes the camera images and the grouping node's ``/keyframe_groups`` (and ``/pedestrians`` in
 ``track_individuals`` mode); publishes one ``zone_group_msgs/GroupArray`` on ``/pedestrian_groups`` for every
-image (header = the image's), with stable group ids, and optionally an annotated debug image. The tracking
-itself, and the hold-back policy that makes the one-output-per-image promise, are in
-``zone_group_ros.tracking.group_tracker``: frames from a keyframe on wait for that keyframe's groups, at most
-``buffer_size`` frames or ``keyframe_wait_timeout`` seconds (then they are tracked with the previous groups).
+image (header = the image's), with stable group ids, optionally an annotated debug image, and ``/diagnostics``.
+The tracking itself and the hold-back policy are in ``zone_group_ros.tracking.group_tracker``.
+
+Threads: the ROS callbacks only queue the messages (no decoding), so that DDS queues never back up; one worker
+thread takes them in arrival order, decodes and tracks. That makes the lag measurable (time in the node's own
+queue) and the overload policy possible (docs/tracker.md, "Overload"): with a latency budget ``max_latency``,
+frames held for a keyframe's groups wait at most half of it, and a frame that already waited more than half of
+it is coasted (published at once with the last known boxes, source COASTED, not decoded) or, with
+``overload_policy: drop``, skipped and counted. Every image gets exactly one message or is counted as skipped.
 """
 
 from __future__ import annotations
 
+import math
+import threading
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from typing import Any
 
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -22,6 +31,7 @@ from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
+from zone_group_ros.images import decode_compressed_reduced, jpeg_size, reduction_for_scale
 from zone_group_ros.ros.conversions import (
     frame_from_msg,
     groups_from_msg,
@@ -38,11 +48,7 @@ from zone_group_ros.ros.node_base import (
     watch_parameters,
 )
 from zone_group_ros.tracking.draw import draw_groups
-from zone_group_ros.tracking.group_tracker import (
-    GroupTracker,
-    TrackedFrame,
-    TrackingConfig,
-)
+from zone_group_ros.tracking.group_tracker import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.types import Group, Pedestrian
 
 # name -> (default, description); the tracking ones map one to one onto TrackingConfig fields.
@@ -52,26 +58,42 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
                     'subscribed (image_transport naming); read at start-up'),
     'qos_reliability': ('best_effort', 'image subscription reliability: best_effort (sensor-data QoS) or reliable; '
                         'read at start-up'),
-    'qos_depth': (30, 'image subscription queue depth; deeper than sensor-data QoS (5) so that images arriving while '
-                  'the tracker catches up after a keyframe are queued, not lost; read at start-up'),
+    'qos_depth': (30, 'image subscription queue depth (the node takes images off it at once into its own queue, '
+                  'see max_queue); read at start-up'),
     'keyframe_groups_topic': ('/keyframe_groups', 'groups of the grouping node (GroupArray); read at start-up'),
     'pedestrians_topic': ('/pedestrians', 'keyframe pedestrians, used for the member boxes in track_individuals '
                           'mode; read at start-up'),
     'output_topic': ('/pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up'),
-    'output_qos_depth': (100, 'output publisher queue depth (reliable, keep-last); the frames held back for a '
-                         'keyframe go out in one burst, and a reliable subscriber loses any that fall out of this '
-                         'queue before it acknowledges them, so keep it above buffer_size; read at start-up'),
-    'tracker': ('csrt', 'visual tracker: csrt (the paper\'s) or kcf (faster); new trackers use it'),
-    'scale': (0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it (0.5 by default so '
-              'that CSRT keeps up with a 10 fps camera on two cores; 1.0 is the paper\'s full-resolution tracking)'),
+    'output_qos_depth': (100, 'output publisher queue depth (reliable, keep-last); held frames go out in a burst, '
+                         'and a reliable subscriber loses any that fall out of this queue before it acknowledges '
+                         'them, so keep it above buffer_size; read at start-up'),
+    'tracker': ('kcf', 'visual tracker: csrt (the paper\'s, ~5x slower), kcf (default: keeps up with 30 fps), or '
+                'any other backend zone_group_ros.tracking.visual offers; new trackers use it'),
+    'scale': (0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it; JPEG images are '
+              'decoded at 1/2, 1/4 or 1/8 when the scale allows (see decode_reduced); 1.0 is the paper\'s '
+              'full-resolution tracking'),
     'threads': (2, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL)'),
     'max_misses': (3, 'retire a group id after this many keyframes in a row without a match'),
     'min_match_score': (0.3, 'least member_weight * Jaccard + (1 - member_weight) * IoU that keeps a group id'),
     'member_weight': (0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]'),
     'velocity_smoothing': (0.5, 'exponential smoothing factor of the image-plane velocity, in (0, 1]'),
     'buffer_size': (30, 'frames buffered for catching up; also the most frames held back waiting for keyframe groups'),
+    'catchup_frames': (2, 'when a keyframe\'s groups come after frames following it were published, re-track at '
+                       'most this many of the newest of them (0: all); bounds the cost of a late keyframe'),
     'keyframe_wait_timeout': (2.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
-                              'the previous groups; 0 waits only for buffer_size frames'),
+                              'the previous groups, >= 0 and finite; 0 waits only for buffer_size frames (and '
+                              'max_latency)'),
+    'max_latency': (0.1, 'latency budget in seconds (image arrival -> /pedestrian_groups), >= 0 and finite: frames '
+                    'held for keyframe groups wait at most half of it, a frame that waited more than half of it in '
+                    'the node\'s queue is shed (overload_policy); 0: no budget (hold until the groups come, never '
+                    'shed: the paper\'s hold-back, for offline replays)'),
+    'overload_policy': ('coast', 'what a frame over the latency budget gets: coast (published at once with the last '
+                        'known boxes, source COASTED, not decoded) or drop (no message, counted as skipped; '
+                        'keyframes are never dropped)'),
+    'max_queue': (60, 'images queued in the node at most; when more come, the oldest is skipped (counted), >= 1'),
+    'decode_reduced': (True, 'decode JPEG images at the tracking scale (1/2, 1/4, 1/8; cheaper than decoding and '
+                       'resizing); off, or with publish_debug_image, they are decoded full size'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0 and finite; read at start-up'),
     'track_individuals': (False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
                           'comparison); needs the pedestrians topic'),
     'keyframe_interval': (10, 'the first image and every Nth after it are keyframes (frame counter % N == 0, as '
@@ -84,10 +106,13 @@ _TRACKING_FIELDS = {
     'min_match_score': 'min_match_score', 'member_weight': 'member_weight',
     'velocity_smoothing': 'velocity_smoothing', 'buffer_size': 'buffer_size',
     'track_individuals': 'track_individuals', 'keyframe_interval': 'keyframe_interval',
+    'catchup_frames': 'catchup_frames',
 }
 _STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'keyframe_groups_topic',
-                 'pedestrians_topic', 'output_topic', 'output_qos_depth')
+                 'pedestrians_topic', 'output_topic', 'output_qos_depth', 'diagnostics_period')
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
+_WARN_PERIOD = 5.0  # seconds between repeats of one warning
+_LATENCIES_KEPT = 300  # output latencies kept for the /diagnostics percentiles
 
 
 def tracking_config(values: dict[str, Any]) -> TrackingConfig:
@@ -97,20 +122,45 @@ def tracking_config(values: dict[str, Any]) -> TrackingConfig:
     return config
 
 
+def _finite_at_least(values: dict[str, Any], name: str, low: float, strict: bool = False) -> None:
+    v = float(values[name])
+    if not math.isfinite(v) or v < low or (strict and v == low):
+        bound = f'> {low:g}' if strict else f'>= {low:g}'
+        raise ConfigError(f'{name} must be finite and {bound}, got {values[name]}')
+
+
 def validate_values(values: dict[str, Any]) -> None:
-    """Raise ConfigError naming the first invalid parameter value."""
+    """Raise ConfigError naming the first invalid parameter value (NaN and inf are invalid everywhere)."""
     validate_camera_values(values)
     if values['output_qos_depth'] < 1:
         raise ConfigError(f"output_qos_depth must be at least 1, got {values['output_qos_depth']}")
-    if values['keyframe_wait_timeout'] < 0:
-        raise ConfigError(f"keyframe_wait_timeout must be 0 or more seconds, got {values['keyframe_wait_timeout']}")
+    _finite_at_least(values, 'keyframe_wait_timeout', 0.0)
+    _finite_at_least(values, 'max_latency', 0.0)
+    _finite_at_least(values, 'diagnostics_period', 0.0, strict=True)
+    if values['overload_policy'] not in ('coast', 'drop'):
+        raise ConfigError(f"overload_policy must be coast or drop, got {values['overload_policy']!r}")
+    if values['max_queue'] < 1:
+        raise ConfigError(f"max_queue must be at least 1, got {values['max_queue']}")
     if not 0.0 <= values['horizon_ratio'] <= 1.0:
         raise ConfigError(f"horizon_ratio must be in [0, 1], got {values['horizon_ratio']}")
     tracking_config(values)
 
 
+class _Counters:
+    """What the node did with its input (the /diagnostics values)."""
+
+    def __init__(self) -> None:
+        self.received = 0  # images the callback got
+        self.published = 0  # /pedestrian_groups messages
+        self.skipped_overload = 0  # shed by overload_policy drop or max_queue
+        self.dropped_images = 0  # undecodable or refused images
+        self.time_resets = 0
+        self.callback_errors = 0  # unexpected exceptions caught
+        self.ignored_groups = 0  # keyframe GroupArrays refused
+
+
 class TrackerNode(Node):
-    """Keyframe groups + images in, one tracked GroupArray per image out."""
+    """Keyframe groups + images in, one tracked GroupArray per image out (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('tracker_node')
@@ -121,59 +171,150 @@ class TrackerNode(Node):
         self._pedestrians: OrderedDict[float, list[Pedestrian]] = OrderedDict()
         self._groups_waiting: OrderedDict[float, tuple[list[Group], str]] = OrderedDict()
         self._pending_since: tuple[int, float] | None = None
-        self.dropped_images = 0
+        self.counts = _Counters()
+        self._latencies: deque[float] = deque(maxlen=_LATENCIES_KEPT)
+        self._lag = 0.0
+        self._events: deque[tuple[str, Any, float]] = deque()
+        self._cv = threading.Condition()
+        self._busy = False
+        self._stop = False
 
         v = self._values
-        self._image_topic, _ = subscribe_images(self, v, self._on_image)
+        self._image_topic, self._image_sub = subscribe_images(self, v, self._on_image)
         self.create_subscription(GroupArray, v['keyframe_groups_topic'], self._on_keyframe_groups, 10)
         self.create_subscription(PedestrianArray, v['pedestrians_topic'], self._on_pedestrians, 10)
         self._pub = self.create_publisher(GroupArray, v['output_topic'], int(v['output_qos_depth']))
         self._debug_pub = self.create_publisher(Image, f"{v['output_topic'].rstrip('/')}/debug_image",
                                                 qos_profile_sensor_data)
-        self.create_timer(0.05, self._check_wait)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._started = time.monotonic()
-        self._frames_seen = 0
         self.create_timer(1.0, self._check_input)
+        self.create_timer(float(v['diagnostics_period']), self._report)
+        self._worker = threading.Thread(target=self._work, name='tracker-worker', daemon=True)
+        self._worker.start()
         self.get_logger().info(
-            f"tracking {v['tracker']} (scale {v['scale']}, threads {v['threads']}) on {self._image_topic} "
-            f"with groups from {v['keyframe_groups_topic']}, publishing {v['output_topic']}")
+            f"tracking {v['tracker']} (scale {v['scale']}, threads {v['threads']}, max_latency {v['max_latency']} s, "
+            f"{v['overload_policy']}) on {self._image_topic} with groups from {v['keyframe_groups_topic']}, "
+            f"publishing {v['output_topic']}")
 
-    # ------------------------------------------------------------------ parameters
+    @property
+    def dropped_images(self) -> int:
+        """Images dropped because they could not be decoded or were refused."""
+        return self.counts.dropped_images
+
+    # ------------------------------------------------------------------ ROS callbacks: queue only
+
+    def _put(self, kind: str, payload: Any) -> None:
+        with self._cv:
+            self._events.append((kind, payload, time.monotonic()))
+            self._cv.notify()
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
-        self._publish(self._tracker.reconfigure(tracking_config(self._values)))
-
-    # ------------------------------------------------------------------ callbacks
+        self._put('reconfigure', tracking_config(self._values))
 
     def _check_input(self) -> None:
         """Warn (throttled) while no image has come and no publisher is on the image topic."""
-        if self._frames_seen == 0 and time.monotonic() - self._started > 3.0 \
+        if self.counts.received == 0 and time.monotonic() - self._started > 3.0 \
                 and self.count_publishers(self._image_topic) == 0:
             self.get_logger().warning(f'no publisher on {self._image_topic}; check image_topic and input_type',
                                       throttle_duration_sec=10.0)
 
     def _on_image(self, msg: Image | CompressedImage) -> None:
-        self._frames_seen += 1
-        try:
-            image = image_from_msg(msg)
-        except ImageDecodeError as exc:
-            self.dropped_images += 1
-            self.get_logger().warning(f'dropped an image ({self.dropped_images} so far): {exc}',
-                                      throttle_duration_sec=5.0)
+        with self._cv:
+            self.counts.received += 1
+            self._events.append(('image', msg, time.monotonic()))
+            images = sum(1 for e in self._events if e[0] == 'image')
+            if images > int(self._values['max_queue']):  # drop the oldest image: the newest matter more
+                for i, e in enumerate(self._events):
+                    if e[0] == 'image':
+                        del self._events[i]
+                        self.counts.skipped_overload += 1
+                        break
+            self._cv.notify()
+
+    def _on_pedestrians(self, msg: PedestrianArray) -> None:
+        if self._values['track_individuals']:
+            self._put('pedestrians', msg)
+
+    def _on_keyframe_groups(self, msg: GroupArray) -> None:
+        self._put('groups', msg)
+
+    # ------------------------------------------------------------------ the worker thread
+
+    def _work(self) -> None:
+        while True:
+            with self._cv:
+                if not self._events and not self._stop:
+                    self._cv.wait(timeout=0.01)
+                if self._stop and not self._events:
+                    return
+                event = self._events.popleft() if self._events else None
+                self._busy = event is not None
+            try:
+                if event is not None:
+                    self._handle(*event)
+                self._check_wait()
+            except Exception as exc:  # noqa: BLE001 - the rule: no callback kills the node; counted, logged
+                self.counts.callback_errors += 1
+                self.get_logger().error(f'unexpected error ({self.counts.callback_errors} so far), going on: '
+                                        f'{type(exc).__name__}: {exc}', throttle_duration_sec=_WARN_PERIOD)
+            finally:
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
+
+    def _handle(self, kind: str, payload: Any, arrived: float) -> None:
+        if kind == 'image':
+            self._handle_image(payload, arrived)
+        elif kind == 'groups':
+            self._handle_groups(payload)
+        elif kind == 'pedestrians':
+            self._handle_pedestrians(payload)
+        elif kind == 'reconfigure':
+            self._publish(self._tracker.reconfigure(payload))
+        elif kind == 'finish':
+            self._publish(self._tracker.release_pending())
+            payload.set()
+
+    def _drop(self, exc: Exception) -> None:
+        self.counts.dropped_images += 1
+        self.get_logger().warning(f'dropped an image ({self.counts.dropped_images} so far): {exc}',
+                                  throttle_duration_sec=_WARN_PERIOD)
+
+    def _handle_image(self, msg: Image | CompressedImage, arrived: float) -> None:
+        v = self._values
+        self._lag = time.monotonic() - arrived
+        stamp = stamp_to_sec(msg.header)
+        last = self._tracker.last_stamp
+        if last is not None and stamp < last:
+            self.get_logger().warning(f'image stamp jumped back in time ({last:.3f} -> {stamp:.3f} s): tracker '
+                                      f'state reset (a clock reset or a looped bag)', throttle_duration_sec=_WARN_PERIOD)
+            self.counts.time_resets += 1
+            self._publish(self._tracker.reset())
+            self._pedestrians.clear()
+            self._groups_waiting.clear()
+        budget = float(v['max_latency'])
+        over = budget > 0 and self._lag > 0.5 * budget and not self._tracker.next_is_keyframe
+        if over and v['overload_policy'] == 'drop':
+            self.counts.skipped_overload += 1
             return
-        tag = (msg.header, image) if self._values['publish_debug_image'] else (msg.header, None)
+        size = _message_size(msg) if over else None
+        coast = size is not None
         try:
-            out = self._tracker.on_frame(stamp_to_sec(msg.header), image, tag=tag)
-        except TrackingError as exc:
-            self.dropped_images += 1
-            self.get_logger().warning(f'dropped an image ({self.dropped_images} so far): {exc}',
-                                      throttle_duration_sec=5.0)
+            if coast:
+                image = None
+            elif isinstance(msg, CompressedImage) and v['decode_reduced'] and not v['publish_debug_image']:
+                image, size = decode_compressed_reduced(msg.data, msg.format, reduction_for_scale(float(v['scale'])))
+            else:
+                image = image_from_msg(msg)
+            tag = (msg.header, image if v['publish_debug_image'] else None, arrived)
+            out = self._tracker.on_frame(stamp, image, tag=tag, size=size, coast=coast)
+        except (ImageDecodeError, TrackingError) as exc:
+            self._drop(exc)
             return
         self._publish(out)
 
-    def _on_pedestrians(self, msg: PedestrianArray) -> None:
-        if not self._values['track_individuals']:
-            return
+    def _handle_pedestrians(self, msg: PedestrianArray) -> None:
         stamp = stamp_to_sec(msg.header)
         self._pedestrians[stamp] = frame_from_msg(msg).pedestrians
         while len(self._pedestrians) > _KEEP_PEDESTRIANS:
@@ -182,7 +323,7 @@ class TrackerNode(Node):
         if waiting is not None:
             self._apply_groups(stamp, *waiting)
 
-    def _on_keyframe_groups(self, msg: GroupArray) -> None:
+    def _handle_groups(self, msg: GroupArray) -> None:
         stamp = stamp_to_sec(msg.header)
         groups = groups_from_msg(msg)
         if self._values['track_individuals'] and stamp not in self._pedestrians:
@@ -197,17 +338,23 @@ class TrackerNode(Node):
         try:
             out = self._tracker.on_keyframe_groups(stamp, groups, method, pedestrians=peds)
         except TrackingError as exc:
-            self.get_logger().warning(f'ignored keyframe groups at {stamp:.3f}: {exc}', throttle_duration_sec=5.0)
+            self.counts.ignored_groups += 1
+            self.get_logger().warning(f'ignored keyframe groups at {stamp:.3f}: {exc}', throttle_duration_sec=_WARN_PERIOD)
             return
         self._publish(out)
 
     def _check_wait(self) -> None:
-        """Give up waiting for a keyframe's groups after keyframe_wait_timeout seconds (wall clock)."""
+        """Stop waiting for a keyframe's groups after half the latency budget or keyframe_wait_timeout."""
         pending = self._tracker.pending_index
         if pending is None:
             self._pending_since = None
             return
         now = time.monotonic()
+        budget = float(self._values['max_latency'])
+        tag = self._tracker.pending_tag
+        if budget > 0 and tag is not None and now - tag[2] >= 0.5 * budget:
+            self._publish(self._tracker.release_pending(coast=now - tag[2] > budget))
+            return
         if self._pending_since is None or self._pending_since[0] != pending:
             self._pending_since = (pending, now)
             return
@@ -215,7 +362,7 @@ class TrackerNode(Node):
         if timeout > 0 and now - self._pending_since[1] >= timeout:
             self.get_logger().warning(
                 f'no groups for keyframe {pending} after {timeout} s: tracking its frames with the previous groups',
-                throttle_duration_sec=5.0)
+                throttle_duration_sec=_WARN_PERIOD)
             self._pending_since = None
             self._publish(self._tracker.release_pending())
 
@@ -223,23 +370,74 @@ class TrackerNode(Node):
 
     def _publish(self, frames: list[TrackedFrame]) -> None:
         for frame in frames:
-            header, image = frame.tag if frame.tag is not None else (Header(), None)
+            header, image, arrived = frame.tag if frame.tag is not None else (Header(), None, None)
             self._pub.publish(tracked_frame_to_msg(frame, header))
+            self.counts.published += 1
+            if arrived is not None:
+                self._latencies.append(time.monotonic() - arrived)
             if image is not None and self._values['publish_debug_image']:
                 caption = f"{frame.method or '?'} {'keyframe' if frame.keyframe else 'tracked'} #{frame.index}"
                 annotated = draw_groups(image, frame.groups, horizon_ratio=float(self._values['horizon_ratio']),
                                         lost_ids=frame.lost_ids, caption=caption)
                 self._debug_pub.publish(image_to_msg(annotated, header))
 
-    def finish(self) -> None:
-        """At shutdown (``run_node``): the frames still held for a keyframe's groups are tracked with the
-        previous groups and published, so that every image received gets its message."""
-        self._publish(self._tracker.release_pending())
+    def _report(self) -> None:
+        c, st = self.counts, self._tracker.stats
+        with self._cv:
+            queued = sum(1 for e in self._events if e[0] == 'image')
+            oldest = next((e[2] for e in self._events if e[0] == 'image'), None)
+        lag = time.monotonic() - oldest if oldest is not None else self._lag
+        held = st.frames_in - st.frames_out
+        lat = np.array(self._latencies) * 1000.0 if self._latencies else np.zeros(1)
+        skipped = c.skipped_overload + c.dropped_images
+        values = {
+            'tracker': str(self._values['tracker']), 'image_topic': self._image_topic,
+            'images_received': str(c.received), 'published_frames': str(c.published),
+            'skipped_frames': str(skipped), 'skipped_overload': str(c.skipped_overload),
+            'dropped_images': str(c.dropped_images), 'coasted_frames': str(st.coasted_frames),
+            'queued_images': str(queued), 'held_frames': str(held),
+            'lag_ms': f'{1000.0 * lag:.1f}',
+            'latency_ms_median': f'{float(np.median(lat)):.1f}', 'latency_ms_p95': f'{float(np.percentile(lat, 95)):.1f}',
+            'keyframes_applied': str(st.keyframes_applied), 'keyframes_given_up': str(st.keyframes_given_up),
+            'stale_results': str(st.stale_results), 'ignored_keyframe_groups': str(c.ignored_groups),
+            'groups_outside_image': str(st.groups_skipped), 'tracker_failures': str(st.tracker_failures),
+            'time_resets': str(c.time_resets), 'callback_errors': str(c.callback_errors),
+        }
+        problems = [f'{k} {values[k]}' for k in ('skipped_frames', 'callback_errors', 'time_resets') if values[k] != '0']
+        budget = float(self._values['max_latency'])
+        if budget > 0 and lag > budget:
+            problems.append(f'lag {1000.0 * lag:.0f} ms over max_latency')
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: tracking', hardware_id=self._image_topic,
+            message='; '.join(problems) if problems else 'ok',
+            values=[KeyValue(key=k, value=val) for k, val in values.items()])
+        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
+
+    def finish(self, timeout: float = 30.0) -> None:
+        """At shutdown (``run_node``): the worker works off its queue, then the frames still held for a keyframe's
+        groups are tracked with the previous groups and published, so that every image received gets its message."""
+        done = threading.Event()
+        self._put('finish', done)
+        if not done.wait(timeout):
+            self.get_logger().warning(f'shutdown: the tracker did not finish its queue within {timeout} s')
+        self._report()
 
     def destroy_node(self) -> None:
-        """Stop the tracker threads, then the node."""
+        """Stop the worker and the tracker threads, then the node."""
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+        self._worker.join(timeout=10.0)
         self._tracker.close()
         super().destroy_node()
+
+
+def _message_size(msg: Image | CompressedImage) -> tuple[int, int] | None:
+    """(width, height) of an image message without decoding it (JPEG header), or None."""
+    if isinstance(msg, CompressedImage):
+        return jpeg_size(msg.data)
+    return (int(msg.width), int(msg.height)) if msg.width > 0 and msg.height > 0 else None
 
 
 def main(args: list[str] | None = None) -> None:

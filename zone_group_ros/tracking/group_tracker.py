@@ -29,6 +29,12 @@ Every input frame gets exactly one output, in input order:
 
 With ``keyframe_interval = 0`` nothing is held: no latency, and keyframe groups are applied as late results.
 
+Overload (the caller decides; the tracker node's ``max_latency`` policy): ``on_frame(..., coast=True)`` takes a
+frame without updating the trackers on it (it need not even be decoded, unless it is a keyframe) and outputs
+it with the last known boxes, source COASTED; ``release_pending`` gives up a keyframe wait early. Late keyframe
+groups re-track at most ``catchup_frames`` of the frames already published after the keyframe.
+A stamp not after the previous one raises ``TrackingError``; ``reset`` (a jump back in time) starts afresh.
+
 Stable ids: each keyframe's groups are matched to the tracked (and recently lost) groups by member-id overlap
 (Jaccard) and box IoU with an optimal assignment (``scipy.optimize.linear_sum_assignment``); unmatched groups
 get new ids and tracks that no keyframe matched for ``max_misses`` keyframes in a row are retired. Note that a
@@ -43,147 +49,37 @@ from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from enum import IntEnum
 from typing import Any
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from zone_group_ros.errors import ConfigError, TrackingError
-from zone_group_ros.tracking.matching import match_groups
-from zone_group_ros.tracking.visual import (
-    TRACKER_BACKENDS,
-    TrackerFactory,
-    VisualTracker,
-    make_tracker,
+from zone_group_ros.errors import TrackingError
+from zone_group_ros.tracking.config import (
+    GroupSource,
+    TrackedFrame,
+    TrackedGroup,
+    TrackingConfig,
+    TrackingStats,
 )
+from zone_group_ros.tracking.matching import match_groups
+from zone_group_ros.tracking.visual import TrackerFactory, VisualTracker, make_tracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
 _STAMP_TOLERANCE = 1e-6  # seconds; stamps are matched with this tolerance (float sec + nsec * 1e-9)
 _MAX_EARLY_RESULTS = 8
 
 
-class GroupSource(IntEnum):
-    """Where a group's box in a frame comes from (same values as zone_group_msgs/Group SOURCE_*)."""
-
-    DETECTED = 0
-    TRACKED = 1
-
-
-
-@dataclass(frozen=True, slots=True)
-class TrackingConfig:
-    """Settings of a ``GroupTracker`` (the tracker node's parameters of the same names).
-
-    Attributes
-    ----------
-    backend : str
-        Visual tracker, ``csrt`` (the paper's) or ``kcf``.
-    scale : float
-        Track on the frame resized by this factor (0 < scale <= 1); boxes are scaled back.
-    threads : int
-        Update the trackers of one frame in this many threads (OpenCV releases the GIL); 1 = serial.
-    keyframe_interval : int
-        A frame is a keyframe when its counter (from 0) % keyframe_interval == 0; 0 = never hold frames back.
-    buffer_size : int
-        Frames kept for catching up, and the most frames held back while waiting for keyframe groups.
-    max_misses : int
-        A tracked group that no keyframe matched this many keyframes in a row is retired (its id forgotten).
-    min_match_score : float
-        Least assignment score (member_weight * Jaccard + (1 - member_weight) * IoU) that keeps an id.
-    member_weight : float
-        Weight of the member-id Jaccard index against the box IoU, in [0, 1].
-    velocity_smoothing : float
-        Exponential smoothing factor of the velocity, in (0, 1]: 1 = no smoothing.
-    track_individuals : bool
-        One tracker per pedestrian instead of per group; the group box is the union of its members' boxes.
-    """
-
-    backend: str = 'csrt'
-    scale: float = 1.0
-    threads: int = 1
-    keyframe_interval: int = 10
-    buffer_size: int = 30
-    max_misses: int = 3
-    min_match_score: float = 0.3
-    member_weight: float = 0.5
-    velocity_smoothing: float = 0.5
-    track_individuals: bool = False
-
-    def validate(self) -> None:
-        """Raise ``ConfigError`` naming the first invalid setting."""
-        if self.backend not in TRACKER_BACKENDS:
-            raise ConfigError(f'backend must be one of {", ".join(TRACKER_BACKENDS)}, got {self.backend!r}')
-        if not (math.isfinite(self.scale) and 0.0 < self.scale <= 1.0):
-            raise ConfigError(f'scale must be in (0, 1], got {self.scale}')
-        if self.threads < 1:
-            raise ConfigError(f'threads must be at least 1, got {self.threads}')
-        if self.keyframe_interval < 0:
-            raise ConfigError(f'keyframe_interval must be 0 (no holding back) or more, got {self.keyframe_interval}')
-        if self.buffer_size < 1:
-            raise ConfigError(f'buffer_size must be at least 1, got {self.buffer_size}')
-        if self.max_misses < 1:
-            raise ConfigError(f'max_misses must be at least 1, got {self.max_misses}')
-        if not 0.0 <= self.min_match_score <= 1.0:
-            raise ConfigError(f'min_match_score must be in [0, 1], got {self.min_match_score}')
-        if not 0.0 <= self.member_weight <= 1.0:
-            raise ConfigError(f'member_weight must be in [0, 1], got {self.member_weight}')
-        if not 0.0 < self.velocity_smoothing <= 1.0:
-            raise ConfigError(f'velocity_smoothing must be in (0, 1], got {self.velocity_smoothing}')
-
-
-@dataclass(frozen=True, slots=True)
-class TrackedGroup:
-    """A group in one output frame, with its stable id (``group.id``), source, age and velocity (px/s)."""
-
-    group: Group
-    source: GroupSource
-    age_frames: int
-    age_sec: float
-    velocity: tuple[float, float]
-
-
-@dataclass(frozen=True, slots=True)
-class TrackedFrame:
-    """The output for one input frame.
-
-    ``keyframe`` is True when the groups were freshly detected on this frame; ``lost_ids`` are the groups
-    whose tracker failed on this frame (left out of ``groups`` until the next keyframe); ``tag`` is whatever
-    the caller passed with the frame (the tracker node passes the image header).
-    """
-
-    stamp: float
-    index: int
-    keyframe: bool
-    method: str
-    groups: tuple[TrackedGroup, ...]
-    lost_ids: tuple[int, ...]
-    image_width: int
-    image_height: int
-    tag: Any = None
-
-
-@dataclass
-class TrackingStats:
-    """Counters of a ``GroupTracker``."""
-
-    frames_in: int = 0
-    frames_out: int = 0
-    keyframes_applied: int = 0
-    keyframes_given_up: int = 0
-    stale_results: int = 0
-    tracker_failures: int = 0
-    tracker_updates: int = 0
-
-
 @dataclass(eq=False)
 class _Frame:
     index: int
     stamp: float
-    image: NDArray[np.uint8]
+    image: NDArray[np.uint8] | None  # None: not decoded (coasted under overload)
     tag: Any
     is_keyframe: bool
+    size: tuple[int, int]  # width, height
+    coast: bool = False
     emitted: bool = False
 
 
@@ -229,6 +125,23 @@ def _clip(box: Box, width: int, height: int) -> Box | None:
 
 def _scaled(box: Box, s: float) -> Box:
     return Box(box.x * s, box.y * s, box.w * s, box.h * s)
+
+
+def _safe_init(tracker: VisualTracker, image: NDArray[np.uint8], box: Box) -> bool:
+    """``tracker.init``; False when OpenCV refuses (cv2.error on a box or image too small for it)."""
+    try:
+        tracker.init(image, box)
+    except cv2.error:
+        return False
+    return True
+
+
+def _safe_update(tracker: VisualTracker, image: NDArray[np.uint8]) -> Box | None:
+    """``tracker.update``; a cv2.error (an image smaller than the tracker's window) is a lost track."""
+    try:
+        return tracker.update(image)
+    except cv2.error:
+        return None
 
 
 class GroupTracker:
@@ -298,28 +211,69 @@ class GroupTracker:
         """Stable ids known now (tracked or remembered), sorted."""
         return sorted(self._tracks)
 
-    def on_frame(self, stamp: float, image: NDArray[np.uint8], tag: Any = None) -> list[TrackedFrame]:
+    @property
+    def next_is_keyframe(self) -> bool:
+        """Whether the next frame given to ``on_frame`` will be a keyframe (it must then carry its image)."""
+        interval = self.config.keyframe_interval
+        return interval > 0 and (self._count - self._phase) % interval == 0
+
+    @property
+    def last_stamp(self) -> float | None:
+        """Stamp of the newest frame taken, or None."""
+        return self._buffer[-1].stamp if self._buffer else None
+
+    def on_frame(self, stamp: float, image: NDArray[np.uint8] | None, tag: Any = None,
+                 size: tuple[int, int] | None = None, coast: bool = False) -> list[TrackedFrame]:
         """Take the next frame; return the outputs that are ready (in order, possibly none or several).
+
+        Parameters
+        ----------
+        stamp : float
+            Frame stamp (seconds), after the previous frame's; an earlier one is a jump back in time (see
+            ``reset``: the caller decides, this raises).
+        image : (H, W, 3) uint8 array or None
+            The frame; None only with ``coast`` on a frame that is not a keyframe (``next_is_keyframe``).
+        tag
+            Anything, returned with the frame's output (the tracker node passes the image header).
+        size : (width, height), optional
+            The camera image's size, when ``image`` is None or was decoded smaller (reduced JPEG decode; boxes
+            are always in the camera image's pixels).
+        coast : bool
+            Overload: do not update the trackers on this frame; its output carries the last known boxes with
+            source COASTED (``stats.coasted_frames`` counts them).
 
         Raises
         ------
         TrackingError
-            When the image is not an (H, W, 3) uint8 array or the stamp is not after the previous frame's.
+            When the image is not an (H, W, 3) uint8 array (or None without coast / on a keyframe), or the
+            stamp is not after the previous frame's.
         """
-        if not (isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] == 3
-                and image.dtype == np.uint8 and image.shape[0] > 0 and image.shape[1] > 0):
+        if image is None:
+            if not coast or self.next_is_keyframe or size is None or min(size) < 1:
+                raise TrackingError('a frame without its image must be a coasted non-keyframe with a size')
+            width, height = int(size[0]), int(size[1])
+        elif not (isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] == 3
+                  and image.dtype == np.uint8 and image.shape[0] > 0 and image.shape[1] > 0):
             shape = getattr(image, 'shape', None)
             dtype = getattr(image, 'dtype', type(image).__name__)
             raise TrackingError(f'expected an (H, W, 3) uint8 image, got shape {shape} dtype {dtype}')
+        elif size is not None:  # decoded smaller than the camera's size (reduced JPEG decode)
+            width, height = int(size[0]), int(size[1])
+            if not (0 < image.shape[1] <= width and 0 < image.shape[0] <= height):
+                raise TrackingError(f'image {image.shape[1]}x{image.shape[0]} is larger than its size {size}')
+        else:
+            height, width = int(image.shape[0]), int(image.shape[1])
+        if not math.isfinite(stamp):
+            raise TrackingError(f'frame stamp {stamp} is not finite')
         if self._buffer and stamp <= self._buffer[-1].stamp:
             raise TrackingError(f'frame stamp {stamp:.9f} is not after the previous frame stamp '
                                 f'{self._buffer[-1].stamp:.9f}')
         out: list[TrackedFrame] = []
         while self._pending is not None and self._n_held() >= self.config.buffer_size:
             out += self._release_until(None)
-        interval = self.config.keyframe_interval
         frame = _Frame(index=self._count, stamp=float(stamp), image=image, tag=tag,
-                       is_keyframe=interval > 0 and (self._count - self._phase) % interval == 0)
+                       is_keyframe=self.next_is_keyframe, size=(width, height), coast=coast and not
+                       self.next_is_keyframe)
         self._count += 1
         self.stats.frames_in += 1
         self._buffer.append(frame)
@@ -363,6 +317,9 @@ class GroupTracker:
             raise TrackingError('track_individuals needs the keyframe pedestrians (member boxes)')
         peds = list(pedestrians) if pedestrians is not None else None
         frame = self._find(float(stamp))
+        if frame is not None and frame.image is None:  # a frame coasted without decoding: cannot start on it
+            self.stats.stale_results += 1
+            return []
         if frame is None:
             if not self._buffer or stamp > self._buffer[-1].stamp + _STAMP_TOLERANCE:
                 self._early[float(stamp)] = (group_list, method, peds)
@@ -373,9 +330,33 @@ class GroupTracker:
             return []
         return self._resolve(frame, group_list, method, peds)
 
-    def release_pending(self) -> list[TrackedFrame]:
-        """Stop waiting for the pending keyframe's groups: track and return the frames held back for it."""
-        return self._release_until(None) if self._pending is not None else []
+    def release_pending(self, coast: bool = False) -> list[TrackedFrame]:
+        """Stop waiting for the pending keyframe's groups: track (or, with ``coast``, coast: no tracker update)
+        and return the frames held back for it."""
+        return self._release_until(None, coast=coast) if self._pending is not None else []
+
+    @property
+    def pending_tag(self) -> Any:
+        """The tag of the keyframe whose groups are awaited, or None."""
+        return self._pending.tag if self._pending is not None else None
+
+    def reset(self) -> list[TrackedFrame]:
+        """Forget every track and buffered frame (a jump back in time: a camera clock reset, a looped bag).
+
+        The frames held back are released first (tracked with the current trackers) and returned, so that
+        each still gets its output; ids keep counting up, so an id is never reused for another group.
+        """
+        out = self.release_pending()
+        while self._pending is not None:
+            out += self._release_until(None)
+        self._buffer.clear()
+        self._early.clear()
+        self._tracks.clear()
+        self._lost_now = []
+        self._keyframe_index = -1
+        self._phase = self._count % self.config.keyframe_interval if self.config.keyframe_interval else 0
+        self.stats.time_resets += 1
+        return out
 
     # ------------------------------------------------------------------ internals
 
@@ -412,12 +393,17 @@ class GroupTracker:
             self.stats.stale_results += 1
         return None
 
-    def _work_image(self, image: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
-        if scale == 1.0:
+    def _work_image(self, frame: _Frame, scale: float) -> NDArray[np.uint8]:
+        """The frame at ``scale`` x its full size (the image may have been decoded smaller already)."""
+        image = frame.image
+        assert image is not None
+        # an explicit size of at least 1 x 1: fx/fy on a tiny image would ask cv2.resize for an empty one
+        size = (max(1, int(round(frame.size[0] * scale))), max(1, int(round(frame.size[1] * scale))))
+        if (image.shape[1], image.shape[0]) == size:
             return image
-        return cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)  # type: ignore[return-value]
+        return cv2.resize(image, size, interpolation=cv2.INTER_AREA)  # type: ignore[return-value]
 
-    def _release_until(self, limit: int | None) -> list[TrackedFrame]:
+    def _release_until(self, limit: int | None, coast: bool = False) -> list[TrackedFrame]:
         """Give up waiting: track the held frames with the current tracks and emit them.
 
         Up to frame counter ``limit`` (exclusive), or, when None, up to the next held keyframe after the
@@ -436,6 +422,7 @@ class GroupTracker:
             if f.is_keyframe:
                 self.stats.keyframes_given_up += 1
             first = False
+            f.coast = f.coast or coast
             self._advance(f)
             out.append(self._emit(f))
         return out
@@ -457,12 +444,17 @@ class GroupTracker:
                 if not f.emitted:
                     f.is_keyframe = (f.index - self._phase) % interval == 0
         self._pending = None  # the first held keyframe after this one, if any, becomes pending below
-        for f in list(self._buffer):
-            if f.index <= frame.index:
-                continue
+        later = [f for f in self._buffer if f.index > frame.index]
+        # already published frames are only re-tracked (silently) up to catchup_frames of the newest
+        published = [f for f in later if f.emitted and f.image is not None]
+        limit = self.config.catchup_frames
+        retrack = set(id(f) for f in (published[-limit:] if limit > 0 else published))
+        for f in later:
             if not f.emitted and f.is_keyframe:
                 self._pending = f
                 break
+            if f.emitted and id(f) not in retrack:
+                continue
             self._advance(f)
             if not f.emitted:
                 out.append(self._emit(f))
@@ -484,11 +476,17 @@ class GroupTracker:
                 if t.misses >= cfg.max_misses:
                     del self._tracks[t.id]
         ped_boxes = {p.id: p.box for p in pedestrians} if pedestrians is not None else {}
-        height, width = frame.image.shape[:2]
-        work = self._work_image(frame.image, cfg.scale)
+        width, height = frame.size
+        work = self._work_image(frame, cfg.scale)
         inits: list[tuple[VisualTracker, Box]] = []
         for i, g in enumerate(groups):
-            box = _clip(g.box, width, height) or g.box
+            clipped = _clip(g.box, width, height)
+            if clipped is None:  # less than a pixel of it inside the image: nothing to track
+                self.stats.groups_skipped += 1
+                if i in assignment:
+                    self._tracks[assignment[i]].active = False
+                continue
+            box = clipped
             if i in assignment:
                 t = self._tracks[assignment[i]]
                 t.member_ids, t.zone, t.box = tuple(g.member_ids), g.zone, box
@@ -506,32 +504,40 @@ class GroupTracker:
             t.trackers, t.member_boxes = {}, {}
             if cfg.track_individuals:
                 for m in g.member_ids:
-                    if m in ped_boxes:
-                        t.member_boxes[m] = _clip(ped_boxes[m], width, height) or ped_boxes[m]
+                    member = _clip(ped_boxes[m], width, height) if m in ped_boxes else None
+                    if member is not None:  # NaN / outside boxes are left to the group box
+                        t.member_boxes[m] = member
             if not t.member_boxes:
                 t.member_boxes[-1] = box
             for key, mbox in t.member_boxes.items():
                 tracker = self._factory(cfg.backend, cfg.scale)
                 t.trackers[key] = tracker
                 inits.append((tracker, _scaled(mbox, cfg.scale)))
-        self._map(lambda job: job[0].init(work, job[1]), inits)
+        refused = {id(job[0]) for job, ok in zip(inits, self._map(lambda job: _safe_init(job[0], work, job[1]), inits),
+                                                 strict=True) if not ok}
+        if refused:  # OpenCV refused to start (a tiny box or image): the group is lost on the next frame
+            for t in self._tracks.values():
+                t.trackers = {k: tr for k, tr in t.trackers.items() if id(tr) not in refused}
         self._keyframe_index = frame.index
         self.stats.keyframes_applied += 1
 
     def _advance(self, frame: _Frame) -> None:
         """Update every active track's trackers on ``frame``; failed tracks go inactive and are reported."""
         self._lost_now = []
-        active = [t for t in self._tracks.values() if t.active and t.trackers]
+        if frame.coast or frame.image is None:
+            self.stats.coasted_frames += 1
+            return
+        active = [t for t in self._tracks.values() if t.active]
         if not active:
             return
-        height, width = frame.image.shape[:2]
+        width, height = frame.size
         works: dict[float, NDArray[np.uint8]] = {}
         jobs: list[tuple[_Track, int, VisualTracker, NDArray[np.uint8]]] = []
         for t in active:
             if t.scale not in works:
-                works[t.scale] = self._work_image(frame.image, t.scale)
+                works[t.scale] = self._work_image(frame, t.scale)
             jobs.extend((t, key, tr, works[t.scale]) for key, tr in t.trackers.items())
-        results: list[Box | None] = self._map(lambda job: job[2].update(job[3]), jobs)
+        results: list[Box | None] = self._map(lambda job: _safe_update(job[2], job[3]), jobs)
         self.stats.tracker_updates += len(jobs)
         new_boxes: dict[int, dict[int, Box]] = {t.id: {} for t in active}
         for (t, key, _tr, _w), res in zip(jobs, results, strict=True):
@@ -564,7 +570,7 @@ class GroupTracker:
 
     def _emit(self, frame: _Frame) -> TrackedFrame:
         keyframe = frame.index == self._keyframe_index
-        source = GroupSource.DETECTED if keyframe else GroupSource.TRACKED
+        source = GroupSource.DETECTED if keyframe else GroupSource.COASTED if frame.coast else GroupSource.TRACKED
         groups = tuple(
             TrackedGroup(group=Group(t.id, t.box, t.member_ids, t.zone), source=source,
                          age_frames=frame.index - t.first_index, age_sec=frame.stamp - t.first_stamp,
@@ -576,8 +582,8 @@ class GroupTracker:
         frame.emitted = True
         self.stats.frames_out += 1
         out = TrackedFrame(stamp=frame.stamp, index=frame.index, keyframe=keyframe, method=self._method,
-                           groups=groups, lost_ids=lost, image_width=int(frame.image.shape[1]),
-                           image_height=int(frame.image.shape[0]), tag=frame.tag)
+                           groups=groups, lost_ids=lost, image_width=frame.size[0],
+                           image_height=frame.size[1], tag=frame.tag)
         return out
 
 
