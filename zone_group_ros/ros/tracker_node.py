@@ -21,6 +21,7 @@ import time
 from collections import OrderedDict, deque
 from typing import Any
 
+import cv2
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -77,9 +78,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'min_match_score': (0.3, 'least member_weight * Jaccard + (1 - member_weight) * IoU that keeps a group id'),
     'member_weight': (0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]'),
     'velocity_smoothing': (0.5, 'exponential smoothing factor of the image-plane velocity, in (0, 1]'),
-    'buffer_size': (30, 'frames buffered for catching up; also the most frames held back waiting for keyframe groups'),
-    'catchup_frames': (2, 'when a keyframe\'s groups come after frames following it were published, re-track at '
-                       'most this many of the newest of them (0: all); bounds the cost of a late keyframe'),
+    'buffer_size': (90, 'frames buffered (at the tracking scale) for late keyframe groups to start on and catch up '
+                    'through: make it cover the detector + grouping latency in frames (90: 3 s at 30 fps); also the '
+                    'most frames held back waiting for keyframe groups'),
+    'catchup_frames': (4, 'when a keyframe\'s groups come after frames following it were published, re-track on '
+                       'at most this many of them, evenly spaced up to the newest (0: all); bounds the cost of a '
+                       'late keyframe'),
     'keyframe_wait_timeout': (2.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
                               'the previous groups, >= 0 and finite; 0 waits only for buffer_size frames (and '
                               'max_latency)'),
@@ -306,7 +310,8 @@ class TrackerNode(Node):
             elif isinstance(msg, CompressedImage) and v['decode_reduced'] and not v['publish_debug_image']:
                 image, size = decode_compressed_reduced(msg.data, msg.format, reduction_for_scale(float(v['scale'])))
             else:
-                image = image_from_msg(msg)
+                image = _at_scale(image_from_msg(msg), float(v['scale']), bool(v['publish_debug_image']))
+                size = (int(msg.width), int(msg.height)) if isinstance(msg, Image) else None
             tag = (msg.header, image if v['publish_debug_image'] else None, arrived)
             out = self._tracker.on_frame(stamp, image, tag=tag, size=size, coast=coast)
         except (ImageDecodeError, TrackingError) as exc:
@@ -414,6 +419,17 @@ class TrackerNode(Node):
             values=[KeyValue(key=k, value=val) for k, val in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
 
+    def wait_idle(self, timeout: float = 10.0) -> bool:
+        """Wait until the worker has handled everything queued; False on timeout (tests, shutdown)."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while self._events or self._busy:
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cv.wait(timeout=min(left, 0.05))
+        return True
+
     def finish(self, timeout: float = 30.0) -> None:
         """At shutdown (``run_node``): the worker works off its queue, then the frames still held for a keyframe's
         groups are tracked with the previous groups and published, so that every image received gets its message."""
@@ -431,6 +447,15 @@ class TrackerNode(Node):
         self._worker.join(timeout=10.0)
         self._tracker.close()
         super().destroy_node()
+
+
+def _at_scale(image: np.ndarray, scale: float, keep: bool) -> np.ndarray:
+    """The image resized to the tracking scale once here (the buffer then holds small frames), unless ``keep``."""
+    if keep or scale >= 1.0:
+        return image
+    height, width = image.shape[:2]
+    size = (max(1, int(round(width * scale))), max(1, int(round(height * scale))))
+    return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
 
 
 def _message_size(msg: Image | CompressedImage) -> tuple[int, int] | None:

@@ -47,8 +47,8 @@ class TrackingConfig:
         One tracker per pedestrian instead of per group; the group box is the union of its members' boxes.
     catchup_frames : int
         When a keyframe's groups arrive after frames following it were already published (late results),
-        the restarted trackers are updated on at most this many of the newest of those frames (the older ones
-        are skipped: their outputs are out, and re-tracking them only costs time); 0 = through all of them.
+        the restarted trackers are updated on at most this many of those frames, evenly spaced and ending on
+        the newest (the others are skipped: their outputs are out, re-tracking them only costs time); 0 = all.
     """
 
     backend: str = 'csrt'
@@ -61,7 +61,7 @@ class TrackingConfig:
     member_weight: float = 0.5
     velocity_smoothing: float = 0.5
     track_individuals: bool = False
-    catchup_frames: int = 2
+    catchup_frames: int = 4
 
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the first invalid setting."""

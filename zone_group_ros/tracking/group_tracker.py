@@ -448,7 +448,9 @@ class GroupTracker:
         # already published frames are only re-tracked (silently) up to catchup_frames of the newest
         published = [f for f in later if f.emitted and f.image is not None]
         limit = self.config.catchup_frames
-        retrack = set(id(f) for f in (published[-limit:] if limit > 0 else published))
+        if 0 < limit < len(published):  # evenly spaced, ending on the newest: equal jumps for the trackers
+            published = [published[round((j + 1) * len(published) / limit) - 1] for j in range(limit)]
+        retrack = {id(f) for f in published}
         for f in later:
             if not f.emitted and f.is_keyframe:
                 self._pending = f

@@ -44,6 +44,10 @@ class PipelineStats:
     groups_count: int = 0
     first_image: float | None = None
     last_groups: float | None = None
+    #: latest /diagnostics values per status name (e.g. 'tracker_node: tracking')
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
+    #: per node process: CPU seconds (user + system) and share of one core over the played span
+    cpu: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """Median / p95 latency per stage (ms) and output frame rate."""
@@ -65,7 +69,22 @@ class PipelineStats:
             'images_seen': len(self.image),
             'group_messages': self.groups_count,
             'output_fps': round(self.groups_count / span, 2) if span > 0 else 0.0,
+            # (seconds since the first image, image -> /pedestrian_groups ms), in image order: growth over time
+            'tracker_series': sorted((round(self.image[s] - (self.first_image or 0.0), 3),
+                                      round(1000.0 * (self.groups[s] - self.image[s]), 2))
+                                     for s in self.groups if s in self.image),
+            'diagnostics': self.diagnostics,
+            'cpu': self.cpu,
         }
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of a process from /proc/<pid>/stat (Linux; psutil is not a dependency), or None."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')  # utime, stime (fields 14, 15)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -143,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the pipeline; returns 0 when everything ran and stopped cleanly."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import CompressedImage, Image
     from zone_group_msgs.msg import GroupArray, PedestrianArray
@@ -169,12 +189,20 @@ def run(args: argparse.Namespace) -> int:
         stats.image.setdefault(stamp_ns(msg), now)
         if stats.first_image is None:
             stats.first_image = now
+            cpu_start.update(cpu_snapshot())
 
     def on_groups(msg: Any) -> None:
         now = time.monotonic()
         stats.groups.setdefault(stamp_ns(msg), now)
         stats.groups_count += 1
         stats.last_groups = now
+
+    cpu_start: dict[str, tuple[float, float]] = {}  # node -> (CPU s, monotonic s) at the first image
+
+    def cpu_snapshot() -> dict[str, tuple[float, float]]:
+        now = time.monotonic()
+        return {n: (c, now) for n in NODES if n in pipe.procs
+                for c in [cpu_seconds(pipe.procs[n].pid)] if c is not None}
 
     reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
     image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
@@ -186,6 +214,12 @@ def run(args: argparse.Namespace) -> int:
     monitor.create_subscription(GroupArray, '/keyframe_groups',
                                 lambda m: stats.keyframe_groups.setdefault(stamp_ns(m), time.monotonic()), reliable)
     monitor.create_subscription(GroupArray, '/pedestrian_groups', on_groups, reliable)
+
+    def on_diagnostics(msg: Any) -> None:
+        for status in msg.status:
+            stats.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    monitor.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
 
     def spin_for(seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -246,7 +280,12 @@ def run(args: argparse.Namespace) -> int:
             target = expected or len(stats.image)
             if target and stats.groups_count >= target:
                 break
-        spin_for(1.0)  # the recorder gets the last messages too
+        for name, (c1, _) in cpu_snapshot().items():
+            if name in cpu_start:  # over first image -> last /pedestrian_groups (the nodes idle after it)
+                c0, t0 = cpu_start[name]
+                t1 = stats.last_groups or time.monotonic()
+                stats.cpu[name] = {'cpu_s': round(c1 - c0, 2), 'cpu_percent': round(100.0 * (c1 - c0) / max(t1 - t0, 1e-6), 1)}
+        spin_for(1.2)  # the recorder gets the last messages too (and the monitor the last /diagnostics)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     except LaunchError as exc:
@@ -274,7 +313,8 @@ def run(args: argparse.Namespace) -> int:
             args.stats.write_text(json.dumps({'expected_frames': expected, **stats.summary()}, indent=2))
         monitor.destroy_node()
         rclpy.try_shutdown()
-    print(json.dumps(stats.summary()), file=sys.stderr)
+    print(json.dumps({k: v for k, v in stats.summary().items() if k not in ('tracker_series', 'diagnostics')}),
+          file=sys.stderr)
     return code
 
 

@@ -1,0 +1,214 @@
+"""``zone-group bench realtime``: the launched pipeline (three node processes over DDS) at camera rates.
+
+For every tracker x image size x frame rate: the synthetic street scene (``zone_group_ros.datasets.synth_scene``,
+generated at that size and rate, cached under ``--work``) is converted to a bag and played at 1x into
+``zone-group launch`` (detector, grouping and tracker nodes, the player, the recorder and the launcher's monitor,
+which times every message by header stamp). Per run it reports: images played, ``/pedestrian_groups`` messages
+(answered), images the tracker skipped and coasted (from the tracker's ``/diagnostics``), output fps, latency
+median / p95 per stage (detector: image -> /pedestrians, grouping: /pedestrians -> /keyframe_groups, total: image
+-> /pedestrian_groups), CPU per node process (share of one core, from /proc/<pid>/stat) and the tracked-box IoU
+against the scene's truth (frames between keyframes, coasted ones included). ``--long`` adds one 60 s run at
+30 fps 1080p of the first tracker and reports the p95 latency of its first and last 10 s (bounded latency does
+not grow with the bag).
+
+Timings depend on the machine and on what else runs on it: the load average is printed with the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULT_TRACKERS = ('kcf', 'csrt')
+DEFAULT_RATES = (10.0, 15.0, 30.0)
+DEFAULT_SIZES = ('960x540', '1920x1080')
+NODES = ('detector_node', 'grouping_node', 'tracker_node')
+TRACKER_STATUS = 'tracker_node: tracking'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``zone-group bench realtime`` (all have defaults; the defaults take about 5 minutes)."""
+    parser.add_argument('--duration', type=float, default=8.0, help='seconds of scene per run (default 8)')
+    parser.add_argument('--rates', type=float, nargs='+', default=list(DEFAULT_RATES), help='camera fps (default 10 15 30)')
+    parser.add_argument('--sizes', nargs='+', default=list(DEFAULT_SIZES), help='WxH (default 960x540 1920x1080)')
+    parser.add_argument('--trackers', nargs='+', default=list(DEFAULT_TRACKERS),
+                        help='tracker_node tracker values side by side (default kcf csrt)')
+    parser.add_argument('--detector', default='hog', help='detector backend (default hog)')
+    parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
+    parser.add_argument('--set', nargs='*', default=[], metavar='NODE.PARAM=VALUE',
+                        help='extra parameter overrides, e.g. tracker_node.max_latency=0.0')
+    parser.add_argument('--long', action='store_true', help='also one 60 s run at 30 fps 1920x1080 (first tracker)')
+    parser.add_argument('--long-duration', type=float, default=60.0, help='seconds of the --long run (default 60)')
+    parser.add_argument('--work', type=Path, default=Path('out/bench_realtime'), help='scenes, bags, logs')
+    parser.add_argument('--json', type=Path, help='write the figures as JSON here (zone-group report reads it)')
+
+
+def _scene_bag(work: Path, width: int, height: int, fps: float, frames: int) -> tuple[Path, Path]:
+    """(scene folder, bag) of the synthetic scene at this size and rate, generated once and cached."""
+    from zone_group_ros.bags.convert import convert_sequence
+    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+    from zone_group_ros.datasets.synth import generate_sequence
+    from zone_group_ros.datasets.synth_scene import SynthConfig
+
+    name = f'{width}x{height}_{fps:g}fps_{frames}'
+    scene, bag = work / 'scenes' / name, work / 'bags' / name
+    if not (scene / 'done').is_file():
+        shutil.rmtree(scene, ignore_errors=True)
+        shutil.rmtree(bag, ignore_errors=True)
+        print(f'bench realtime: generating {name}', file=sys.stderr, flush=True)
+        generate_sequence(scene, SynthConfig(frames=frames, width=width, height=height, fps=fps))
+        (scene / 'done').write_text('')
+    if not bag.exists():
+        seq = open_mot_sequence(scene)
+        convert_sequence(seq, bag, labels=read_group_labels(scene / 'groups.csv'))
+    return scene, bag
+
+
+def _override(values: list[str]) -> dict[str, dict[str, Any]]:
+    import yaml
+
+    out: dict[str, dict[str, Any]] = {}
+    for item in values:
+        key, _, value = item.partition('=')
+        node, _, param = key.partition('.')
+        if not (node and param and _):
+            raise SystemExit(f'zone-group bench realtime: error: --set wants NODE.PARAM=VALUE, got {item!r}')
+        out.setdefault(node, {})[param] = yaml.safe_load(value)
+    return out
+
+
+def _percentiles(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {'median_ms': None, 'p95_ms': None}
+    arr = np.asarray(values)
+    return {'median_ms': round(float(np.median(arr)), 1), 'p95_ms': round(float(np.percentile(arr, 95)), 1)}
+
+
+def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: float, duration: float,
+            tag: str) -> dict[str, Any]:
+    """One launched run; the figures of one table row."""
+    from zone_group_ros.cli.demo import _config_path, _venv, read_recording, write_params
+    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+    from zone_group_ros.evaluation.online import score_run
+
+    frames = max(1, int(round(duration * fps)))
+    scene, bag = _scene_bag(args.work, size[0], size[1], fps, frames)
+    run_dir = args.work / 'runs' / f'{tracker}_{size[0]}x{size[1]}_{fps:g}fps{tag}'
+    shutil.rmtree(run_dir, ignore_errors=True)
+    run_dir.mkdir(parents=True)
+    overrides = _override(args.set)
+    overrides.setdefault('tracker_node', {})['tracker'] = tracker
+    overrides.setdefault('detector_node', {})['backend'] = args.detector
+    params = write_params(_config_path(args.config), run_dir / 'params.yaml', overrides)
+    stats_file = run_dir / 'stats.json'
+    started = time.monotonic()
+    proc = subprocess.run([_venv('zone-group'), 'launch', '--config', str(params), '--bag', str(bag), '--record',
+                           str(run_dir / 'record'), '--stats', str(stats_file), '--log-dir', str(run_dir / 'logs'),
+                           '--no-progress', '--expected-frames', str(frames)],
+                          check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    row: dict[str, Any] = {'tracker': tracker, 'size': f'{size[0]}x{size[1]}', 'fps': fps, 'frames': frames,
+                           'exit_code': proc.returncode, 'wall_s': round(time.monotonic() - started, 1)}
+    if not stats_file.is_file():
+        row['error'] = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else 'no statistics'
+        return row
+    stats = json.loads(stats_file.read_text())
+    diag = stats.get('diagnostics', {}).get(TRACKER_STATUS, {})
+    series = stats.get('tracker_series', [])
+    seq = open_mot_sequence(scene)
+    outputs, detections, _ = read_recording(run_dir / 'record', seq.frame_rate, seq.first_frame)
+    scores = score_run(outputs, detections, seq.boxes, read_group_labels(scene / 'groups.csv'))
+    row.update({
+        'images_seen': stats.get('images_seen'),
+        'published': stats.get('group_messages'),
+        'skipped': int(diag['skipped_frames']) if 'skipped_frames' in diag else None,
+        'coasted': int(diag['coasted_frames']) if 'coasted_frames' in diag else None,
+        'output_fps': stats.get('output_fps'),
+        'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
+        'cpu_percent': {n: (stats.get('cpu', {}).get(n) or {}).get('cpu_percent') for n in NODES},
+        'tracked_box_iou': None if np.isnan(scores.tracked_box_iou) else round(float(scores.tracked_box_iou), 3),
+        'first_10s': _percentiles([ms for t, ms in series if t < 10.0]),
+        'last_10s': _percentiles([ms for t, ms in series if t >= max(0.0, series[-1][0] - 10.0)] if series else []),
+    })
+    if proc.returncode != 0:
+        row['error'] = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f'exit {proc.returncode}'
+    return row
+
+
+def _ms(stage: dict[str, Any] | None) -> str:
+    stage = stage or {}
+    return f"{stage['median_ms']:.0f}/{stage['p95_ms']:.0f}" if 'median_ms' in stage else '-'
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """Markdown table of the rows, side by side by tracker, then the long run (if any)."""
+    head = ('| tracker | size | fps in | frames | answered | skipped | coasted | fps out | detector ms med/p95 | '
+            'grouping ms | image -> groups ms | CPU % det/grp/trk | tracked IoU |')
+    lines = [head, '|' + '---|' * head.count(' | ') + '---|']
+    for r in sorted(result['rows'], key=lambda r: (r['size'], r['fps'], r['tracker'])):
+        if 'latency' not in r:
+            lines.append(f"| {r['tracker']} | {r['size']} | {r['fps']:g} | {r['frames']} | error: {r.get('error')} |")
+            continue
+        cpu = '/'.join('-' if r['cpu_percent'][n] is None else f"{r['cpu_percent'][n]:.0f}" for n in NODES)
+        lat = r['latency']
+        lines.append(f"| {r['tracker']} | {r['size']} | {r['fps']:g} | {r['frames']} | {r['published']} | "
+                     f"{r['skipped']} | {r['coasted']} | {r['output_fps']} | {_ms(lat['detector'])} | "
+                     f"{_ms(lat['grouping'])} | {_ms(lat['tracker'])} | {cpu} | {r['tracked_box_iou']} |")
+    long = result.get('long')
+    if long and 'latency' in long:
+        lines += ['', f"Long run ({long['tracker']}, {long['size']}, {long['fps']:g} fps, {long['frames']} frames): "
+                      f"image -> /pedestrian_groups p95 {long['first_10s']['p95_ms']} ms in the first 10 s, "
+                      f"{long['last_10s']['p95_ms']} ms in the last 10 s; {long['published']} answered, "
+                      f"{long['skipped']} skipped, {long['coasted']} coasted."]
+    env = result.get('machine', {})
+    lines += ['', f"Machine: {env.get('cpus')} CPUs, load average {env.get('loadavg_before')} before / "
+                  f"{env.get('loadavg_after')} after; detector {result.get('detector')}; {result.get('when')}."]
+    return '\n'.join(lines)
+
+
+def _loadavg() -> str:
+    try:
+        return ' '.join(Path('/proc/loadavg').read_text().split()[:3])
+    except OSError:
+        return '?'
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run every configuration, print the table, write --json."""
+    from zone_group_ros.cli.evaluate_sequence import parse_size
+
+    sizes = []
+    for text in args.sizes:
+        size = parse_size(text)
+        if size is None:
+            raise SystemExit(f'zone-group bench realtime: error: bad size {text!r} (want WxH)')
+        sizes.append(size)
+    if args.duration <= 0 or any(not r > 0 for r in args.rates):
+        raise SystemExit('zone-group bench realtime: error: --duration and --rates must be positive')
+    result: dict[str, Any] = {'detector': args.detector, 'duration_s': args.duration, 'rows': [],
+                              'when': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
+                              'machine': {'cpus': os.cpu_count(), 'loadavg_before': _loadavg()}}
+    for size in sizes:
+        for fps in args.rates:
+            for tracker in args.trackers:
+                row = run_one(args, tracker, size, fps, args.duration, '')
+                print(f"bench realtime: {tracker} {size[0]}x{size[1]} {fps:g} fps: {row.get('published')} of "
+                      f"{row['frames']} answered, p95 {(row.get('latency') or {}).get('tracker', {}).get('p95_ms')} ms"
+                      f"{' ERROR ' + row['error'] if 'error' in row else ''}", file=sys.stderr, flush=True)
+                result['rows'].append(row)
+    if args.long:
+        result['long'] = run_one(args, args.trackers[0], (1920, 1080), 30.0, args.long_duration, '_long')
+    result['machine']['loadavg_after'] = _loadavg()
+    print(format_table(result))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0 if all('error' not in r for r in result['rows']) else 1
