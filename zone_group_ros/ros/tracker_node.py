@@ -298,14 +298,15 @@ class TrackerNode(Node):
             self._pedestrians.clear()
             self._groups_waiting.clear()
         budget = float(v['max_latency'])
-        over = budget > 0 and self._lag > 0.5 * budget and not self._tracker.next_is_keyframe
-        if over and v['overload_policy'] == 'drop':
+        over = budget > 0 and self._lag > 0.5 * budget
+        keyframe = self._tracker.next_is_keyframe  # decoded even when late: later groups start on it
+        if over and not keyframe and v['overload_policy'] == 'drop':
             self.counts.skipped_overload += 1
             return
-        size = _message_size(msg) if over else None
-        coast = size is not None
+        size = _message_size(msg) if over and not keyframe else None
+        coast = size is not None or (over and keyframe and v['overload_policy'] == 'coast')
         try:
-            if coast:
+            if size is not None:
                 image = None
             elif isinstance(msg, CompressedImage) and v['decode_reduced'] and not v['publish_debug_image']:
                 image, size = decode_compressed_reduced(msg.data, msg.format, reduction_for_scale(float(v['scale'])))
@@ -340,13 +341,22 @@ class TrackerNode(Node):
 
     def _apply_groups(self, stamp: float, groups: list[Group], method: str) -> None:
         peds = self._pedestrians.get(stamp) if self._values['track_individuals'] else None
+        # behind already: re-track only the newest published frame (the trackers jump there from the keyframe)
+        catchup = 1 if self._behind() else None
         try:
-            out = self._tracker.on_keyframe_groups(stamp, groups, method, pedestrians=peds)
+            out = self._tracker.on_keyframe_groups(stamp, groups, method, pedestrians=peds, catchup_frames=catchup)
         except TrackingError as exc:
             self.counts.ignored_groups += 1
             self.get_logger().warning(f'ignored keyframe groups at {stamp:.3f}: {exc}', throttle_duration_sec=_WARN_PERIOD)
             return
         self._publish(out)
+
+    def _behind(self) -> bool:
+        """Whether the oldest queued image already waited more than half the latency budget."""
+        budget = float(self._values['max_latency'])
+        with self._cv:
+            oldest = next((e[2] for e in self._events if e[0] == 'image'), None)
+        return budget > 0 and oldest is not None and time.monotonic() - oldest > 0.5 * budget
 
     def _check_wait(self) -> None:
         """Stop waiting for a keyframe's groups after half the latency budget or keyframe_wait_timeout."""
@@ -358,7 +368,8 @@ class TrackerNode(Node):
         budget = float(self._values['max_latency'])
         tag = self._tracker.pending_tag
         if budget > 0 and tag is not None and now - tag[2] >= 0.5 * budget:
-            self._publish(self._tracker.release_pending(coast=now - tag[2] > budget))
+            late = now - tag[2] > budget and self._values['overload_policy'] == 'coast'
+            self._publish(self._tracker.release_pending(coast=late))
             return
         if self._pending_since is None or self._pending_since[0] != pending:
             self._pending_since = (pending, now)

@@ -272,8 +272,7 @@ class GroupTracker:
         while self._pending is not None and self._n_held() >= self.config.buffer_size:
             out += self._release_until(None)
         frame = _Frame(index=self._count, stamp=float(stamp), image=image, tag=tag,
-                       is_keyframe=self.next_is_keyframe, size=(width, height), coast=coast and not
-                       self.next_is_keyframe)
+                       is_keyframe=self.next_is_keyframe, size=(width, height), coast=coast)
         self._count += 1
         self.stats.frames_in += 1
         self._buffer.append(frame)
@@ -288,7 +287,8 @@ class GroupTracker:
         return out
 
     def on_keyframe_groups(self, stamp: float, groups: Sequence[Group], method: str = '',
-                           pedestrians: Sequence[Pedestrian] | None = None) -> list[TrackedFrame]:
+                           pedestrians: Sequence[Pedestrian] | None = None,
+                           catchup_frames: int | None = None) -> list[TrackedFrame]:
         """Take the groups clustered on the frame with this stamp; return the outputs that are now ready.
 
         Parameters
@@ -301,6 +301,8 @@ class GroupTracker:
             Clustering method name, copied into the outputs.
         pedestrians : sequence of Pedestrian, optional
             The keyframe's pedestrians (member boxes); required when ``track_individuals`` is set.
+        catchup_frames : int, optional
+            Overrides ``config.catchup_frames`` for this result (the node asks for less under overload).
 
         Raises
         ------
@@ -328,7 +330,7 @@ class GroupTracker:
             else:
                 self.stats.stale_results += 1
             return []
-        return self._resolve(frame, group_list, method, peds)
+        return self._resolve(frame, group_list, method, peds, catchup_frames)
 
     def release_pending(self, coast: bool = False) -> list[TrackedFrame]:
         """Stop waiting for the pending keyframe's groups: track (or, with ``coast``, coast: no tracker update)
@@ -428,7 +430,7 @@ class GroupTracker:
         return out
 
     def _resolve(self, frame: _Frame, groups: list[Group], method: str,
-                 pedestrians: list[Pedestrian] | None) -> list[TrackedFrame]:
+                 pedestrians: list[Pedestrian] | None, catchup: int | None = None) -> list[TrackedFrame]:
         out: list[TrackedFrame] = []
         if self._pending is not None and self._pending.index < frame.index:
             out += self._release_until(frame.index)
@@ -447,7 +449,7 @@ class GroupTracker:
         later = [f for f in self._buffer if f.index > frame.index]
         # already published frames are only re-tracked (silently) up to catchup_frames of the newest
         published = [f for f in later if f.emitted and f.image is not None]
-        limit = self.config.catchup_frames
+        limit = self.config.catchup_frames if catchup is None else catchup
         if 0 < limit < len(published):  # evenly spaced, ending on the newest: equal jumps for the trackers
             published = [published[round((j + 1) * len(published) / limit) - 1] for j in range(limit)]
         retrack = {id(f) for f in published}
