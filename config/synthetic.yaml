@@ -45,8 +45,11 @@
     qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's
-    tracker: csrt                 # the paper's tracker; kcf is ~5x faster
-    scale: 0.5                    # track on a half-size frame: keeps up with 10 fps on 2 cores (see README)
+    tracker: kcf                  # keeps up with 30 fps on 2 cores; csrt is the paper's tracker (~5x slower)
+    scale: 0.5                    # track on a half-size frame (JPEGs are decoded at half size)
     threads: 2                    # update the group trackers of a frame in parallel
     max_misses: 3
     keyframe_wait_timeout: 2.0
+    max_latency: 0.1              # latency budget (s): hold keyframes at most 50 ms, coast frames that are late
+    overload_policy: coast        # late frames get the last known boxes (source COASTED), none is dropped
+    buffer_size: 90               # 3 s at 30 fps: late keyframe groups still find their frame

@@ -98,7 +98,6 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     """One launched run; the figures of one table row."""
     from zone_group_ros.cli.demo import _config_path, _venv, read_recording, write_params
     from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
-    from zone_group_ros.evaluation.online import score_run
 
     frames = max(1, int(round(duration * fps)))
     scene, bag = _scene_bag(args.work, size[0], size[1], fps, frames)
@@ -124,8 +123,8 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     diag = stats.get('diagnostics', {}).get(TRACKER_STATUS, {})
     series = stats.get('tracker_series', [])
     seq = open_mot_sequence(scene)
-    outputs, detections, _ = read_recording(run_dir / 'record', seq.frame_rate, seq.first_frame)
-    scores = score_run(outputs, detections, seq.boxes, read_group_labels(scene / 'groups.csv'))
+    outputs, _, _ = read_recording(run_dir / 'record', seq.frame_rate, seq.first_frame)
+    iou = tracked_box_iou(outputs, seq.boxes, read_group_labels(scene / 'groups.csv'))
     row.update({
         'images_seen': stats.get('images_seen'),
         'published': stats.get('group_messages'),
@@ -134,13 +133,41 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
         'output_fps': stats.get('output_fps'),
         'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
         'cpu_percent': {n: (stats.get('cpu', {}).get(n) or {}).get('cpu_percent') for n in NODES},
-        'tracked_box_iou': None if np.isnan(scores.tracked_box_iou) else round(float(scores.tracked_box_iou), 3),
+        'tracked_box_iou': None if iou is None else round(iou, 3),
         'first_10s': _percentiles([ms for t, ms in series if t < 10.0]),
         'last_10s': _percentiles([ms for t, ms in series if t >= max(0.0, series[-1][0] - 10.0)] if series else []),
     })
     if proc.returncode != 0:
         row['error'] = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f'exit {proc.returncode}'
     return row
+
+
+def tracked_box_iou(outputs: list[Any], truth: dict[int, Any], labels: dict[int, dict[int, int]]) -> float | None:
+    """Mean IoU of every published group box between keyframes with the best-matching true group box (the union of
+    its members' true boxes) on that frame, one-to-one (``scipy.optimize.linear_sum_assignment``); an unmatched
+    output group scores 0. Member ids are not used: under a latency budget a frame's member ids may refer to an
+    older keyframe's detections than the scoring of ``evaluation.online`` assumes."""
+    from scipy.optimize import linear_sum_assignment
+
+    from zone_group_ros.types import Box
+
+    scores: list[float] = []
+    for out in outputs:
+        if out.keyframe or not out.groups or out.frame not in truth:
+            continue
+        frame_labels = labels.get(out.frame, {})
+        members: dict[int, list[Any]] = {}
+        for p in truth[out.frame].pedestrians:
+            if p.id in frame_labels:
+                members.setdefault(frame_labels[p.id], []).append(p.box)
+        true_boxes = [Box.union(b) for b in members.values()]
+        if not true_boxes:
+            scores.extend([0.0] * len(out.groups))
+            continue
+        iou = np.array([[g.box.iou(t) for t in true_boxes] for g in out.groups])
+        rows, cols = linear_sum_assignment(iou, maximize=True)
+        scores.extend(iou[rows, cols].tolist() + [0.0] * (len(out.groups) - len(rows)))
+    return float(np.mean(scores)) if scores else None
 
 
 def _ms(stage: dict[str, Any] | None) -> str:

@@ -123,8 +123,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def read_recording(record: Path, fps: float, first_frame: int) -> tuple[list[Any], dict[int, Any], list[str]]:
-    """Frames of the recorded /pedestrian_groups and /pedestrians, keyed by sequence frame number."""
+def read_recording(record: Path, fps: float, first_frame: int, topic: str = '/pedestrian_groups'
+                   ) -> tuple[list[Any], dict[int, Any], list[str]]:
+    """Frames of the recorded ``topic`` (/pedestrian_groups, or /keyframe_groups) and /pedestrians, keyed by
+    sequence frame number; /keyframe_groups frames are marked keyframes."""
     from zone_group_ros.bags.reader import BagReader
     from zone_group_ros.evaluation.online import OutputFrame, OutputGroup
     from zone_group_ros.types import Box, Frame, Pedestrian
@@ -137,7 +139,7 @@ def read_recording(record: Path, fps: float, first_frame: int) -> tuple[list[Any
     detections: dict[int, Frame] = {}
     methods: list[str] = []
     with BagReader(record) as reader:
-        for message in reader.messages(['/pedestrian_groups', '/pedestrians']):
+        for message in reader.messages([topic, '/pedestrians']):
             msg: Any = reader.deserialize(message)
             frame = frame_of(msg.header)
             if message.topic == '/pedestrians':
@@ -147,7 +149,7 @@ def read_recording(record: Path, fps: float, first_frame: int) -> tuple[list[Any
                 continue
             if msg.method:
                 methods.append(msg.method)
-            outputs.append(OutputFrame(frame, bool(msg.keyframe), tuple(
+            outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
                 OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
                             Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))
                 for g in msg.groups)))
@@ -161,7 +163,11 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
 
     outputs, detections, methods = read_recording(record, seq.frame_rate, seq.first_frame)
     scores = score_run(outputs, detections, seq.boxes, labels)
-    ev = scores.keyframe_evaluation
+    # The grouping on keyframes is scored on /keyframe_groups: under a latency budget the tracker publishes a
+    # keyframe before its groups arrive and folds them in later, so few /pedestrian_groups carry keyframe=true.
+    keyframe_outputs, _, _ = read_recording(record, seq.frame_rate, seq.first_frame, '/keyframe_groups')
+    keyframe_scores = score_run(keyframe_outputs, detections, seq.boxes, labels)
+    ev = keyframe_scores.keyframe_evaluation
     per_frame = [len(o.groups) for o in outputs]
     frames_with_output = {o.frame for o in outputs}
     write_video(seq, outputs, out)
@@ -170,6 +176,12 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
     def nan_none(x: float) -> float | None:
         return None if math.isnan(x) else round(x, 4)
 
+    tracker_diag = (stats.get('diagnostics') or {}).get('tracker_node: tracking', {})
+
+    def diag_count(key: str) -> int | None:
+        value = tracker_diag.get(key)
+        return int(value) if value is not None and value.isdigit() else None
+
     return {
         'scene': {'frames': seq.length, 'size': [seq.width, seq.height], 'fps': seq.frame_rate, 'seed': args.seed,
                   'pedestrian_boxes': sum(len(f.pedestrians) for f in seq.boxes.values()),
@@ -177,6 +189,9 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'detector': args.detector,
         'method': methods[0] if methods else args.method,
         'published_frames': len(outputs),
+        # images the tracker counted as skipped (overload, undecodable), from its last /diagnostics; None if unseen
+        'skipped_frames': diag_count('skipped_frames'),
+        'coasted_frames': diag_count('coasted_frames'),
         'distinct_frames': len(frames_with_output),
         'keyframes': len(detections),
         'detections_per_keyframe': round(sum(len(d.pedestrians) for d in detections.values()) / max(1, len(detections)), 2),
@@ -187,7 +202,7 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'pedestrians_compared': ev.pedestrians,
         'group_id_switches': scores.id_switches,
         'true_group_frames_covered': scores.true_group_frames,
-        'keyframe_box_iou': nan_none(scores.keyframe_box_iou),
+        'keyframe_box_iou': nan_none(keyframe_scores.keyframe_box_iou),
         'tracked_box_iou': nan_none(scores.tracked_box_iou),
         'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
         'output_fps': stats.get('output_fps'),
@@ -228,6 +243,10 @@ def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -
         cv2.imwrite(str(out / 'contact_sheet.png'), np.vstack(rows))
 
 
+def _or_dash(value: Any) -> str:
+    return '-' if value is None else str(value)
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """The printed table."""
     lat = s['latency']
@@ -237,7 +256,9 @@ def format_summary(s: dict[str, Any]) -> str:
         return f'{v["median_ms"]:.1f} / {v["p95_ms"]:.1f}' if 'median_ms' in v else '-'
 
     rows = [
-        ('frames (scene / published)', f'{s["scene"]["frames"]} / {s["published_frames"]}'),
+        ('frames (scene / published / skipped)',
+         f'{s["scene"]["frames"]} / {s["published_frames"]} / {_or_dash(s.get("skipped_frames"))}'),
+        ('frames coasted under overload', _or_dash(s.get('coasted_frames'))),
         ('pedestrian boxes (truth)', s['scene']['pedestrian_boxes']),
         ('keyframes, detections per keyframe', f'{s["keyframes"]}, {s["detections_per_keyframe"]}'),
         ('groups per frame (published / truth)', f'{s["groups_per_frame"]} / {s["scene"]["true_groups_per_frame"]}'),

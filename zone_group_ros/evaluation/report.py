@@ -43,6 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                                        'running the benchmark')
     parser.add_argument('--no-bench', action='store_true', help='leave the timing table out')
     parser.add_argument('--synth-frames', type=int, default=150, help='frames of the synthetic scene (default 150)')
+    parser.add_argument('--realtime-json', type=Path, help='add the real-time table from this `bench realtime --json` '
+                                                           'file (the benchmark takes minutes, so it is not run here)')
+    parser.add_argument('--update-realtime', action='store_true',
+                        help='only replace the real-time section of the existing --out with --realtime-json')
 
 
 def _zone_group(*argv: str) -> str:
@@ -63,8 +67,42 @@ def _evaluate(dataset: str, seq: Path, labels: Path, out: Path, config: Path, *e
     return json.loads((out / 'summary.json').read_text())
 
 
+REALTIME_BEGIN, REALTIME_END = '<!-- realtime: zone-group report --realtime-json -->', '<!-- /realtime -->'
+
+
+def render_realtime(result: dict[str, Any]) -> list[str]:
+    """The real-time section (``zone-group bench realtime``), between markers so that it can be replaced alone."""
+    from zone_group_ros.bench.realtime import format_table
+
+    return [REALTIME_BEGIN, '## Real time: the launched pipeline at camera rates', '',
+            'From one `zone-group bench realtime --json` run (three node processes over DDS, the synthetic scene at 1x; '
+            'config/synthetic.yaml, detector HOG). Answered = /pedestrian_groups messages, skipped = images the '
+            'tracker counted as skipped, coasted = answered with the last known boxes under overload (max_latency). '
+            'Latencies in ms, median/p95: detector = image -> /pedestrians, grouping = /pedestrians -> '
+            '/keyframe_groups, image -> groups = image -> /pedestrian_groups. CPU = share of one core per node. '
+            'Tracked IoU = published group boxes between keyframes vs the true group boxes (one-to-one).', '',
+            format_table(result), REALTIME_END, '']
+
+
+def _splice_realtime(path: Path, result: dict[str, Any]) -> str:
+    """``path``'s text with its real-time section replaced (or appended)."""
+    text = path.read_text(encoding='utf-8') if path.is_file() else '# Evaluation results\n'
+    section = '\n'.join(render_realtime(result))
+    if REALTIME_BEGIN in text and REALTIME_END in text:
+        head, rest = text.split(REALTIME_BEGIN, 1)
+        return head + section + rest.split(REALTIME_END, 1)[1].lstrip('\n')
+    return text.rstrip('\n') + '\n\n' + section
+
+
 def run(args: argparse.Namespace) -> int:
     """Build the report."""
+    if args.update_realtime:
+        if args.realtime_json is None:
+            print('zone-group report: error: --update-realtime needs --realtime-json', file=sys.stderr)
+            return 2
+        args.out.write_text(_splice_realtime(args.out, json.loads(args.realtime_json.read_text())), encoding='utf-8')
+        print(f'wrote the real-time section of {args.out}', file=sys.stderr)
+        return 0
     work = args.work or Path(tempfile.mkdtemp(prefix='zone_group_report_'))
     work.mkdir(parents=True, exist_ok=True)
     data: Path = args.data.resolve()
@@ -133,7 +171,10 @@ def run(args: argparse.Namespace) -> int:
         bench = json.loads(bench_file.read_text())
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(render(rows, skipped, bench, proposer, time.monotonic() - started), encoding='utf-8')
+    text = render(rows, skipped, bench, proposer, time.monotonic() - started)
+    if args.realtime_json is not None:
+        text += '\n' + '\n'.join(render_realtime(json.loads(args.realtime_json.read_text())))
+    args.out.write_text(text, encoding='utf-8')
     print(f'wrote {args.out}', file=sys.stderr)
     return 0
 
