@@ -117,6 +117,8 @@ _STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'k
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
 _WARN_PERIOD = 5.0  # seconds between repeats of one warning
 _LATENCIES_KEPT = 300  # output latencies kept for the /diagnostics percentiles
+_COST_SMOOTHING = 0.3  # weight of the newest sample in the expected cost of a tracked frame
+_COST_DECAY = 0.93  # the expected cost shrinks by this per shed frame: a slow tracker is retried every ~10-30
 
 
 def tracking_config(values: dict[str, Any]) -> TrackingConfig:
@@ -178,6 +180,7 @@ class TrackerNode(Node):
         self.counts = _Counters()
         self._latencies: deque[float] = deque(maxlen=_LATENCIES_KEPT)
         self._lag = 0.0
+        self._cost = 0.0  # seconds a decoded + tracked frame takes, exponentially smoothed (see _handle_image)
         self._events: deque[tuple[str, Any, float]] = deque()
         self._cv = threading.Condition()
         self._busy = False
@@ -298,13 +301,19 @@ class TrackerNode(Node):
             self._pedestrians.clear()
             self._groups_waiting.clear()
         budget = float(v['max_latency'])
-        over = budget > 0 and self._lag > 0.5 * budget
+        # Late: waited over half the budget, or would end over it (lag + the expected cost of tracking it). While
+        # frames are coasted the expected cost decays, so a tracker slower than the budget still gets a tracked
+        # frame now and then instead of none.
+        over = budget > 0 and (self._lag > 0.5 * budget or self._lag + self._cost > budget)
+        if over:
+            self._cost *= _COST_DECAY
         keyframe = self._tracker.next_is_keyframe  # decoded even when late: later groups start on it
         if over and not keyframe and v['overload_policy'] == 'drop':
             self.counts.skipped_overload += 1
             return
         size = _message_size(msg) if over and not keyframe else None
         coast = size is not None or (over and keyframe and v['overload_policy'] == 'coast')
+        began = time.monotonic()
         try:
             if size is not None:
                 image = None
@@ -318,6 +327,8 @@ class TrackerNode(Node):
         except (ImageDecodeError, TrackingError) as exc:
             self._drop(exc)
             return
+        if not coast:  # the work one input frame costs (decode + tracking what it released)
+            self._cost = (1 - _COST_SMOOTHING) * self._cost + _COST_SMOOTHING * (time.monotonic() - began)
         self._publish(out)
 
     def _handle_pedestrians(self, msg: PedestrianArray) -> None:
@@ -351,6 +362,10 @@ class TrackerNode(Node):
             return
         self._publish(out)
 
+    def _tracker_held(self) -> int:
+        st = self._tracker.stats
+        return st.frames_in - st.frames_out
+
     def _behind(self) -> bool:
         """Whether the oldest queued image already waited more than half the latency budget."""
         budget = float(self._values['max_latency'])
@@ -368,7 +383,8 @@ class TrackerNode(Node):
         budget = float(self._values['max_latency'])
         tag = self._tracker.pending_tag
         if budget > 0 and tag is not None and now - tag[2] >= 0.5 * budget:
-            late = now - tag[2] > budget and self._values['overload_policy'] == 'coast'
+            late = (now - tag[2] + self._cost * self._tracker_held() > budget
+                    and self._values['overload_policy'] == 'coast')
             self._publish(self._tracker.release_pending(coast=late))
             return
         if self._pending_since is None or self._pending_since[0] != pending:
