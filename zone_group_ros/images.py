@@ -50,7 +50,7 @@ def _as_uint8(data: ImageBytes | list[int]) -> NDArray[np.uint8]:
 
 
 def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: int,
-               is_bigendian: bool = False) -> NDArray[np.uint8]:
+               is_bigendian: bool = False, scale: float = 1.0) -> NDArray[np.uint8]:
     """Decode the fields of a sensor_msgs/Image into an ``(height, width, 3)`` uint8 BGR array.
 
     Parameters
@@ -65,6 +65,9 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
         Row length in bytes; may exceed ``width`` x bytes per pixel (row padding, which is dropped).
     is_bigendian
         Byte order of 16-bit encodings (mono16 is scaled to 8 bits by keeping the high byte).
+    scale
+        Resize by this factor (0 < scale <= 1, INTER_AREA) straight from the message buffer: one pass, no full-size
+        copy (the tracker's path).
 
     Returns
     -------
@@ -98,6 +101,13 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
         pixels = rows.reshape(height, width, 2)[:, :, high]
     else:
         pixels = rows.reshape(height, width, channels) if channels > 1 else rows.reshape(height, width)
+    if scale < 1.0:
+        size = (max(1, int(round(width * scale))), max(1, int(round(height * scale))))
+        small = cv2.resize(pixels, size, interpolation=cv2.INTER_AREA)  # reads the view, writes a new array
+        if conversion is None:
+            return small  # type: ignore[return-value]
+        return cv2.cvtColor(small if small.ndim == 3 or channels > 1 else small.reshape(size[1], size[0]),
+                            conversion)  # type: ignore[return-value]
     if conversion is None:
         return np.array(pixels, dtype=np.uint8, order='C', copy=True)
     return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)

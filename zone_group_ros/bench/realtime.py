@@ -36,13 +36,15 @@ TRACKER_STATUS = 'tracker_node: tracking'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``zone-group bench realtime`` (all have defaults; the defaults take about 5 minutes)."""
-    parser.add_argument('--duration', type=float, default=8.0, help='seconds of scene per run (default 8)')
+    """Options of ``zone-group bench realtime`` (all have defaults; the defaults take 4-5 minutes on an idle
+    2-core machine, twice that under load)."""
+    parser.add_argument('--duration', type=float, default=6.0, help='seconds of scene per run (default 6)')
     parser.add_argument('--rates', type=float, nargs='+', default=list(DEFAULT_RATES), help='camera fps (default 10 15 30)')
     parser.add_argument('--sizes', nargs='+', default=list(DEFAULT_SIZES), help='WxH (default 960x540 1920x1080)')
     parser.add_argument('--trackers', nargs='+', default=list(DEFAULT_TRACKERS),
                         help='tracker_node tracker values side by side (default kcf csrt)')
-    parser.add_argument('--detector', default='hog', help='detector backend (default hog)')
+    parser.add_argument('--detector', default='hog', help='detector backend (default hog; on images wider than 960 '
+                        'it runs on a 960-wide copy: hog_upscale = 960 / width, unless --set says otherwise)')
     parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
     parser.add_argument('--set', nargs='*', default=[], metavar='NODE.PARAM=VALUE',
                         help='extra parameter overrides, e.g. tracker_node.max_latency=0.0')
@@ -107,6 +109,8 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     overrides = _override(args.set)
     overrides.setdefault('tracker_node', {})['tracker'] = tracker
     overrides.setdefault('detector_node', {})['backend'] = args.detector
+    if args.detector == 'hog' and size[0] > 960:  # HOG on a 960-wide copy: the walkers are big enough there
+        overrides['detector_node'].setdefault('hog_upscale', round(960 / size[0], 4))
     params = write_params(_config_path(args.config), run_dir / 'params.yaml', overrides)
     stats_file = run_dir / 'stats.json'
     started = time.monotonic()

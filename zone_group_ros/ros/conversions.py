@@ -86,8 +86,9 @@ def groups_from_msg(msg: GroupArray) -> list[Group]:
                   zone=int(g.zone)) for g in msg.groups]
 
 
-def image_from_msg(msg: Image | CompressedImage) -> NDArray[np.uint8]:
-    """sensor_msgs/Image or CompressedImage to an (H, W, 3) uint8 BGR array.
+def image_from_msg(msg: Image | CompressedImage, scale: float = 1.0) -> NDArray[np.uint8]:
+    """sensor_msgs/Image or CompressedImage to an (H, W, 3) uint8 BGR array; a raw image resized by ``scale``
+    in the same pass (see ``zone_group_ros.images.decode_raw``), a compressed one decoded full size.
 
     Raises
     ------
@@ -97,7 +98,7 @@ def image_from_msg(msg: Image | CompressedImage) -> NDArray[np.uint8]:
     if isinstance(msg, CompressedImage):
         return decode_compressed(msg.data, msg.format)
     return decode_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step),
-                      is_bigendian=bool(msg.is_bigendian))
+                      is_bigendian=bool(msg.is_bigendian), scale=scale)
 
 
 def image_to_msg(bgr: NDArray[np.uint8], header: Header) -> Image:

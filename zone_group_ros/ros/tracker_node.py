@@ -21,7 +21,6 @@ import time
 from collections import OrderedDict, deque
 from typing import Any
 
-import cv2
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -320,7 +319,8 @@ class TrackerNode(Node):
             elif isinstance(msg, CompressedImage) and v['decode_reduced'] and not v['publish_debug_image']:
                 image, size = decode_compressed_reduced(msg.data, msg.format, reduction_for_scale(float(v['scale'])))
             else:
-                image = _at_scale(image_from_msg(msg), float(v['scale']), bool(v['publish_debug_image']))
+                # raw: resized to the tracking scale straight from the message buffer (the buffer holds small frames)
+                image = image_from_msg(msg, 1.0 if v['publish_debug_image'] else float(v['scale']))
                 size = (int(msg.width), int(msg.height)) if isinstance(msg, Image) else None
             tag = (msg.header, image if v['publish_debug_image'] else None, arrived)
             out = self._tracker.on_frame(stamp, image, tag=tag, size=size, coast=coast)
@@ -474,15 +474,6 @@ class TrackerNode(Node):
         self._worker.join(timeout=10.0)
         self._tracker.close()
         super().destroy_node()
-
-
-def _at_scale(image: np.ndarray, scale: float, keep: bool) -> np.ndarray:
-    """The image resized to the tracking scale once here (the buffer then holds small frames), unless ``keep``."""
-    if keep or scale >= 1.0:
-        return image
-    height, width = image.shape[:2]
-    size = (max(1, int(round(width * scale))), max(1, int(round(height * scale))))
-    return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
 
 
 def _message_size(msg: Image | CompressedImage) -> tuple[int, int] | None:
