@@ -279,8 +279,10 @@ class TrackerNode(Node):
         elif kind == 'reconfigure':
             self._publish(self._tracker.reconfigure(payload))
         elif kind == 'finish':
-            self._publish(self._tracker.release_pending())
-            payload.set()
+            try:
+                self._publish(self._tracker.release_pending())
+            finally:
+                payload.set()
 
     def _drop(self, exc: Exception) -> None:
         self.counts.dropped_images += 1
@@ -414,13 +416,22 @@ class TrackerNode(Node):
                 self._debug_pub.publish(image_to_msg(annotated, header))
 
     def _report(self) -> None:
+        try:
+            self._publish_diagnostics()
+        except Exception as exc:  # noqa: BLE001 - the rule: no callback kills the node
+            self.counts.callback_errors += 1
+            self.get_logger().error(f'diagnostics failed ({type(exc).__name__}: {exc}), going on',
+                                    throttle_duration_sec=_WARN_PERIOD)
+
+    def _publish_diagnostics(self) -> None:
         c, st = self.counts, self._tracker.stats
         with self._cv:
             queued = sum(1 for e in self._events if e[0] == 'image')
             oldest = next((e[2] for e in self._events if e[0] == 'image'), None)
         lag = time.monotonic() - oldest if oldest is not None else self._lag
         held = st.frames_in - st.frames_out
-        lat = np.array(self._latencies) * 1000.0 if self._latencies else np.zeros(1)
+        kept = list(self._latencies)  # one C-level copy (the worker appends meanwhile)
+        lat = np.array(kept) * 1000.0 if kept else np.zeros(1)
         skipped = c.skipped_overload + c.dropped_images
         values = {
             'tracker': str(self._values['tracker']), 'image_topic': self._image_topic,
