@@ -354,8 +354,7 @@ class TrackerNode(Node):
 
     def _apply_groups(self, stamp: float, groups: list[Group], method: str) -> None:
         peds = self._pedestrians.get(stamp) if self._values['track_individuals'] else None
-        # behind already: re-track only the newest published frame (the trackers jump there from the keyframe)
-        catchup = 1 if self._behind() else None
+        catchup = self._catchup_allowed()
         try:
             out = self._tracker.on_keyframe_groups(stamp, groups, method, pedestrians=peds, catchup_frames=catchup)
         except TrackingError as exc:
@@ -368,12 +367,18 @@ class TrackerNode(Node):
         st = self._tracker.stats
         return st.frames_in - st.frames_out
 
-    def _behind(self) -> bool:
-        """Whether the oldest queued image already waited more than half the latency budget."""
+    def _catchup_allowed(self) -> int | None:
+        """How many published frames late keyframe groups may re-track within the latency budget: what half the
+        budget, less the oldest queued image's wait, pays for at the expected cost per frame (at least 1, the
+        newest: the trackers then jump there from the keyframe); None (catchup_frames) without a budget."""
         budget = float(self._values['max_latency'])
+        if budget <= 0:
+            return None
         with self._cv:
             oldest = next((e[2] for e in self._events if e[0] == 'image'), None)
-        return budget > 0 and oldest is not None and time.monotonic() - oldest > 0.5 * budget
+        spare = 0.5 * budget - (time.monotonic() - oldest if oldest is not None else 0.0)
+        limit = int(self._values['catchup_frames']) or 1_000_000
+        return max(1, min(limit, int(spare / max(self._cost, 1e-3))))
 
     def _check_wait(self) -> None:
         """Stop waiting for a keyframe's groups after half the latency budget or keyframe_wait_timeout."""
