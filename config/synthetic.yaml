@@ -45,7 +45,7 @@
     qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's
-    tracker: kcf                  # keeps up with 30 fps on 2 cores; csrt is the paper's tracker (~5x slower)
+    tracker: flow                 # median-flow LK: keeps up with 30 fps on 2 cores; csrt is the paper's tracker
     scale: 0.5                    # track on a half-size frame (JPEGs are decoded at half size)
     threads: 2                    # update the group trackers of a frame in parallel
     max_misses: 3

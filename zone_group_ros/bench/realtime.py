@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-DEFAULT_TRACKERS = ('kcf', 'csrt')
+DEFAULT_TRACKERS = ('flow', 'csrt')
 DEFAULT_RATES = (10.0, 15.0, 30.0)
 DEFAULT_SIZES = ('960x540', '1920x1080')
 NODES = ('detector_node', 'grouping_node', 'tracker_node')
@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rates', type=float, nargs='+', default=list(DEFAULT_RATES), help='camera fps (default 10 15 30)')
     parser.add_argument('--sizes', nargs='+', default=list(DEFAULT_SIZES), help='WxH (default 960x540 1920x1080)')
     parser.add_argument('--trackers', nargs='+', default=list(DEFAULT_TRACKERS),
-                        help='tracker_node tracker values side by side (default kcf csrt)')
+                        help='tracker_node tracker values side by side (default flow csrt)')
     parser.add_argument('--detector', default='hog', help='detector backend (default hog; on images wider than 960 '
                         'it runs on a 960-wide copy: hog_upscale = 960 / width, unless --set says otherwise)')
     parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')

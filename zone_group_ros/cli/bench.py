@@ -15,7 +15,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     'grouping': ('zone_group_ros.bench.grouping', 'grouping latency per method and pedestrian count'),
     'tracking': ('zone_group_ros.bench.tracking', 'tracking time per frame, groups vs individuals, csrt/kcf, full/0.5'),
     'pipeline': ('zone_group_ros.bench.pipeline', 'detect + group + track ms per 10-frame window, groups vs individuals, per method (Table 5)'),
-    'realtime': ('zone_group_ros.bench.realtime', 'launched pipeline at 10/15/30 fps, 540p/1080p, kcf vs csrt: '
+    'realtime': ('zone_group_ros.bench.realtime', 'launched pipeline at 10/15/30 fps, 540p/1080p, flow vs csrt: '
                  'answered/skipped, latency per stage, CPU per node, tracked IoU'),
     'bags': ('zone_group_ros.bench.bags', 'converter and player throughput on a 600-frame 1080p synthetic sequence'),
 }

@@ -67,8 +67,9 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'output_qos_depth': (100, 'output publisher queue depth (reliable, keep-last); held frames go out in a burst, '
                          'and a reliable subscriber loses any that fall out of this queue before it acknowledges '
                          'them, so keep it above buffer_size; read at start-up'),
-    'tracker': ('kcf', 'visual tracker: csrt (the paper\'s, ~5x slower), kcf (default: keeps up with 30 fps), or '
-                'any other backend zone_group_ros.tracking.visual offers; new trackers use it'),
+    'tracker': ('flow', 'visual tracker: flow (default: median-flow LK, ~1-2 ms a group, the best box IoU of the '
+                'three on the synthetic scene and MOT17), csrt (the paper\'s, 50-100x slower), kcf; new trackers '
+                'use it'),
     'scale': (0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it; JPEG images are '
               'decoded at 1/2, 1/4 or 1/8 when the scale allows (see decode_reduced); 1.0 is the paper\'s '
               'full-resolution tracking'),
