@@ -186,7 +186,8 @@ def run(args: argparse.Namespace) -> int:
 
     def on_image(msg: Any) -> None:
         now = time.monotonic()
-        stats.image.setdefault(stamp_ns(msg), now)
+        stamp = stamp_ns(msg)
+        stats.image[stamp] = min(stats.image.get(stamp, now), now)
         if stats.first_image is None:
             stats.first_image = now
             cpu_start.update(cpu_snapshot())
@@ -209,6 +210,12 @@ def run(args: argparse.Namespace) -> int:
     # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
     sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
     monitor.create_subscription(image_type, args.image_topic, on_image, sensor)
+    # The player sends each frame's CameraInfo with the image's stamp: a few hundred bytes that a busy monitor does
+    # not fall behind on as it does on 1080p images, so the earlier arrival of the two times the frame.
+    from sensor_msgs.msg import CameraInfo
+
+    info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
+    monitor.create_subscription(CameraInfo, info_topic, on_image, sensor)
     monitor.create_subscription(PedestrianArray, '/pedestrians',
                                 lambda m: stats.pedestrians.setdefault(stamp_ns(m), time.monotonic()), reliable)
     monitor.create_subscription(GroupArray, '/keyframe_groups',
