@@ -8,6 +8,11 @@ size: median and p95 wall-clock latency and the median as a share of a 33.3 ms (
 of the grouping issue (Z-DBSCAN at 50 pedestrians under 1 ms median, K-Means with its elbow search under 20 ms),
 each with the median process CPU time, which waiting for a busy shared CPU does not inflate; and, for
 comparison, Z-DBSCAN with scikit-learn's ``DBSCAN`` per zone instead of the connected-components form.
+
+``temporal`` keeps state across keyframes, so it is timed on a sequence instead: the same street frame with its
+groups walking (1.4 m/s in random directions, 0.33 s between keyframes, as every 10th frame at 30 fps), each
+repeat one :meth:`~zone_group_ros.grouping.temporal.TemporalGrouper.update`, which includes the base Z-DBSCAN,
+the association (track ids, velocities), the evidence update and the clustering (target: 2 ms median at 50).
 """
 
 from __future__ import annotations
@@ -18,14 +23,15 @@ from typing import Any
 
 FRAME_MS = 1000.0 / 30.0
 DEFAULT_SIZES = '5,20,50,200'
-TARGETS_MS = {'z-dbscan': 1.0, 'kmeans': 20.0}
+TARGETS_MS = {'z-dbscan': 1.0, 'kmeans': 20.0, 'temporal': 2.0}
+KEYFRAME_DT = 1.0 / 3.0
 TARGET_SIZE = 50
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``zone-group bench grouping`` (all have defaults, for ``bench all``)."""
     parser.add_argument('--sizes', default=DEFAULT_SIZES, help=f'pedestrian counts (default {DEFAULT_SIZES})')
-    parser.add_argument('--methods', default='kmeans,dbscan,grid,z-kmeans,z-dbscan', help='methods to time')
+    parser.add_argument('--methods', default='kmeans,dbscan,grid,z-kmeans,z-dbscan,temporal', help='methods to time')
     parser.add_argument('--repeats', type=int, default=60, help='frames timed per method and size (default 60)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the street model (default 0)')
     parser.add_argument('--no-sklearn-baseline', action='store_true',
@@ -48,6 +54,47 @@ def street_frame(n: int, rng: Any, index: int = 0) -> Any:
             foot_u, foot_v = width / 2 + focal * x_m / z_m, height / 2 + focal * eye / z_m
             pedestrians.append(Pedestrian(len(pedestrians), Box(foot_u - w / 2, foot_v - h, w, h)))
     return Frame(index, pedestrians, width, height)
+
+
+def street_sequence(n: int, rng: Any, length: int) -> list[Any]:
+    """``length`` keyframes of one street frame whose groups walk at 1.4 m/s (image speed from the box height)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from zone_group_ros.types import Box
+
+    first = street_frame(n, rng)
+    # one direction per group of neighbours (members were laid out 0.7 m apart); 1.7 m tall boxes
+    angle = rng.uniform(0, 2 * np.pi, size=n)
+    frames = []
+    for k in range(length):
+        peds = []
+        for i, p in enumerate(first.pedestrians):
+            j = i if i == 0 or abs(first.pedestrians[i - 1].box.x - p.box.x) > 2 * p.box.w else i - 1
+            speed = 1.4 / 1.7 * p.box.h * KEYFRAME_DT * k
+            dx, dy = speed * float(np.cos(angle[j])), 0.1 * speed * float(np.sin(angle[j]))
+            peds.append(replace(p, box=Box(p.box.x + dx + float(rng.normal(0, 1)), p.box.y + dy, p.box.w, p.box.h)))
+        frames.append(replace(first, index=k, pedestrians=peds))
+    return frames
+
+
+def _time_temporal(frames: list[Any], params: Any, cpu: list[float]) -> tuple[list[float], float]:
+    """Wall-clock ms per TemporalGrouper.update over a sequence (3 warm-up keyframes), and the mean group count."""
+    import numpy as np
+
+    from zone_group_ros.grouping.temporal import TemporalGrouper
+
+    grouper = TemporalGrouper(params)
+    times, groups = [], []
+    for k, frame in enumerate(frames):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        result = grouper.update(frame, k * KEYFRAME_DT)
+        if k >= 3:
+            times.append((time.perf_counter() - start) * 1e3)
+            cpu.append((time.process_time() - start_cpu) * 1e3)
+            groups.append(len(result.grouping.groups))
+    return times, float(np.mean(groups))
 
 
 def _time(call: Any, frames: list[Any], cpu: list[float] | None = None) -> list[float]:
@@ -95,11 +142,11 @@ def run(args: argparse.Namespace) -> int:
     """Time every method at every size and print the table and the targets."""
     import numpy as np
 
-    from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
+    from zone_group_ros.grouping.groups import ALL_METHODS, TEMPORAL, GroupingParams, group_frame
 
     sizes = [int(s) for s in str(args.sizes).split(',') if s]
     methods = [m for m in str(args.methods).split(',') if m]
-    unknown = sorted(set(methods) - set(METHODS))
+    unknown = sorted(set(methods) - set(ALL_METHODS))
     if unknown:
         print(f"bench grouping: unknown method(s): {', '.join(unknown)}")
         return 2
@@ -115,12 +162,17 @@ def run(args: argparse.Namespace) -> int:
         groups_50 = ''
         for n in sizes:
             cpu: list[float] = []
-            times = _time(lambda f, m=method: group_frame(f, params, method=m), frames[n], cpu)
+            if method == TEMPORAL:
+                times, mean_groups = _time_temporal(street_sequence(n, rng, args.repeats + 3), params, cpu)
+            else:
+                times = _time(lambda f, m=method: group_frame(f, params, method=m), frames[n], cpu)
             median, p95 = float(np.median(times)), float(np.percentile(times, 95))
             medians[(method, n)] = median
             cpu_medians[(method, n)] = float(np.median(cpu))
             cells.append(f'{median:8.3f} / {p95:8.3f} ({median / FRAME_MS:6.1%})')
-            if n == TARGET_SIZE:
+            if n == TARGET_SIZE and method == TEMPORAL:
+                groups_50 = f'{mean_groups:.1f}'
+            elif n == TARGET_SIZE:
                 groups_50 = f'{np.mean([len(group_frame(f, params, method=method).groups) for f in frames[n]]):.1f}'
         print(f'{method:<10}' + ''.join(f'{c:>28}' for c in cells) + f'{groups_50:>13}', flush=True)
     if not args.no_sklearn_baseline:

@@ -14,7 +14,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='MOT/ETH-UCY sequence folder, or a KITTI label_02/<seq>.txt file')
     parser.add_argument('--labels', type=Path,
                         help='group labels CSV (frame,id,group); default: SEQ/groups.csv when it exists')
-    parser.add_argument('--methods', default='all', help='comma-separated methods, or all (default)')
+    parser.add_argument('--methods', default='all',
+                        help='comma-separated methods, or all (default: the five single-frame methods and temporal)')
     parser.add_argument('--boxes', default='gt', help='gt (default), det (MOT det/det.txt) or a detector backend')
     parser.add_argument('--out', required=True, type=Path, help='output folder')
     parser.add_argument('--config', type=Path, help='grouping parameters YAML (a /grouping_node section)')
@@ -50,12 +51,12 @@ def run(args: argparse.Namespace) -> int:
         load_boxes,
         write_outputs,
     )
-    from zone_group_ros.grouping.groups import METHODS, GroupingParams
+    from zone_group_ros.grouping.groups import ALL_METHODS, GroupingParams
 
-    methods = list(METHODS) if args.methods == 'all' else [m.strip() for m in args.methods.split(',') if m.strip()]
-    unknown = [m for m in methods if m not in METHODS]
+    methods = list(ALL_METHODS) if args.methods == 'all' else [m.strip() for m in args.methods.split(',') if m.strip()]
+    unknown = [m for m in methods if m not in ALL_METHODS]
     if unknown:
-        raise ConfigError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
+        raise ConfigError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(ALL_METHODS)}")
     labels_path = args.labels or (args.seq / 'groups.csv' if args.seq.is_dir() else None)
     if labels_path is None or not labels_path.is_file():
         raise ConfigError(f'group labels not found: {labels_path} (pass --labels; zone-group label-groups proposes them)')

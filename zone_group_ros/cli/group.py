@@ -1,8 +1,12 @@
 """``zone-group group`` and ``zone-group evaluate``: offline grouping of box files and scoring of group labels.
 
 ``group --method METHOD --boxes FILE --out LABELS.csv [--format mot|kitti] [--config YAML] [--image-size WxH]
-[--no-filter]`` groups every frame of a MOTChallenge or KITTI tracking box file independently and writes
-``frame,id,group`` rows for every pedestrian that survives filtering. The image size comes from a
+[--no-filter] [--track-ids associate|given]`` groups every frame of a MOTChallenge or KITTI tracking box file and
+writes ``frame,id,group`` rows for every pedestrian that survives filtering (``id`` = the input row's id). The
+single-frame methods group each frame independently; ``temporal`` processes the frames in order, each frame's
+groups depending only on the frames up to it (keyframe time = frame / frame rate, from ``seqinfo.ini``, KITTI
+10 fps), its group ids persistent; ``--track-ids`` sets how it gets track ids (default: the config's
+``track_ids``, itself ``associate`` by default: input ids ignored). The image size comes from a
 ``seqinfo.ini`` beside the file (or one folder up, as for ``<seq>/gt/gt.txt``) when present, else from
 ``--image-size``, else from the config's ``image_width`` / ``image_height``.
 
@@ -24,8 +28,8 @@ from zone_group_ros.errors import ConfigError
 
 GROUP = 'group'
 EVALUATE = 'evaluate'
-#: Methods offered by ``--method`` (kept in step with ``zone_group_ros.grouping.groups.METHODS``, imported lazily).
-METHOD_CHOICES = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
+#: Methods offered by ``--method`` (kept in step with ``zone_group_ros.grouping.groups.ALL_METHODS``, imported lazily).
+METHOD_CHOICES = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan', 'temporal')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,6 +52,9 @@ def add_group_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--image-size', metavar='WxH', help='image size when no seqinfo.ini lies beside the file')
     parser.add_argument('--no-filter', action='store_true',
                         help='group every box (no class, consider, visibility or far-away filtering)')
+    parser.add_argument('--track-ids', choices=('associate', 'given'),
+                        help='temporal: associate (track ids from the association, input ids ignored) or given '
+                             '(the input ids are track ids); default: the config\'s track_ids (associate)')
 
 
 def add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
@@ -98,15 +105,23 @@ def run_group(args: argparse.Namespace) -> int:
         read_seqinfo,
         write_group_labels,
     )
-    from zone_group_ros.grouping.groups import GroupingParams, group_frame
+    from dataclasses import replace
+
+    from zone_group_ros.datasets.readers import KITTI_FRAME_RATE
+    from zone_group_ros.grouping.groups import TEMPORAL, GroupingParams, group_frame
+    from zone_group_ros.grouping.temporal import TemporalGrouper
 
     params = GroupingParams.from_yaml(args.config) if args.config else GroupingParams()
+    if args.track_ids:
+        params = replace(params, track_ids=args.track_ids)
     width, height = params.image_width, params.image_height
+    frame_rate = KITTI_FRAME_RATE if args.format == 'kitti' else 0.0
     given = parse_image_size(args.image_size) if args.image_size else None
     seqinfo_path = find_seqinfo(args.boxes)
     if seqinfo_path is not None:
         info = read_seqinfo(seqinfo_path)
         width, height = info.width, info.height
+        frame_rate = info.frame_rate
         if given is not None and given != (width, height):
             print(f'zone-group group: warning: {seqinfo_path} says {width}x{height}; --image-size '
                   f'{given[0]}x{given[1]} is ignored', file=sys.stderr)
@@ -115,11 +130,23 @@ def run_group(args: argparse.Namespace) -> int:
     reader = read_kitti_boxes if args.format == 'kitti' else read_mot_boxes
     frames = reader(args.boxes, width, height)
 
+    if args.method == TEMPORAL and not frame_rate > 0:
+        frame_rate = 1.0
+        print('zone-group group: warning: no frame rate known (no seqinfo.ini): temporal assumes 1 frame per second',
+              file=sys.stderr)
     start = time.perf_counter()
     labels: dict[int, dict[int, int]] = {}
     groups = pedestrians = 0
-    for number, frame in frames.items():
-        result = group_frame(frame, params, method=args.method, apply_filter=not args.no_filter)
+    temporal = TemporalGrouper(params) if args.method == TEMPORAL else None
+    for number in sorted(frames):
+        frame = frames[number]
+        if temporal is not None:
+            try:
+                result = temporal.update(frame, number / frame_rate, apply_filter=not args.no_filter).grouping
+            except ValueError as exc:  # an id twice in a frame with --track-ids given
+                raise ConfigError(f'frame {number}: {exc}') from None
+        else:
+            result = group_frame(frame, params, method=args.method, apply_filter=not args.no_filter)
         if result.pedestrians:
             labels[number] = result.label_map()
         groups += len(result.groups)

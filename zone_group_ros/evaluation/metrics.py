@@ -168,3 +168,70 @@ def evaluate(pred: SequenceLabels, truth: SequenceLabels) -> Evaluation:
         f1_one=GroupScore(THRESHOLD_ONE, tp[THRESHOLD_ONE], total_pred, total_truth),
         predicted_groups_per_frame=n_pred, true_groups_per_frame=n_truth,
     )
+
+
+#: The group-detection criteria of the end-to-end scores (half, 2/3, exact), as in the PANDA and JRDB-Group
+#: evaluations: a predicted group G matches a true group T when |G ∩ T| >= t * max(|G|, |T|).
+END_TO_END_THRESHOLDS: tuple[Fraction, ...] = (Fraction(1, 2), Fraction(2, 3), Fraction(1))
+
+
+@dataclass(frozen=True)
+class EndToEnd:
+    """Scores against every true pedestrian and group, whether it was detected or not.
+
+    Attributes
+    ----------
+    frames
+        Labelled frames scored (every frame of the truth).
+    true_pedestrians, found_pedestrians
+        True pedestrian rows, and those present in the prediction (detected, matched to the truth, kept).
+    scores
+        Threshold -> pooled group precision / recall / F1. Predicted groups include the detections that match
+        no true pedestrian (false positives make their groups larger); true groups include the members that
+        were not detected, and a true group none of whose members was detected is simply missed.
+    """
+
+    frames: int
+    true_pedestrians: int
+    found_pedestrians: int
+    scores: dict[Fraction, GroupScore]
+
+    @property
+    def pedestrian_recall(self) -> float:
+        """Found / true pedestrian rows (nan when the truth is empty)."""
+        return self.found_pedestrians / self.true_pedestrians if self.true_pedestrians else float('nan')
+
+
+def one_to_one_matches(pred: list[frozenset[int]], truth: list[frozenset[int]], threshold: Fraction) -> int:
+    """Largest number of one-to-one matches ``|G ∩ T| >= threshold * max(|G|, |T|)`` (needed at t = 1/2, where
+    one group can meet the criterion with two of the other side; for t > 1/2 it equals :func:`matched_groups`)."""
+    if not pred or not truth:
+        return 0
+    import numpy as np
+    from scipy.optimize import linear_sum_assignment
+
+    ok = np.array([[len(g & t) >= threshold * max(len(g), len(t)) for t in truth] for g in pred], dtype=float)
+    rows, cols = linear_sum_assignment(ok, maximize=True)
+    return int(ok[rows, cols].sum())
+
+
+def end_to_end(pred: SequenceLabels, truth: SequenceLabels,
+               thresholds: tuple[Fraction, ...] = END_TO_END_THRESHOLDS) -> EndToEnd:
+    """Pedestrian recall and group precision / recall / F1 against all true groups, over every labelled frame.
+
+    ``pred`` holds every predicted pedestrian (ids not in the truth are false detections); a frame of the truth
+    without prediction counts its groups as missed.
+    """
+    tp = dict.fromkeys(thresholds, 0)
+    n_pred = n_truth = true_peds = found = 0
+    for frame, true_labels in truth.items():
+        pred_labels = pred.get(frame, {})
+        g_truth = groups_of(true_labels, sorted(true_labels))
+        g_pred = groups_of(pred_labels, sorted(pred_labels))
+        true_peds += len(true_labels)
+        found += len(set(true_labels) & set(pred_labels))
+        n_pred += len(g_pred)
+        n_truth += len(g_truth)
+        for t in thresholds:
+            tp[t] += one_to_one_matches(g_pred, g_truth, t)
+    return EndToEnd(len(truth), true_peds, found, {t: GroupScore(t, tp[t], n_pred, n_truth) for t in thresholds})

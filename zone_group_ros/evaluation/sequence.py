@@ -7,7 +7,11 @@ and group F1 at the GCFF thresholds 2/3 and 1 (``zone_group_ros.evaluation.metri
 Boxes come from the ground truth (``gt``), the sequence's public detections (``det``) or a detector run on the
 sequence's images. Detections carry no ground-truth id, so each frame's detections are matched to the ground-truth
 boxes (IoU >= 0.5, optimal assignment); matched detections take the ground-truth id, unmatched ones keep a
-negative id that no label names, so the comparison runs over the correctly detected pedestrians only.
+negative id that no label names. The ARI and F1 of :func:`~zone_group_ros.evaluation.metrics.evaluate` run over
+the correctly detected pedestrians only (a detector that finds 10 of 68 people can score ARI 1.0 there), so every
+method is also scored end to end (:func:`~zone_group_ros.evaluation.metrics.end_to_end`): pedestrian recall
+against the truth, and group precision / recall / F1 against all true groups at the half, 2/3 and exact criteria,
+where a true group whose members were not detected counts as missed.
 """
 
 from __future__ import annotations
@@ -23,9 +27,10 @@ from typing import Any
 import numpy as np
 
 from zone_group_ros.errors import DatasetError
-from zone_group_ros.evaluation.metrics import Evaluation, evaluate
+from zone_group_ros.evaluation.metrics import END_TO_END_THRESHOLDS, EndToEnd, Evaluation, end_to_end, evaluate
 from zone_group_ros.grouping.groups import (
     METHODS,
+    TEMPORAL,
     GroupingParams,
     GroupingResult,
     group_frame,
@@ -48,6 +53,7 @@ class SequenceBoxes:
     width: int
     height: int
     source: str
+    frame_rate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -58,6 +64,7 @@ class MethodResult:
     labels: dict[int, dict[int, int]]
     results: dict[int, GroupingResult]
     evaluation: Evaluation
+    end_to_end: EndToEnd
 
 
 def match_to_truth(detected: Frame, truth: Frame | None, min_iou: float = 0.5) -> Frame:
@@ -109,6 +116,7 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
         truth = datasets.read_kitti_boxes(seq, width, height)
         image_paths = seq_images.images if seq_images is not None else {}
         name = seq.stem
+        frame_rate = seq_images.frame_rate if seq_images is not None else datasets.KITTI_FRAME_RATE
     else:
         sequence = datasets.open_mot_sequence(seq)
         width, height = sequence.width, sequence.height
@@ -117,8 +125,9 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
         truth = {f: replace(fr, image_width=width, image_height=height) for f, fr in sequence.boxes.items()}
         image_paths = sequence.images
         name = sequence.name
+        frame_rate = sequence.frame_rate
     if boxes == 'gt':
-        return SequenceBoxes(name, truth, width, height, 'ground truth')
+        return SequenceBoxes(name, truth, width, height, 'ground truth', frame_rate)
     if boxes == 'det':
         if dataset == 'kitti':
             raise DatasetError('KITTI tracking has no public detection file; use --boxes gt or a detector name')
@@ -130,8 +139,9 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
             raise DatasetError(f'no public detections: {det_path} does not exist')
         detected = datasets.read_mot_boxes(det_path, width, height)
         frames = {f: match_to_truth(_as_person(d), truth.get(f)) for f, d in detected.items()}
-        return SequenceBoxes(name, frames, width, height, f'public detections ({det_path.name})')
-    return _detector_boxes(name, boxes, image_paths, truth, width, height, detector_params or {}, progress)
+        return SequenceBoxes(name, frames, width, height, f'public detections ({det_path.name})', frame_rate)
+    return replace(_detector_boxes(name, boxes, image_paths, truth, width, height, detector_params or {}, progress),
+                   frame_rate=frame_rate)
 
 
 def _as_person(frame: Frame) -> Frame:
@@ -170,30 +180,55 @@ def evaluate_sequence(boxes: SequenceBoxes, truth_labels: Mapping[int, Mapping[i
     """Group every frame with each method and score it against the labels."""
     params = params or GroupingParams()
     out: dict[str, MethodResult] = {}
+    sized = {n: replace(frame, image_width=frame.image_width or boxes.width,
+                        image_height=frame.image_height or boxes.height) for n, frame in boxes.frames.items()}
+    # end to end: every labelled frame of the boxes at hand (a frame without detections misses its groups)
+    scored_truth = {f: truth_labels[f] for f in boxes.frames if f in truth_labels}
     for method in methods:
         labels: dict[int, dict[int, int]] = {}
         results: dict[int, GroupingResult] = {}
-        for frame_no, frame in sorted(boxes.frames.items()):
-            sized = replace(frame, image_width=frame.image_width or boxes.width,
-                            image_height=frame.image_height or boxes.height)
-            result = group_frame(sized, params, method=method, apply_filter=apply_filter)
-            results[frame_no] = result
-            labels[frame_no] = result.label_map()
-        out[method] = MethodResult(method, labels, results, evaluate(labels, truth_labels))
+        if method == TEMPORAL:
+            from zone_group_ros.grouping.temporal import group_sequence
+
+            temporal = group_sequence(sized, params, boxes.frame_rate or 1.0, apply_filter=apply_filter)
+            results = {n: r.grouping for n, r in temporal.items()}
+            labels = {n: r.label_map() for n, r in results.items()}
+        else:
+            for frame_no, frame in sorted(sized.items()):
+                result = group_frame(frame, params, method=method, apply_filter=apply_filter)
+                results[frame_no] = result
+                labels[frame_no] = result.label_map()
+        out[method] = MethodResult(method, labels, results, evaluate(labels, truth_labels),
+                                   end_to_end(labels, scored_truth))
     return out
 
 
 def summary_rows(results: Mapping[str, MethodResult]) -> list[dict[str, Any]]:
-    """One row per method: frames compared, mean ARI, F1 at 2/3 and 1, mean group-count error."""
+    """One row per method: frames compared, mean ARI, F1 at 2/3 and 1, mean group-count error (all over the
+    detected pedestrians), and the end-to-end scores (``e2e_*``: pedestrian recall; group precision, recall, F1
+    against all true groups at ``half``, ``2_3`` and ``1``)."""
     rows = []
     for method, res in results.items():
         ev = res.evaluation
-        rows.append({
+        e2e = res.end_to_end
+        row: dict[str, Any] = {
             'method': method, 'frames': ev.frames, 'pedestrians': ev.pedestrians,
             'mean_ari': _round(ev.mean_ari), 'f1_2_3': _round(ev.f1_two_thirds.f1), 'f1_1': _round(ev.f1_one.f1),
             'group_count_error': _round(ev.mean_group_count_error),
-        })
+            'e2e_true_pedestrians': e2e.true_pedestrians, 'e2e_found_pedestrians': e2e.found_pedestrians,
+            'e2e_pedestrian_recall': _round(e2e.pedestrian_recall),
+        }
+        for t, name in zip(END_TO_END_THRESHOLDS, E2E_NAMES):
+            score = e2e.scores[t]
+            row[f'e2e_precision_{name}'] = _round(score.precision)
+            row[f'e2e_recall_{name}'] = _round(score.recall)
+            row[f'e2e_f1_{name}'] = _round(score.f1)
+        rows.append(row)
     return rows
+
+
+#: Names of END_TO_END_THRESHOLDS in the summary keys.
+E2E_NAMES = ('half', '2_3', '1')
 
 
 def _round(value: float) -> float | None:
@@ -233,12 +268,17 @@ def write_outputs(out_dir: Path, boxes: SequenceBoxes, truth_labels: Mapping[int
 
 
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The summary rows as an aligned text table."""
-    head = f'{"method":<10} {"frames":>6} {"peds":>6} {"ARI":>7} {"F1@2/3":>7} {"F1@1":>7} {"|dK|":>6}'
+    """The summary rows as an aligned text table, with a note saying over which pedestrians each column runs."""
+    head = (f'{"method":<10} {"frames":>6} {"peds":>6} {"ARI*":>7} {"F1@2/3*":>7} {"F1@1*":>7} {"|dK|*":>6} '
+            f'{"ped rec":>7} {"F1 1/2":>7} {"F1 2/3":>7} {"F1 1":>7}')
     lines = [head, '-' * len(head)]
     for r in rows:
         lines.append(f'{r["method"]:<10} {r["frames"]:>6} {r["pedestrians"]:>6} {_fmt(r["mean_ari"]):>7} '
-                     f'{_fmt(r["f1_2_3"]):>7} {_fmt(r["f1_1"]):>7} {_fmt(r["group_count_error"], 2):>6}')
+                     f'{_fmt(r["f1_2_3"]):>7} {_fmt(r["f1_1"]):>7} {_fmt(r["group_count_error"], 2):>6} '
+                     f'{_fmt(r.get("e2e_pedestrian_recall")):>7} {_fmt(r.get("e2e_f1_half")):>7} '
+                     f'{_fmt(r.get("e2e_f1_2_3")):>7} {_fmt(r.get("e2e_f1_1")):>7}')
+    lines.append('* over the detected (matched) pedestrians only; ped rec and F1 1/2, 2/3, 1: end to end, against '
+                 'all true pedestrians and groups (undetected members and groups count as missed)')
     return '\n'.join(lines)
 
 

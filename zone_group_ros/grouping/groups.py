@@ -38,8 +38,12 @@ from zone_group_ros.grouping.zones import (
 )
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
-#: Method names, as in ``zone_group_msgs/GroupArray.method``.
+#: The single-frame methods (``group_frame``), as in ``zone_group_msgs/GroupArray.method``.
 METHODS: tuple[str, ...] = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
+#: The online method that keeps state across keyframes (``zone_group_ros.grouping.temporal``).
+TEMPORAL = 'temporal'
+#: Every method name the node, the CLI and the evaluation accept.
+ALL_METHODS: tuple[str, ...] = METHODS + (TEMPORAL,)
 #: Methods that split the image into zones first.
 ZONE_METHODS: frozenset[str] = frozenset({'z-kmeans', 'z-dbscan'})
 #: Default node name whose section :meth:`GroupingParams.from_yaml` reads.
@@ -53,7 +57,7 @@ class GroupingParams:
     Attributes
     ----------
     method
-        One of :data:`METHODS`.
+        One of :data:`ALL_METHODS`.
     pedestrian_classes
         Class names kept by the filter (case-insensitive); empty keeps every class.
     require_consider
@@ -82,6 +86,36 @@ class GroupingParams:
         The fixed fallback dividers as fractions of the image height (paper: three unspecified values).
     image_width, image_height
         Image size used when the input does not carry one (0: unknown).
+    temporal_base_method
+        ``temporal``: the single-frame method clustered on each keyframe (one of :data:`METHODS`).
+    track_ids
+        ``temporal``: ``associate`` (track ids from the association; input ids ignored) or ``given`` (the
+        input ids are track ids, e.g. ground truth).
+    assoc_gate, assoc_gate_speed, assoc_min_height_ratio, assoc_max_age, assoc_velocity_tau
+        The association's gate (box heights), its growth per second unseen (heights/s), the smallest box-height
+        ratio of a match, the seconds a track is kept unseen (also how long a lost group's id is remembered)
+        and the velocity smoothing time constant (s); see :mod:`zone_group_ros.grouping.association`.
+    temporal_tau
+        Forgetting time constant of the pair evidence, seconds.
+    temporal_prior
+        Seconds of "not together" every pair starts with (shrinks the evidence of short meetings).
+    temporal_current_weight
+        Extra seconds of weight of the current keyframe's observation in the pair evidence.
+    temporal_max_dt
+        Largest weight (seconds) of one keyframe's observation (after a long gap).
+    temporal_base_weight
+        Weight of the base clustering's co-membership in a pair observation, in [0, 1]; the proximity test
+        gets the rest.
+    temporal_max_distance, temporal_min_height_ratio, temporal_max_speed_diff
+        The proximity test: foot distance (box heights), smallest box-height ratio, velocity difference
+        (heights per second).
+    temporal_link_threshold
+        Smallest mean pair evidence that joins two parts into one group, in (0, 1].
+    temporal_split_distance
+        Pairs farther apart than this (box heights) cannot be linked on a keyframe.
+
+    The temporal defaults were chosen by a grid search (``tools/tune_temporal.py``) on the ETH/UCY scenes, the
+    synthetic scene, MOT17-02 and KITTI-0013; see :mod:`zone_group_ros.grouping.temporal`.
     """
 
     method: str = 'z-dbscan'
@@ -101,6 +135,23 @@ class GroupingParams:
     fixed_zone_dividers: tuple[float, ...] = field(default=DEFAULT_FIXED_DIVIDERS)
     image_width: int = 0
     image_height: int = 0
+    temporal_base_method: str = 'z-dbscan'
+    track_ids: str = 'associate'
+    assoc_gate: float = 1.0
+    assoc_gate_speed: float = 1.0
+    assoc_min_height_ratio: float = 0.5
+    assoc_max_age: float = 2.0
+    assoc_velocity_tau: float = 0.5
+    temporal_tau: float = 10.0
+    temporal_prior: float = 1.0
+    temporal_current_weight: float = 0.0
+    temporal_max_dt: float = 1.0
+    temporal_base_weight: float = 0.3
+    temporal_max_distance: float = 1.0
+    temporal_min_height_ratio: float = 0.7
+    temporal_max_speed_diff: float = 0.5
+    temporal_link_threshold: float = 0.5
+    temporal_split_distance: float = 3.0
 
     def __post_init__(self) -> None:
         """Check every value; raises ConfigError naming the parameter and the reason."""
@@ -116,8 +167,11 @@ class GroupingParams:
             raise ConfigError(problem)
 
     def _problem(self) -> str | None:
-        if self.method not in METHODS:
-            return f"method '{self.method}' is not one of {', '.join(METHODS)}"
+        if self.method not in ALL_METHODS:
+            return f"method '{self.method}' is not one of {', '.join(ALL_METHODS)}"
+        problem = self._temporal_problem()
+        if problem is not None:
+            return problem
         for name in ('min_visibility', 'horizon_ratio', 'eps_ratio', 'zone_gap_ratio'):
             value = getattr(self, name)
             if not math.isfinite(value):
@@ -150,6 +204,52 @@ class GroupingParams:
             if getattr(self, name) < 0:
                 return f'{name} must not be negative, got {getattr(self, name)}'
         return None
+
+    def _temporal_problem(self) -> str | None:
+        from zone_group_ros.grouping.association import association_problem
+
+        if self.temporal_base_method not in METHODS:
+            return f"temporal_base_method '{self.temporal_base_method}' is not one of {', '.join(METHODS)}"
+        # association_problem checks the values of an AssociationParams without building one (which raises)
+        from zone_group_ros.grouping.association import AssociationParams
+
+        probe = object.__new__(AssociationParams)
+        for key, value in self._association_values().items():
+            object.__setattr__(probe, key, value)
+        problem = association_problem(probe)
+        if problem is not None:
+            return problem
+        for name in ('temporal_tau', 'temporal_prior', 'temporal_current_weight', 'temporal_max_dt', 'temporal_base_weight',
+                     'temporal_max_distance', 'temporal_min_height_ratio', 'temporal_max_speed_diff',
+                     'temporal_link_threshold', 'temporal_split_distance'):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                return f'{name} must be finite, got {value}'
+        for name in ('temporal_tau', 'temporal_max_dt', 'temporal_max_distance', 'temporal_max_speed_diff',
+                     'temporal_split_distance'):
+            if getattr(self, name) <= 0:
+                return f'{name} must be positive, got {getattr(self, name)}'
+        for name in ('temporal_prior', 'temporal_current_weight'):
+            if getattr(self, name) < 0:
+                return f'{name} must not be negative, got {getattr(self, name)}'
+        for name in ('temporal_min_height_ratio', 'temporal_link_threshold'):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                return f'{name} must be in (0, 1], got {getattr(self, name)}'
+        if not 0.0 <= self.temporal_base_weight <= 1.0:
+            return f'temporal_base_weight must be in [0, 1], got {self.temporal_base_weight}'
+        return None
+
+    def _association_values(self) -> dict[str, Any]:
+        return {'mode': self.track_ids, 'gate': self.assoc_gate, 'gate_speed': self.assoc_gate_speed,
+                'min_height_ratio': self.assoc_min_height_ratio, 'max_age': self.assoc_max_age,
+                'velocity_tau': self.assoc_velocity_tau}
+
+    @property
+    def association_params(self) -> Any:
+        """The association part of the parameters (a ``zone_group_ros.grouping.association.AssociationParams``)."""
+        from zone_group_ros.grouping.association import AssociationParams
+
+        return AssociationParams(**self._association_values())
 
     @property
     def filter_rules(self) -> FilterRules:
@@ -295,7 +395,7 @@ def build_groups(pedestrians: tuple[Pedestrian, ...] | list[Pedestrian], labels:
 
 
 def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: str | None = None,
-                apply_filter: bool = True) -> GroupingResult:
+                apply_filter: bool = True, with_groups: bool = True) -> GroupingResult:
     """Group the pedestrians of one frame.
 
     Parameters
@@ -308,6 +408,8 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         Overrides ``params.method`` when given.
     apply_filter
         False skips the object filtering (all valid pedestrians are grouped).
+    with_groups
+        False leaves ``groups`` empty (the labels only; the temporal method builds its own groups).
 
     Returns
     -------
@@ -326,6 +428,9 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
     """
     params = params or GroupingParams()
     chosen = params.method if method is None else method
+    if chosen == TEMPORAL:
+        raise ConfigError("method 'temporal' keeps state across keyframes: use "
+                          'zone_group_ros.grouping.temporal.TemporalGrouper, not group_frame')
     if chosen not in METHODS:
         raise ConfigError(f"method '{chosen}' is not one of {', '.join(METHODS)}")
     validate_frame(frame)
@@ -356,4 +461,5 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         labels = clustering.zone_kmeans(points, zones, params.zone_kmeans_k_min, params.zone_kmeans_k_max)
     else:
         labels = clustering.zone_dbscan(points, widths, zones, params.eps_ratio)
-    return GroupingResult(kept, labels, zones, build_groups(kept, labels, zones), dividers)
+    groups = build_groups(kept, labels, zones) if with_groups else ()
+    return GroupingResult(kept, labels, zones, groups, dividers)

@@ -6,7 +6,7 @@ Validation of what arrives over the wire (NaN, non-positive sizes) is the core's
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -47,6 +47,17 @@ def frame_to_msg(frame: Frame, header: Header) -> PedestrianArray:
     return msg
 
 
+def tracked_pedestrians_to_msg(frame: Frame, header: Header,
+                               tracks: Mapping[int, tuple[int, float, float]]) -> PedestrianArray:
+    """A frame's pedestrians with their tracks: ``tracks`` maps the index in ``frame.pedestrians`` to
+    (track id, velocity x, velocity y in px/s); the others get track_id -1 and velocity 0."""
+    msg = frame_to_msg(frame, header)
+    for i, ped in enumerate(msg.pedestrians):
+        track_id, vx, vy = tracks.get(i, (-1, 0.0, 0.0))
+        ped.track_id, ped.velocity_x, ped.velocity_y = int(track_id), float(vx), float(vy)
+    return msg
+
+
 def frame_from_msg(msg: PedestrianArray, index: int = 0) -> Frame:
     """PedestrianArray to a core frame (no validation)."""
     return Frame(
@@ -71,11 +82,11 @@ def group_to_msg(group: Group, **extra: Any) -> GroupMsg:
 
 
 def groups_to_msg(groups: Sequence[Group], header: Header, method: str, keyframe: bool,
-                  image_width: int = 0, image_height: int = 0) -> GroupArray:
+                  image_width: int = 0, image_height: int = 0, persistent_ids: bool = False) -> GroupArray:
     """Core groups to a GroupArray (all marked SOURCE_DETECTED)."""
     return GroupArray(
         header=header, method=method, keyframe=keyframe, image_width=int(image_width),
-        image_height=int(image_height),
+        image_height=int(image_height), persistent_ids=bool(persistent_ids),
         groups=[group_to_msg(g, source=GroupMsg.SOURCE_DETECTED) for g in groups],
     )
 

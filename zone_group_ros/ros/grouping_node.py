@@ -11,6 +11,14 @@ Malformed pedestrians (NaN or infinite coordinates, non-positive sizes) are drop
 throttled warning and counted; the rest of the message is grouped. A message that cannot be grouped (image size
 needed but unknown) is answered with an empty array and a throttled warning, and counted.
 
+Method ``temporal`` (:mod:`zone_group_ros.grouping.temporal`) keeps state across messages: pedestrian tracks and
+pair evidence. Its group ids persist (``GroupArray.persistent_ids`` true, which the tracker keeps), and the
+pedestrians it saw are published on ``pedestrians_output_topic`` (default ``/tracked_pedestrians``) with their
+``track_id`` and foot-point velocity (px/s); for the other methods that topic carries the input pedestrians with
+``track_id`` -1. Keyframe times are the header stamps. The state is reset by any accepted parameter change (set
+``reset`` to reset without changing anything else) and, with a warning, by a stamp earlier than the previous one
+(a replay restarting). A message with the same stamp as the previous one adds no evidence.
+
 Every grouping parameter of :class:`~zone_group_ros.grouping.groups.GroupingParams` is a ROS parameter of the same
 name, with the same default; changes are validated as a whole and a bad value is refused with the reason.
 ``/diagnostics`` carries message and drop counts and the grouping latency about once per ``diagnostics_period``.
@@ -30,13 +38,15 @@ from zone_group_msgs.msg import GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
 from zone_group_ros.grouping.filtering import split_valid
-from zone_group_ros.grouping.groups import METHODS, GroupingParams, group_frame
-from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg
+from zone_group_ros.grouping.association import TRACK_ID_MODES
+from zone_group_ros.grouping.groups import ALL_METHODS, METHODS, TEMPORAL, GroupingParams, group_frame
+from zone_group_ros.grouping.temporal import TemporalGrouper
+from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg, stamp_to_sec, tracked_pedestrians_to_msg
 from zone_group_ros.ros.node_base import run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
-    'method': f"clustering method: {', '.join(METHODS)}",
+    'method': f"clustering method: {', '.join(ALL_METHODS)} (temporal: online, keeps state across messages)",
     'pedestrian_classes': "class names kept (exact match): COCO 'person', KITTI 'Pedestrian', MOT '1' "
                           "('-1': class absent, as in MOT det.txt); [] keeps every class",
     'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
@@ -54,11 +64,31 @@ GROUPING_DESCRIPTIONS: dict[str, str] = {
     'fixed_zone_dividers': 'zones: fallback dividers as fractions of the image height, each in (0, 1)',
     'image_width': 'image width used when the input carries none (0: unknown), >= 0',
     'image_height': 'image height used when the input carries none (0: unknown), >= 0',
+    'temporal_base_method': f"temporal: single-frame method clustered on each keyframe, one of {', '.join(METHODS)}",
+    'track_ids': f"temporal: {' or '.join(TRACK_ID_MODES)} (associate: track ids from the association, input ids "
+                 'ignored; given: the input ids are track ids)',
+    'assoc_gate': 'temporal: largest predicted-to-detected foot distance of a match, box heights, > 0',
+    'assoc_gate_speed': 'temporal: gate growth per second a track was unseen, box heights per second, >= 0',
+    'assoc_min_height_ratio': 'temporal: smallest box-height ratio of a match, in (0, 1]',
+    'assoc_max_age': 'temporal: seconds a track (and a lost group id) is kept unseen, >= 0',
+    'assoc_velocity_tau': 'temporal: time constant of the velocity smoothing, seconds, > 0',
+    'temporal_tau': 'temporal: forgetting time constant of the pair evidence, seconds, > 0',
+    'temporal_prior': 'temporal: seconds of "not together" each pair starts with, >= 0',
+    'temporal_current_weight': 'temporal: extra seconds of weight of the current keyframe observation, >= 0',
+    'temporal_max_dt': 'temporal: largest weight of one keyframe observation, seconds, > 0',
+    'temporal_base_weight': 'temporal: weight of the base clustering co-membership in a pair observation, in [0, 1]',
+    'temporal_max_distance': 'temporal: proximity test, largest foot distance, box heights, > 0',
+    'temporal_min_height_ratio': 'temporal: proximity test, smallest box-height ratio (similar depth), in (0, 1]',
+    'temporal_max_speed_diff': 'temporal: proximity test, largest velocity difference, box heights per second, > 0',
+    'temporal_link_threshold': 'temporal: smallest mean pair evidence that joins two parts into a group, in (0, 1]',
+    'temporal_split_distance': 'temporal: pairs farther apart than this (box heights) cannot link, > 0',
 }
 #: Node-only parameters: name -> (default, description). Read at start-up.
 NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
     'input_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
     'output_topic': ('/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up'),
+    'pedestrians_output_topic': ('/tracked_pedestrians', 'the grouped pedestrians with track ids and velocities '
+                                 '(zone_group_msgs/PedestrianArray), one per input; read at start-up'),
     'qos_depth': (10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0; read at start-up'),
 }
@@ -81,6 +111,8 @@ class GroupingNode(Node):
             raise ConfigError(f"qos_depth must be at least 1, got {node_values['qos_depth']}")
         if not node_values['diagnostics_period'] > 0:
             raise ConfigError(f"diagnostics_period must be > 0 seconds, got {node_values['diagnostics_period']}")
+        self.declare_parameter('reset', False, ParameterDescriptor(
+            description='set (to any value) to reset the temporal state: tracks, pair evidence, group ids'))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
 
@@ -92,10 +124,14 @@ class GroupingNode(Node):
         self._latency_last_ms = 0.0
         self._latency_total_ms = 0.0
         self._problems_since_report = 0
+        self.resets = 0
+        self._temporal: TemporalGrouper | None = None
+        self._last_stamp: float | None = None
 
         depth = int(node_values['qos_depth'])
         self._input_topic = str(node_values['input_topic'])
         self._pub = self.create_publisher(GroupArray, str(node_values['output_topic']), depth)
+        self._ped_pub = self.create_publisher(PedestrianArray, str(node_values['pedestrians_output_topic']), depth)
         self.create_subscription(PedestrianArray, self._input_topic, self._on_pedestrians, depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(float(node_values['diagnostics_period']), self._report)
@@ -117,6 +153,14 @@ class GroupingNode(Node):
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         self._params = self._candidate(params)
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        """Forget the temporal state (tracks, evidence, group ids); the next message starts afresh."""
+        if self._temporal is not None or self._last_stamp is not None:
+            self.resets += 1
+        self._temporal = None
+        self._last_stamp = None
 
     # ------------------------------------------------------------------ grouping
 
@@ -132,9 +176,14 @@ class GroupingNode(Node):
                 f'{problems[0]}', throttle_duration_sec=_WARN_PERIOD)
         start = time.perf_counter()
         groups: tuple[Any, ...] = ()
+        tracks: dict[int, tuple[int, float, float]] = {}   # index in frame.pedestrians -> track id, vx, vy
+        temporal = params.method == TEMPORAL
         try:
-            groups = group_frame(frame, params).groups
-        except ZoneGroupError as exc:
+            if temporal:
+                groups, tracks = self._group_temporal(frame, stamp_to_sec(msg.header))
+            else:
+                groups = group_frame(frame, params).groups
+        except (ZoneGroupError, ValueError) as exc:
             self.failed_messages += 1
             self._problems_since_report += 1
             self.get_logger().warning(f'could not group a message ({self.failed_messages} so far), publishing no '
@@ -144,9 +193,28 @@ class GroupingNode(Node):
         self._groups_last = len(groups)
         out = groups_to_msg(groups, msg.header, params.method, keyframe=True,
                             image_width=msg.image_width or params.image_width,
-                            image_height=msg.image_height or params.image_height)
+                            image_height=msg.image_height or params.image_height, persistent_ids=temporal)
         self._pub.publish(out)
+        self._ped_pub.publish(tracked_pedestrians_to_msg(frame, msg.header, tracks))
         self.messages_out += 1
+
+    def _group_temporal(self, frame: Any, stamp: float) -> tuple[tuple[Any, ...], dict[int, tuple[int, float, float]]]:
+        """One keyframe of the temporal grouping; resets (with a warning) when the stamp goes back."""
+        if self._last_stamp is not None and stamp < self._last_stamp:
+            self.get_logger().warning(f'stamp went back from {self._last_stamp:.3f} to {stamp:.3f} s (replay '
+                                      'restarted?): temporal grouping state reset')
+            self._problems_since_report += 1
+            self._reset_state()
+        if self._temporal is None:
+            self._temporal = TemporalGrouper(self._params)
+        self._last_stamp = stamp
+        result = self._temporal.update(frame, stamp)
+        kept = result.grouping.pedestrians
+        index = {id(p): i for i, p in enumerate(frame.pedestrians)}
+        assoc = result.association
+        tracks = {index[id(p)]: (int(assoc.track_ids[k]), float(assoc.velocities[k, 0]), float(assoc.velocities[k, 1]))
+                  for k, p in enumerate(kept)}
+        return result.grouping.groups, tracks
 
     # ------------------------------------------------------------------ diagnostics
 
@@ -159,6 +227,8 @@ class GroupingNode(Node):
             'messages_out': str(self.messages_out),
             'dropped_pedestrians': str(self.dropped_pedestrians),
             'failed_messages': str(self.failed_messages),
+            'temporal_resets': str(self.resets),
+            'temporal_tracks': str(len(self._temporal.associator.tracks) if self._temporal is not None else 0),
             'groups_last_message': str(self._groups_last),
             'grouping_latency_ms_last': f'{self._latency_last_ms:.3f}',
             'grouping_latency_ms_mean': f'{mean:.3f}',

@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from zone_group_ros.errors import ConfigError, TrackingError
-from zone_group_ros.tracking.matching import match_groups
+from zone_group_ros.tracking.matching import PERSISTENT_ID_METHODS, match_given_ids, match_groups
 from zone_group_ros.tracking.visual import (
     TRACKER_BACKENDS,
     TrackerFactory,
@@ -474,7 +474,9 @@ class GroupTracker:
         self._method = method
         tracks = list(self._tracks.values())
         tracked = [Group(t.id, t.box_at(frame.index), t.member_ids, t.zone) for t in tracks]
-        assignment = match_groups(groups, tracked, cfg.member_weight, cfg.min_match_score)
+        persistent = method in PERSISTENT_ID_METHODS  # the grouping keeps its ids: keep them, do not re-match
+        assignment = (match_given_ids(groups, tracked) if persistent
+                      else match_groups(groups, tracked, cfg.member_weight, cfg.min_match_score))
         matched_ids = set(assignment.values())
         for t in tracks:
             if t.id not in matched_ids:
@@ -494,10 +496,10 @@ class GroupTracker:
                 t.member_ids, t.zone, t.box = tuple(g.member_ids), g.zone, box
                 t.misses, t.active = 0, True
             else:
-                t = _Track(id=self._next_id, member_ids=tuple(g.member_ids), zone=g.zone, box=box,
-                           first_index=frame.index, first_stamp=frame.stamp, scale=cfg.scale,
+                t = _Track(id=g.id if persistent else self._next_id, member_ids=tuple(g.member_ids), zone=g.zone,
+                           box=box, first_index=frame.index, first_stamp=frame.stamp, scale=cfg.scale,
                            last_stamp=frame.stamp, history=deque(maxlen=max(2, cfg.buffer_size)))
-                self._next_id += 1
+                self._next_id = max(self._next_id, t.id) + 1 if persistent else self._next_id + 1
                 self._tracks[t.id] = t
             t.scale, t.last_stamp = cfg.scale, frame.stamp
             # a late result rewinds the track to its keyframe: forget the boxes tracked after it

@@ -1,4 +1,9 @@
-"""Stable group ids: keyframe groups matched to tracked groups by member Jaccard and box IoU, optimally."""
+"""Stable group ids: keyframe groups matched to tracked groups by member Jaccard and box IoU, optimally.
+
+Methods that keep group ids over time themselves (:data:`PERSISTENT_ID_METHODS`, published with
+``GroupArray.persistent_ids`` true) are not re-matched: :func:`match_given_ids` pairs each keyframe group with the
+tracked group of the same id, and a new group keeps its own id.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,16 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from zone_group_ros.types import Group
+
+#: Grouping methods whose group ids persist over keyframes (the grouping node sets GroupArray.persistent_ids for
+#: exactly these); the tracker keeps their ids instead of matching.
+PERSISTENT_ID_METHODS: frozenset[str] = frozenset({'temporal'})
+
+
+def match_given_ids(groups: Sequence[Group], tracked: Sequence[Group]) -> dict[int, int]:
+    """Index into ``groups`` -> id of the tracked group with the same id (persistent ids: no matching)."""
+    known = {t.id for t in tracked}
+    return {i: g.id for i, g in enumerate(groups) if g.id in known}
 
 
 def jaccard(a: Sequence[int], b: Sequence[int]) -> float:

@@ -1,0 +1,224 @@
+"""Persistent pedestrian identities across keyframes: online association, ROS-free.
+
+Each keyframe's pedestrians are associated with the tracks of the previous keyframes:
+
+* **Prediction**: every track's foot point (bottom centre of its box) moves at its constant image-plane velocity
+  over the time since it was last seen. A Kalman filter was considered; with keyframes 0.3-1 s apart and
+  the gate below, the smoothed constant-velocity model does as well on the shipped scenes and has fewer knobs.
+* **Cost and gate**: the distance between predicted and detected foot point in mean box heights (a scale that
+  needs no camera calibration). A pair is admissible when that distance is at most
+  ``gate + gate_speed * gap`` (``gap`` = seconds since the track was last seen, so the gate opens during an
+  occlusion) and the box heights are similar (ratio at least ``min_height_ratio``).
+* **Assignment**: optimal one-to-one assignment on the gated cost (``scipy.optimize.linear_sum_assignment``).
+  Unmatched detections start tracks; tracks unseen for more than ``max_age`` seconds are dropped.
+* **Velocity**: on each match the displacement over the gap, blended into the track's velocity with weight
+  ``1 - exp(-gap / velocity_tau)`` (first match: taken as is). Pixels per second of the foot point, from the
+  stamps, so keyframe rates do not change the units.
+
+Mode ``given`` keeps the input ids as track ids (ground-truth input) and only estimates velocities the same
+way; mode ``associate`` (the default) ignores input ids, as for a detector's output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from zone_group_ros.errors import ConfigError
+from zone_group_ros.types import Pedestrian
+
+#: Track-id modes.
+TRACK_ID_MODES: tuple[str, ...] = ('associate', 'given')
+_INFEASIBLE = 1e9
+
+
+@dataclass(frozen=True)
+class AssociationParams:
+    """Knobs of :class:`Associator` (the grouping node's ``assoc_*`` and ``track_ids`` parameters).
+
+    Attributes
+    ----------
+    mode
+        ``associate`` (ids from the association) or ``given`` (the input ids are track ids).
+    gate
+        Largest predicted-to-detected foot distance, in mean box heights, for a track seen at the last keyframe.
+    gate_speed
+        Gate growth per second since the track was last seen, box heights per second (occlusion gaps).
+    min_height_ratio
+        Smallest ratio of the smaller to the larger box height of an admissible pair, in (0, 1].
+    max_age
+        Seconds a track is kept unseen before it is dropped, >= 0.
+    velocity_tau
+        Time constant of the velocity smoothing, seconds, > 0.
+    """
+
+    mode: str = 'associate'
+    gate: float = 1.0
+    gate_speed: float = 1.0
+    min_height_ratio: float = 0.5
+    max_age: float = 2.0
+    velocity_tau: float = 0.5
+
+    def __post_init__(self) -> None:
+        """Check every value; raises ConfigError naming the parameter."""
+        problem = association_problem(self)
+        if problem is not None:
+            raise ConfigError(problem)
+
+
+def association_problem(p: AssociationParams) -> str | None:
+    """The first invalid value of ``p`` as a message, or None."""
+    if p.mode not in TRACK_ID_MODES:
+        return f"track_ids '{p.mode}' is not one of {', '.join(TRACK_ID_MODES)}"
+    for name, value in (('assoc_gate', p.gate), ('assoc_gate_speed', p.gate_speed),
+                        ('assoc_min_height_ratio', p.min_height_ratio), ('assoc_max_age', p.max_age),
+                        ('assoc_velocity_tau', p.velocity_tau)):
+        if not math.isfinite(value):
+            return f'{name} must be finite, got {value}'
+    if p.gate <= 0:
+        return f'assoc_gate must be positive, got {p.gate}'
+    if p.gate_speed < 0:
+        return f'assoc_gate_speed must not be negative, got {p.gate_speed}'
+    if not 0 < p.min_height_ratio <= 1:
+        return f'assoc_min_height_ratio must be in (0, 1], got {p.min_height_ratio}'
+    if p.max_age < 0:
+        return f'assoc_max_age must not be negative, got {p.max_age}'
+    if p.velocity_tau <= 0:
+        return f'assoc_velocity_tau must be positive, got {p.velocity_tau}'
+    return None
+
+
+@dataclass
+class Track:
+    """One pedestrian's state: foot point, box size, velocity (px/s), last time seen."""
+
+    id: int
+    foot: NDArray[np.float64]
+    height: float
+    last_seen: float
+    velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    velocity_valid: bool = False
+    hits: int = 1
+
+
+@dataclass(frozen=True)
+class Association:
+    """The association of one keyframe, in input order.
+
+    Attributes
+    ----------
+    track_ids
+        Track id of each pedestrian.
+    velocities
+        (N, 2) foot-point velocity in pixels per second (0 where unknown).
+    velocity_valid
+        Whether each velocity is known (false on a first sighting).
+    dropped
+        Track ids dropped at this keyframe (unseen for more than ``max_age``).
+    """
+
+    track_ids: NDArray[np.int64]
+    velocities: NDArray[np.float64]
+    velocity_valid: NDArray[np.bool_]
+    dropped: tuple[int, ...]
+
+
+class Associator:
+    """Online association of keyframe pedestrians to tracks (see the module docstring)."""
+
+    def __init__(self, params: AssociationParams | None = None) -> None:
+        self.params = params or AssociationParams()
+        self.tracks: dict[int, Track] = {}
+        self._next_id = 0
+        self.last_time: float | None = None
+
+    def reset(self) -> None:
+        """Forget every track (ids restart at 0)."""
+        self.tracks.clear()
+        self._next_id = 0
+        self.last_time = None
+
+    def update(self, pedestrians: tuple[Pedestrian, ...] | list[Pedestrian], time_s: float) -> Association:
+        """Associate one keyframe's pedestrians taken at ``time_s`` seconds.
+
+        Raises
+        ------
+        ValueError
+            When ``time_s`` is not finite or earlier than the previous keyframe's (the caller resets first), or,
+            in ``given`` mode, when an id appears twice.
+        """
+        if not math.isfinite(time_s):
+            raise ValueError(f'keyframe time must be finite, got {time_s}')
+        if self.last_time is not None and time_s < self.last_time:
+            raise ValueError(f'keyframe time went back from {self.last_time} to {time_s} s; reset first')
+        # tracks unseen for more than max_age are dropped before they can match
+        dropped = tuple(tid for tid, t in self.tracks.items() if time_s - t.last_seen > self.params.max_age)
+        for tid in dropped:
+            del self.tracks[tid]
+        n = len(pedestrians)
+        feet = np.array([p.box.foot for p in pedestrians], dtype=np.float64).reshape(n, 2)
+        heights = np.array([p.box.h for p in pedestrians], dtype=np.float64)
+        if self.params.mode == 'given':
+            ids = [int(p.id) for p in pedestrians]
+            if len(set(ids)) != n:
+                raise ValueError('track_ids given: an id appears twice in one frame')
+            matched = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
+        else:
+            matched = self._assign(feet, heights, time_s)
+        track_ids = np.empty(n, dtype=np.int64)
+        velocities = np.zeros((n, 2), dtype=np.float64)
+        valid = np.zeros(n, dtype=bool)
+        for i in range(n):
+            track = matched.get(i)
+            if track is None:
+                tid = int(pedestrians[i].id) if self.params.mode == 'given' else self._new_id()
+                track = Track(tid, feet[i].copy(), float(heights[i]), time_s)
+                self.tracks[tid] = track
+            else:
+                self._observe(track, feet[i], float(heights[i]), time_s)
+            track_ids[i] = track.id
+            velocities[i] = track.velocity
+            valid[i] = track.velocity_valid
+        self.last_time = time_s
+        return Association(track_ids, velocities, valid, dropped)
+
+    def _new_id(self) -> int:
+        tid = self._next_id
+        self._next_id += 1
+        return tid
+
+    def _observe(self, track: Track, foot: NDArray[np.float64], height: float, time_s: float) -> None:
+        gap = time_s - track.last_seen
+        if gap > 0:
+            raw = (foot - track.foot) / gap
+            if track.velocity_valid:
+                weight = 1.0 - math.exp(-gap / self.params.velocity_tau)
+                track.velocity = (1.0 - weight) * track.velocity + weight * raw
+            else:
+                track.velocity = raw
+                track.velocity_valid = True
+        track.foot = foot.copy()
+        track.height = height
+        track.last_seen = time_s
+        track.hits += 1
+
+    def _assign(self, feet: NDArray[np.float64], heights: NDArray[np.float64], time_s: float) -> dict[int, Track]:
+        tracks = list(self.tracks.values())
+        if not tracks or len(feet) == 0:
+            return {}
+        gaps = np.array([time_s - t.last_seen for t in tracks])
+        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0) for t, g in zip(tracks, gaps)])
+        track_h = np.array([t.height for t in tracks])
+        mean_h = (heights[:, None] + track_h[None, :]) / 2.0
+        cost = np.linalg.norm(feet[:, None, :] - predicted[None, :, :], axis=2) / mean_h
+        ratio = np.minimum(heights[:, None], track_h[None, :]) / np.maximum(heights[:, None], track_h[None, :])
+        gate = self.params.gate + self.params.gate_speed * gaps[None, :]
+        admissible = (cost <= gate) & (ratio >= self.params.min_height_ratio)
+        if not admissible.any():
+            return {}
+        rows, cols = linear_sum_assignment(np.where(admissible, cost, _INFEASIBLE))
+        return {int(r): tracks[c] for r, c in zip(rows, cols) if admissible[r, c]}
