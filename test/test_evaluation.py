@@ -74,9 +74,11 @@ def test_cli_writes_summary_and_plots(tmp_path: Path) -> None:
                              '--methods', 'all', '--out', str(out)], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / 'summary.json').read_text())
-    assert [r['method'] for r in summary['methods']] == ['kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan']
+    assert [r['method'] for r in summary['methods']] == ['kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan',
+                                                         'temporal']
     zdb = next(r for r in summary['methods'] if r['method'] == 'z-dbscan')
     assert zdb['frames'] == 3 and zdb['mean_ari'] == 1.0
+    assert zdb['e2e_pedestrian_recall'] is not None and 'e2e_f1_half' in zdb
     for name in ('per_frame.csv', 'methods.png', 'ari_per_frame.png', f'scatter_frame_{summary["scatter_frame"]}.png'):
         assert (out / name).stat().st_size > 0, name
     assert 'z-dbscan' in result.stdout

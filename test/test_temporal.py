@@ -20,8 +20,7 @@ from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 H = 100.0          # box height (px); widths 40
 DT = 0.5           # seconds between keyframes
-PARAMS = GroupingParams(method='temporal', horizon_ratio=0.0, pedestrian_classes=(), temporal_prior=0.5,
-                        temporal_current_weight=0.5, temporal_tau=5.0)
+PARAMS = GroupingParams(method='temporal', horizon_ratio=0.0, pedestrian_classes=())   # temporal defaults
 
 
 def ped(pid: int, foot_x: float, foot_y: float, h: float = H) -> Pedestrian:
@@ -77,8 +76,9 @@ def test_association_bridges_an_occlusion_gap_and_forgets_after_max_age() -> Non
         ids.append(int(out.track_ids[0]))
     assert len(set(ids)) == 1
     assert out.velocities[0, 0] == pytest.approx(60.0)
-    # away for 3 s (> max_age): a new track
+    # unseen at keyframes 2.5 s after its last sighting (> max_age): dropped, so it comes back as a new track
     assoc.update([], 12 * DT)
+    assert assoc.update([], 16 * DT).dropped == (ids[0],)
     out = assoc.update([ped(7, 300.0 + 30.0 * 18, 500.0)], 18 * DT)
     assert int(out.track_ids[0]) != ids[0]
 
@@ -189,7 +189,8 @@ def test_causality_frames_up_to_t_give_the_groups_at_t(seed: int, cut: int) -> N
 
 
 @pytest.mark.parametrize('name', ['temporal_tau', 'temporal_prior', 'temporal_current_weight', 'temporal_max_dt',
-                                  'temporal_base_weight', 'temporal_max_distance', 'temporal_min_height_ratio',
+                                  'temporal_base_weight', 'temporal_max_distance', 'temporal_companion_distance',
+                                  'temporal_min_height_ratio',
                                   'temporal_max_speed_diff', 'temporal_link_threshold', 'temporal_split_distance',
                                   'assoc_gate', 'assoc_gate_speed', 'assoc_min_height_ratio', 'assoc_max_age',
                                   'assoc_velocity_tau'])

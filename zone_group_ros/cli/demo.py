@@ -185,6 +185,7 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'keyframe_f1_2_3': nan_none(ev.f1_two_thirds.f1),
         'keyframe_f1_1': nan_none(ev.f1_one.f1),
         'pedestrians_compared': ev.pedestrians,
+        'end_to_end': _end_to_end_summary(scores.end_to_end, nan_none),
         'group_id_switches': scores.id_switches,
         'true_group_frames_covered': scores.true_group_frames,
         'keyframe_box_iou': nan_none(scores.keyframe_box_iou),
@@ -192,6 +193,19 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
         'output_fps': stats.get('output_fps'),
     }
+
+
+def _end_to_end_summary(e2e: Any, nan_none: Any) -> dict[str, Any]:
+    """Pedestrian recall and group precision / recall / F1 against all true groups of the keyframes."""
+    from zone_group_ros.evaluation.sequence import E2E_NAMES
+
+    out: dict[str, Any] = {'true_pedestrians': e2e.true_pedestrians, 'found_pedestrians': e2e.found_pedestrians,
+                           'pedestrian_recall': nan_none(e2e.pedestrian_recall)}
+    for (t, score), name in zip(e2e.scores.items(), E2E_NAMES):
+        out[name] = {'precision': nan_none(score.precision), 'recall': nan_none(score.recall),
+                     'f1': nan_none(score.f1), 'matched': score.true_positives, 'predicted': score.predicted,
+                     'true': score.truth}
+    return out
 
 
 def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -> None:
@@ -231,6 +245,7 @@ def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -
 def format_summary(s: dict[str, Any]) -> str:
     """The printed table."""
     lat = s['latency']
+    e2e = s['end_to_end']
 
     def ms(stage: str) -> str:
         v = lat.get(stage) or {}
@@ -241,8 +256,13 @@ def format_summary(s: dict[str, Any]) -> str:
         ('pedestrian boxes (truth)', s['scene']['pedestrian_boxes']),
         ('keyframes, detections per keyframe', f'{s["keyframes"]}, {s["detections_per_keyframe"]}'),
         ('groups per frame (published / truth)', f'{s["groups_per_frame"]} / {s["scene"]["true_groups_per_frame"]}'),
-        (f'ARI on keyframes ({s["method"]}, {s["detector"]})', s['keyframe_ari']),
-        ('F1@2/3, F1@1 on keyframes', f'{s["keyframe_f1_2_3"]}, {s["keyframe_f1_1"]}'),
+        (f'ARI on keyframes, detected pedestrians only ({s["method"]}, {s["detector"]})', s['keyframe_ari']),
+        ('F1@2/3, F1@1 on keyframes, detected pedestrians only', f'{s["keyframe_f1_2_3"]}, {s["keyframe_f1_1"]}'),
+        ('pedestrian recall on keyframes (found / true)',
+         f'{e2e["pedestrian_recall"]} ({e2e["found_pedestrians"]} / {e2e["true_pedestrians"]})'),
+        ('end to end, all true groups: F1 half, 2/3, exact',
+         ', '.join(f'{e2e[n]["f1"]}' for n in ('half', '2_3', '1'))),
+        ('   precision / recall at 2/3', f'{e2e["2_3"]["precision"]} / {e2e["2_3"]["recall"]}'),
         ('group id switches', f'{s["group_id_switches"]} in {s["true_group_frames_covered"]} group-frames'),
         ('group box IoU (keyframes / tracked)', f'{s["keyframe_box_iou"]} / {s["tracked_box_iou"]}'),
         ('latency ms median / p95: detector', ms('detector')),

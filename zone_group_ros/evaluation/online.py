@@ -5,7 +5,11 @@ keyframe: the detections whose indices the member ids refer to) and the sequence
 track ids, and group labels). Detections are matched to ground-truth boxes by IoU (see
 :func:`zone_group_ros.evaluation.sequence.match_to_truth`), which turns member ids into ground-truth ids.
 
-- Grouping: ARI and F1 on the keyframes (``zone_group_ros.evaluation.metrics.evaluate``).
+- Grouping: ARI and F1 on the keyframes (``zone_group_ros.evaluation.metrics.evaluate``), over the detected
+  pedestrians only; and end to end (``zone_group_ros.evaluation.metrics.end_to_end``): pedestrian recall
+  against the truth and group precision / recall / F1 against all true groups of the keyframes at the half,
+  2/3 and exact criteria, where detections that match no true pedestrian count as wrong members and a true
+  group whose members were not detected counts as missed.
 - Group-id switches (MOT's IDSW, applied to groups): every frame, each true group is assigned the predicted
   group holding most of its members; a switch is counted when that predicted id changes between two frames in
   which the true group is assigned.
@@ -19,7 +23,7 @@ from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from zone_group_ros.evaluation.metrics import Evaluation, evaluate
+from zone_group_ros.evaluation.metrics import EndToEnd, Evaluation, end_to_end, evaluate
 from zone_group_ros.types import Box, Frame
 
 
@@ -51,6 +55,7 @@ class OnlineScores:
     true_group_frames: int
     keyframe_box_iou: float
     tracked_box_iou: float
+    end_to_end: EndToEnd
 
 
 def member_to_truth_ids(detections: Mapping[int, Frame], truth: Mapping[int, Frame],
@@ -71,6 +76,7 @@ def score_run(outputs: Sequence[OutputFrame], detections: Mapping[int, Frame], t
     id_map = member_to_truth_ids(detections, truth)
     keyframes = sorted(id_map)
     pred_labels: dict[int, dict[int, int]] = {}
+    pred_all: dict[int, dict[int, int]] = {}   # every grouped detection; unmatched ones get ids below any truth id
     assigned: dict[int, int] = {}   # true group -> predicted id at its last assigned frame
     switches = 0
     covered = 0
@@ -85,6 +91,7 @@ def score_run(outputs: Sequence[OutputFrame], detections: Mapping[int, Frame], t
         frame_labels = labels.get(out.frame, {})
         if out.keyframe and out.frame in id_map:
             pred_labels[out.frame] = {mapping[m]: g.id for g in out.groups for m in g.member_ids if m in mapping}
+            pred_all[out.frame] = {mapping.get(m, -1_000_000 - m): g.id for g in out.groups for m in g.member_ids}
         votes: dict[int, Counter[int]] = {}
         for g in out.groups:
             truth_groups = [frame_labels[mapping[m]] for m in g.member_ids if m in mapping and mapping[m] in frame_labels]
@@ -103,7 +110,9 @@ def score_run(outputs: Sequence[OutputFrame], detections: Mapping[int, Frame], t
                 switches += 1
             assigned[true_group] = best
     evaluation = evaluate(pred_labels, labels)
-    return OnlineScores(evaluation, switches, covered, _mean(iou_key), _mean(iou_track))
+    keyframe_truth = {f: labels[f] for f in keyframes if f in labels}
+    return OnlineScores(evaluation, switches, covered, _mean(iou_key), _mean(iou_track),
+                        end_to_end(pred_all, keyframe_truth))
 
 
 def _mean(values: list[float]) -> float:

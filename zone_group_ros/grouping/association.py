@@ -10,7 +10,9 @@ Each keyframe's pedestrians are associated with the tracks of the previous keyfr
   ``gate + gate_speed * gap`` (``gap`` = seconds since the track was last seen, so the gate opens during an
   occlusion) and the box heights are similar (ratio at least ``min_height_ratio``).
 * **Assignment**: optimal one-to-one assignment on the gated cost (``scipy.optimize.linear_sum_assignment``).
-  Unmatched detections start tracks; tracks unseen for more than ``max_age`` seconds are dropped.
+  Unmatched detections start tracks; a track is dropped at the first keyframe that does not see it more than
+  ``max_age`` seconds after its last sighting (a keyframe after a stretch without any keyframe can still
+  continue it: the gate has grown by then).
 * **Velocity**: on each match the displacement over the gap, blended into the track's velocity with weight
   ``1 - exp(-gap / velocity_tau)`` (first match: taken as is). Pixels per second of the foot point, from the
   stamps, so keyframe rates do not change the units.
@@ -155,10 +157,6 @@ class Associator:
             raise ValueError(f'keyframe time must be finite, got {time_s}')
         if self.last_time is not None and time_s < self.last_time:
             raise ValueError(f'keyframe time went back from {self.last_time} to {time_s} s; reset first')
-        # tracks unseen for more than max_age are dropped before they can match
-        dropped = tuple(tid for tid, t in self.tracks.items() if time_s - t.last_seen > self.params.max_age)
-        for tid in dropped:
-            del self.tracks[tid]
         n = len(pedestrians)
         feet = np.array([p.box.foot for p in pedestrians], dtype=np.float64).reshape(n, 2)
         heights = np.array([p.box.h for p in pedestrians], dtype=np.float64)
@@ -183,6 +181,11 @@ class Associator:
             track_ids[i] = track.id
             velocities[i] = track.velocity
             valid[i] = track.velocity_valid
+        # a track is dropped at the first keyframe more than max_age after its last sighting that does not see
+        # it (after the matching: a keyframe after a stretch with no keyframe at all can still continue it)
+        dropped = tuple(tid for tid, t in self.tracks.items() if time_s - t.last_seen > self.params.max_age)
+        for tid in dropped:
+            del self.tracks[tid]
         self.last_time = time_s
         return Association(track_ids, velocities, valid, dropped)
 

@@ -109,6 +109,9 @@ class GroupingParams:
     temporal_max_distance, temporal_min_height_ratio, temporal_max_speed_diff
         The proximity test: foot distance (box heights), smallest box-height ratio, velocity difference
         (heights per second).
+    temporal_companion_distance
+        Pairs walking in step (known velocities within half of ``temporal_max_speed_diff``) count as close up to
+        this foot distance (box heights); at most ``temporal_max_distance`` disables it.
     temporal_link_threshold
         Smallest mean pair evidence that joins two parts into one group, in (0, 1].
     temporal_split_distance
@@ -143,11 +146,12 @@ class GroupingParams:
     assoc_max_age: float = 2.0
     assoc_velocity_tau: float = 0.5
     temporal_tau: float = 10.0
-    temporal_prior: float = 1.0
-    temporal_current_weight: float = 0.0
+    temporal_prior: float = 0.5
+    temporal_current_weight: float = 0.5
     temporal_max_dt: float = 1.0
-    temporal_base_weight: float = 0.3
+    temporal_base_weight: float = 0.1
     temporal_max_distance: float = 1.0
+    temporal_companion_distance: float = 1.35
     temporal_min_height_ratio: float = 0.7
     temporal_max_speed_diff: float = 0.5
     temporal_link_threshold: float = 0.5
@@ -220,12 +224,13 @@ class GroupingParams:
         if problem is not None:
             return problem
         for name in ('temporal_tau', 'temporal_prior', 'temporal_current_weight', 'temporal_max_dt', 'temporal_base_weight',
-                     'temporal_max_distance', 'temporal_min_height_ratio', 'temporal_max_speed_diff',
+                     'temporal_max_distance', 'temporal_companion_distance', 'temporal_min_height_ratio', 'temporal_max_speed_diff',
                      'temporal_link_threshold', 'temporal_split_distance'):
             value = getattr(self, name)
             if not math.isfinite(value):
                 return f'{name} must be finite, got {value}'
-        for name in ('temporal_tau', 'temporal_max_dt', 'temporal_max_distance', 'temporal_max_speed_diff',
+        for name in ('temporal_tau', 'temporal_max_dt', 'temporal_max_distance', 'temporal_companion_distance',
+                     'temporal_max_speed_diff',
                      'temporal_split_distance'):
             if getattr(self, name) <= 0:
                 return f'{name} must be positive, got {getattr(self, name)}'

@@ -10,7 +10,8 @@ Beyond the paper, which groups each keyframe on its own. Per keyframe, strictly 
    heights ``h`` (no calibration needed): foot points at most ``temporal_max_distance`` apart, box heights
    similar (ratio >= ``temporal_min_height_ratio``: similar depth) and velocities differing by at most
    ``temporal_max_speed_diff`` heights per second (a pedestrian whose velocity is not known yet passes this
-   test). These are the criteria of the offline label proposer (:mod:`zone_group_ros.datasets.label_groups`),
+   test). A pair whose known velocities agree within half that tolerance (walking in step) counts as close up
+   to ``temporal_companion_distance`` heights. These are the criteria of the offline label proposer (:mod:`zone_group_ros.datasets.label_groups`),
    applied causally.
 3. Evidence with forgetting: each pair keeps a decayed sum of observations ``S`` and of observed time ``W``
    (both multiplied by ``exp(-dt / temporal_tau)`` per keyframe; each observation weighs its keyframe's time
@@ -74,11 +75,12 @@ class TemporalGrouper:
         self._next_group = 0
         self.last_time: float | None = None
 
-    def reset(self) -> None:
-        """Forget every track, all evidence and the groups; new group ids continue the old count, so ids from
-        before the reset are never given to other groups (the tracker keeps the ids it is given)."""
+    def reset(self, params: GroupingParams | None = None) -> None:
+        """Forget every track, all evidence and the groups (and take ``params`` when given); new group ids
+        continue the old count, so ids from before the reset are never given to other groups (the tracker keeps
+        the ids it is given)."""
         next_group = self._next_group
-        self.__init__(self.params)  # type: ignore[misc]
+        self.__init__(params or self.params)  # type: ignore[misc]
         self._next_group = next_group
 
     # ------------------------------------------------------------------ evidence storage
@@ -152,8 +154,11 @@ class TemporalGrouper:
         ratio = np.minimum(heights[:, None], heights[None, :]) / np.maximum(heights[:, None], heights[None, :])
         speed = np.linalg.norm(assoc.velocities[:, None, :] - assoc.velocities[None, :, :], axis=2) / mean_h
         known = assoc.velocity_valid[:, None] & assoc.velocity_valid[None, :]
-        close = (distance <= p.temporal_max_distance) & (ratio >= p.temporal_min_height_ratio)
         moving_alike = ~known | (speed <= p.temporal_max_speed_diff)
+        # companions: farther apart, but walking in step (velocities known and within half the speed tolerance)
+        in_step = known & (speed <= 0.5 * p.temporal_max_speed_diff)
+        close = ((distance <= p.temporal_max_distance) | (in_step & (distance <= p.temporal_companion_distance))) \
+            & (ratio >= p.temporal_min_height_ratio)
         same = base.labels[:, None] == base.labels[None, :]
         observation = moving_alike * (p.temporal_base_weight * same + (1.0 - p.temporal_base_weight) * close)
         weight = min(dt, p.temporal_max_dt)

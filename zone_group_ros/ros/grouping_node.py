@@ -78,6 +78,8 @@ GROUPING_DESCRIPTIONS: dict[str, str] = {
     'temporal_max_dt': 'temporal: largest weight of one keyframe observation, seconds, > 0',
     'temporal_base_weight': 'temporal: weight of the base clustering co-membership in a pair observation, in [0, 1]',
     'temporal_max_distance': 'temporal: proximity test, largest foot distance, box heights, > 0',
+    'temporal_companion_distance': 'temporal: pairs walking in step count as close up to this foot distance, '
+                                   'box heights, > 0 (<= temporal_max_distance: off)',
     'temporal_min_height_ratio': 'temporal: proximity test, smallest box-height ratio (similar depth), in (0, 1]',
     'temporal_max_speed_diff': 'temporal: proximity test, largest velocity difference, box heights per second, > 0',
     'temporal_link_threshold': 'temporal: smallest mean pair evidence that joins two parts into a group, in (0, 1]',
@@ -125,8 +127,8 @@ class GroupingNode(Node):
         self._latency_total_ms = 0.0
         self._problems_since_report = 0
         self.resets = 0
-        self._temporal: TemporalGrouper | None = None
-        self._last_stamp: float | None = None
+        self._temporal = TemporalGrouper(self._params)
+        self._fresh = True   # nothing since the last reset
 
         depth = int(node_values['qos_depth'])
         self._input_topic = str(node_values['input_topic'])
@@ -157,10 +159,10 @@ class GroupingNode(Node):
 
     def _reset_state(self) -> None:
         """Forget the temporal state (tracks, evidence, group ids); the next message starts afresh."""
-        if self._temporal is not None or self._last_stamp is not None:
+        if not self._fresh:
             self.resets += 1
-        self._temporal = None
-        self._last_stamp = None
+        self._temporal.reset(self._params)
+        self._fresh = True
 
     # ------------------------------------------------------------------ grouping
 
@@ -200,14 +202,13 @@ class GroupingNode(Node):
 
     def _group_temporal(self, frame: Any, stamp: float) -> tuple[tuple[Any, ...], dict[int, tuple[int, float, float]]]:
         """One keyframe of the temporal grouping; resets (with a warning) when the stamp goes back."""
-        if self._last_stamp is not None and stamp < self._last_stamp:
-            self.get_logger().warning(f'stamp went back from {self._last_stamp:.3f} to {stamp:.3f} s (replay '
-                                      'restarted?): temporal grouping state reset')
+        last = self._temporal.last_time
+        if last is not None and stamp < last:
+            self.get_logger().warning(f'stamp went back from {last:.3f} to {stamp:.3f} s (replay restarted?): '
+                                      'temporal grouping state reset')
             self._problems_since_report += 1
             self._reset_state()
-        if self._temporal is None:
-            self._temporal = TemporalGrouper(self._params)
-        self._last_stamp = stamp
+        self._fresh = False
         result = self._temporal.update(frame, stamp)
         kept = result.grouping.pedestrians
         index = {id(p): i for i, p in enumerate(frame.pedestrians)}
@@ -228,7 +229,7 @@ class GroupingNode(Node):
             'dropped_pedestrians': str(self.dropped_pedestrians),
             'failed_messages': str(self.failed_messages),
             'temporal_resets': str(self.resets),
-            'temporal_tracks': str(len(self._temporal.associator.tracks) if self._temporal is not None else 0),
+            'temporal_tracks': str(len(self._temporal.associator.tracks)),
             'groups_last_message': str(self._groups_last),
             'grouping_latency_ms_last': f'{self._latency_last_ms:.3f}',
             'grouping_latency_ms_mean': f'{mean:.3f}',
