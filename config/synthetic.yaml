@@ -2,7 +2,8 @@
 # detector output (COCO person) on the rendered images. The horizon of the synthetic camera is the image centre.
 /grouping_node:
   ros__parameters:
-    method: z-dbscan
+    method: temporal              # online: track ids, evidence over keyframes, persistent group ids (demo: 4 id
+                                  # switches in 320 group-frames against z-dbscan's 14 in 360; README, issue 11)
     pedestrian_classes: ['person', '1']
     require_consider: true
     min_visibility: 0.0
@@ -19,6 +20,8 @@
     fixed_zone_dividers: [0.6, 0.7, 0.85]
     image_width: 0                # the synthetic sequences carry their size in seqinfo.ini / the messages
     image_height: 0
+    temporal_base_method: z-dbscan  # the temporal method's per-keyframe clustering (the paper's best)
+    track_ids: associate          # detector output carries no identities
 
 # Detector (zone_group_ros.ros.detector_node): the rendered walkers are simple silhouettes that HOG finds and
 # SSDLite does not, so the synthetic scene uses hog (or ground_truth, the oracle). Bags carry JPEG images.

@@ -70,7 +70,7 @@ def test_one_group_message_per_image_with_stable_ids(scene_bag: tuple[Path, Path
     assert keyframes == FRAMES // 10                # the first image and every 10th after it
     seq = open_mot_sequence(scene)
     outputs, detections, methods = read_recording(tmp_path / 'rec', seq.frame_rate, seq.first_frame)
-    assert set(methods) == {'z-dbscan'}
+    assert set(methods) == {'temporal'}           # config/synthetic.yaml's method
     scores = score_run(outputs, detections, seq.boxes, read_group_labels(scene / 'groups.csv'))
     print(f'{backend}: keyframe ARI {scores.keyframe_evaluation.mean_ari:.3f}, id switches {scores.id_switches} '
           f'in {scores.true_group_frames} group-frames, tracked box IoU {scores.tracked_box_iou:.3f}')
@@ -99,7 +99,9 @@ def test_demo_writes_video_sheet_and_sane_summary(tmp_path: Path) -> None:
     assert summary['scene']['frames'] == 30
     assert summary['published_frames'] == 30 and summary['distinct_frames'] == 30
     assert summary['keyframes'] == 3
-    assert summary['detector'] == 'hog' and summary['method'] == 'z-dbscan'
+    assert summary['detector'] == 'hog' and summary['method'] == 'temporal'
+    assert 0.0 <= summary['end_to_end']['pedestrian_recall'] <= 1.0
+    assert summary['end_to_end']['2_3']['true'] > 0
     assert -1.0 <= summary['keyframe_ari'] <= 1.0
     assert summary['groups_per_frame'] > 0
     assert summary['latency']['detector']['n'] == 3

@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--size', default='960x540', help='image size WxH (default 960x540)')
     parser.add_argument('--seed', type=int, default=0, help='scene seed (default 0)')
     parser.add_argument('--detector', default='hog', help='detector backend: hog (default), ssdlite, fasterrcnn')
-    parser.add_argument('--method', default='z-dbscan', help='grouping method (default z-dbscan)')
+    parser.add_argument('--method', help="grouping method (default: the config's, temporal in config/synthetic.yaml)")
     parser.add_argument('--rate', type=float, default=1.0, help='bag playback rate (default 1.0 = 10 fps)')
     parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
     parser.add_argument('--fresh', action='store_true', help='regenerate the scene and the bag')
@@ -101,10 +101,10 @@ def run(args: argparse.Namespace) -> int:
         convert_sequence(seq, bag, labels=labels, progress=True)
         timings['convert_s'] = round(time.monotonic() - t0, 1)
 
-    params = write_params(_config_path(args.config), out / 'params.yaml', {
-        'detector_node': {'backend': args.detector},
-        'grouping_node': {'method': args.method},
-    })
+    overrides: dict[str, dict[str, Any]] = {'detector_node': {'backend': args.detector}}
+    if args.method:
+        overrides['grouping_node'] = {'method': args.method}
+    params = write_params(_config_path(args.config), out / 'params.yaml', overrides)
     shutil.rmtree(record, ignore_errors=True)
     stats_file = out / 'launch_stats.json'
     t0 = time.monotonic()

@@ -7,6 +7,9 @@ on the data that is at hand and writes one Markdown page:
   human labels were never released), on the first ten frames (the paper's "ten-frame sequence") and on all frames;
 - the ETH/UCY scenes with their *human* group labels (boxes synthesised from the ground plane);
 - the synthetic street scene with its exact labels;
+- end-to-end scores (pedestrian recall, group F1 against all true groups at the half / 2/3 / exact criteria)
+  with ground-truth boxes and with detector boxes (MOT17-02's detection file and SSDLite on its shipped images,
+  HOG on the synthetic scene), beside the ARI over the detected pedestrians;
 - the detection + tracking time of the paper's Table 5 (``bench pipeline``).
 
 Datasets that are absent are listed as skipped. Nothing here is typed by hand: rerun the command to update.
@@ -27,7 +30,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.grouping.groups import METHODS
+from zone_group_ros.grouping.groups import ALL_METHODS
+
+METHODS = ALL_METHODS
+#: The methods of the end-to-end table.
+E2E_METHODS = ('z-dbscan', 'temporal')
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = {'MOT17-02': 0.635, 'KITTI-0013': 0.781}
@@ -43,6 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                                        'running the benchmark')
     parser.add_argument('--no-bench', action='store_true', help='leave the timing table out')
     parser.add_argument('--synth-frames', type=int, default=150, help='frames of the synthetic scene (default 150)')
+    parser.add_argument('--no-detectors', action='store_true',
+                        help='leave out the rows that run a detector on the synthetic scene')
 
 
 def _zone_group(*argv: str) -> str:
@@ -70,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     data: Path = args.data.resolve()
     started = time.monotonic()
     rows: list[tuple[str, str, str, dict[str, Any]]] = []   # (dataset, frames, labels, summary)
+    detected: list[tuple[str, str, str, dict[str, Any]]] = []   # the same, with detector boxes
     proposer: dict[str, float] = {}   # ETH/UCY scene -> ARI of the label proposer against the human labels
     skipped: list[str] = []
     cfg = REPO / 'config'
@@ -81,6 +91,14 @@ def run(args: argparse.Namespace) -> int:
         rows.append(('MOT17-02', '1-10', 'proposed', _evaluate('mot17', mot, labels, work / 'mot17-10', cfg / 'mot17.yaml',
                                                                '--frames', '1:10')))
         rows.append(('MOT17-02', 'all', 'proposed', _evaluate('mot17', mot, labels, work / 'mot17-all', cfg / 'mot17.yaml')))
+        if (mot / 'det').is_dir() and list((mot / 'det').glob('*.txt')):
+            detected.append(('MOT17-02', 'all', 'proposed', _evaluate('mot17', mot, labels, work / 'mot17-det',
+                                                                       cfg / 'mot17.yaml', '--boxes', 'det')))
+        if (mot / 'img1').is_dir() and list((mot / 'img1').iterdir()):
+            with contextlib.redirect_stderr(io.StringIO()):
+                detected.append(('MOT17-02', 'with images', 'proposed',
+                                 _evaluate('mot17', mot, labels, work / 'mot17-ssdlite', cfg / 'mot17.yaml',
+                                           '--boxes', 'ssdlite')))
     else:
         skipped.append(f'MOT17-02 (no {mot / "gt" / "gt.txt"})')
 
@@ -122,6 +140,11 @@ def run(args: argparse.Namespace) -> int:
                         '--no-progress')
     rows.append(('synthetic (seed 0)', 'all', 'exact', _evaluate('mot17', synth, synth / 'groups.csv',
                                                                 work / 'synth-eval', cfg / 'synthetic.yaml')))
+    if not args.no_detectors:
+        with contextlib.redirect_stderr(io.StringIO()):
+            detected.append(('synthetic (seed 0)', 'all', 'exact',
+                             _evaluate('mot17', synth, synth / 'groups.csv', work / 'synth-hog', cfg / 'synthetic.yaml',
+                                       '--boxes', 'hog')))
 
     bench: dict[str, Any] | None = None
     if args.bench_json is not None:
@@ -133,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
         bench = json.loads(bench_file.read_text())
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(render(rows, skipped, bench, proposer, time.monotonic() - started), encoding='utf-8')
+    args.out.write_text(render(rows, skipped, bench, proposer, time.monotonic() - started, detected),
+                        encoding='utf-8')
     print(f'wrote {args.out}', file=sys.stderr)
     return 0
 
@@ -151,12 +175,15 @@ def _f(value: float | None) -> str:
 
 
 def render(rows: list[tuple[str, str, str, dict[str, Any]]], skipped: list[str], bench: dict[str, Any] | None,
-           proposer: dict[str, float], seconds: float) -> str:
+           proposer: dict[str, float], seconds: float,
+           detected: list[tuple[str, str, str, dict[str, Any]]] | None = None) -> str:
     """The Markdown page."""
     out = ['# Evaluation results', '',
            f'Generated by `zone-group report` (commit {_commit()}, {time.strftime("%Y-%m-%d")}, '
            f'{platform.machine()} with {_cpus()} CPUs, {seconds:.0f} s). Do not edit by hand: rerun the command.', '',
            'Mean per-frame Adjusted Rand Index (the paper\'s measure) of each grouping method, ground-truth boxes.',
+           '`temporal` is the online method beyond the paper (evidence over keyframes, `associate` track ids: the',
+           'dataset\'s ids are ignored); the others group each frame on its own.',
            'F1@2/3 and F1@1 are group F1 scores with the GCFF match rule |G∩T|/max(|G|,|T|) >= t.', '']
     head = '| data | frames | labels | ' + ' | '.join(METHODS) + ' | paper Z-DBSCAN |'
     out += ['## ARI', '', head, '|' + '---|' * (4 + len(METHODS))]
@@ -179,6 +206,7 @@ def render(rows: list[tuple[str, str, str, dict[str, Any]]], skipped: list[str],
     for name, frames, _labels, summary in rows:
         r = summary['methods'][0]
         out.append(f'- {name}, {frames}: {r["frames"]} frames, {r["pedestrians"]} pedestrians ({summary["boxes"]})')
+    out += render_end_to_end(rows, detected or [])
     if skipped:
         out += ['', 'Skipped (data absent): ' + '; '.join(skipped) + '.']
     checked = ', '.join(f'{k} {v:.3f}' for k, v in sorted(proposer.items())) or 'not measured (ETH/UCY absent)'
@@ -197,6 +225,30 @@ def render(rows: list[tuple[str, str, str, dict[str, Any]]], skipped: list[str],
     if bench:
         out += render_bench(bench)
     return '\n'.join(out) + '\n'
+
+
+def render_end_to_end(rows: list[tuple[str, str, str, dict[str, Any]]],
+                      detected: list[tuple[str, str, str, dict[str, Any]]]) -> list[str]:
+    """End-to-end scores beside the ARI over the detected pedestrians, ground-truth and detector boxes."""
+    out = ['', '## End to end: against all true pedestrians and groups', '',
+           'ARI\\* is over the detected (matched) pedestrians only, as above; *ped rec* is the share of the true',
+           'pedestrians present in the output (found by the detector, matched at IoU 0.5 and kept by the filter),',
+           'and the group F1 at the half / 2/3 / exact criteria (|G∩T| >= t·max(|G|,|T|), one to one, singletons',
+           'included) is against **all** true groups: a true group whose members were not detected counts as',
+           'missed, and a false detection makes its group wrong. Ground-truth boxes score below 1 only where the',
+           'object filter drops people (far away, low visibility).', '',
+           '| data | frames | boxes | method | ped rec | ARI\\* | F1 1/2 | F1 2/3 | F1 1 | P / R at 2/3 |',
+           '|---|---|---|---|---|---|---|---|---|---|']
+    for name, frames, _labels, summary in [*rows, *detected]:
+        by = {r['method']: r for r in summary['methods']}
+        for m in E2E_METHODS:
+            r = by.get(m)
+            if r is None or 'e2e_pedestrian_recall' not in r:
+                continue
+            out.append(f'| {name} | {frames} | {summary["boxes"]} | {m} | {_f(r["e2e_pedestrian_recall"])} | '
+                       f'{_f(r["mean_ari"])} | {_f(r["e2e_f1_half"])} | {_f(r["e2e_f1_2_3"])} | {_f(r["e2e_f1_1"])} | '
+                       f'{_f(r["e2e_precision_2_3"])} / {_f(r["e2e_recall_2_3"])} |')
+    return out
 
 
 def render_bench(bench: dict[str, Any]) -> list[str]:
