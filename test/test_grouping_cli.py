@@ -13,7 +13,7 @@ from conftest import VENV_BIN, shared_data
 from zone_group_ros.cli import main as cli
 from zone_group_ros.cli.group import METHOD_CHOICES, find_seqinfo, parse_image_size
 from zone_group_ros.errors import ConfigError
-from zone_group_ros.grouping.groups import METHODS
+from zone_group_ros.grouping.groups import ALL_METHODS, METHODS
 
 SEQINFO = '[Sequence]\nname=TEST\nimDir=img1\nframeRate=30\nseqLength=3\nimWidth=1920\nimHeight=1080\nimExt=.jpg\n'
 
@@ -49,7 +49,7 @@ def read_rows(path: Path) -> list[list[str]]:
 
 
 def test_method_choices_match_the_core() -> None:
-    assert METHOD_CHOICES == METHODS
+    assert METHOD_CHOICES == ALL_METHODS and ALL_METHODS[:-1] == METHODS
 
 
 def test_parse_image_size() -> None:

@@ -180,7 +180,7 @@ def test_from_yaml(tmp_path: Path) -> None:
 @pytest.mark.parametrize('name,method,columns,rows,classes', [
     ('mot17.yaml', 'z-dbscan', 4, 7, ('1', '-1', 'person')),
     ('kitti.yaml', 'z-dbscan', 6, 4, ('Pedestrian', 'person')),
-    ('synthetic.yaml', 'z-dbscan', 4, 7, ('person', '1')),
+    ('synthetic.yaml', 'temporal', 4, 7, ('person', '1')),
 ])
 def test_shipped_configs(name: str, method: str, columns: int, rows: int, classes: tuple[str, ...]) -> None:
     params = GroupingParams.from_yaml(REPO / 'config' / name)

@@ -32,6 +32,29 @@ Beyond the paper, which groups each keyframe on its own. Per keyframe, strictly 
    get new ids.
 
 The result's labels are these persistent group ids (not 0..K-1 as for the single-frame methods).
+
+Defaults (:class:`~zone_group_ros.grouping.groups.GroupingParams`): a grid search with ``python
+tools/tune_temporal.py --grid NAME=V1,V2 ...`` over six scenes at once (ETH/UCY seq_eth, zara01, students03
+with human labels; the synthetic scene with exact labels; MOT17-02 and KITTI-0013 with proposed labels), all in
+``associate`` mode from ground-truth boxes, scored by the mean per-frame ARI; the combination kept is the one
+with the best *worst* margin over the issue's targets on all six (ETH/UCY >= 0.75 and >= Z-DBSCAN + 0.15,
+synthetic >= 0.90, MOT17/KITTI >= Z-DBSCAN), not the best on any one scene. The proximity test's distance,
+height ratio and speed tolerance are the label proposer's calibrated values (1.0, 0.7, 0.5) and were kept.
+Findings (ARI seq_eth / zara01 / students03 / synthetic / MOT17-02 / KITTI-0013; Z-DBSCAN: 0.493 / 0.138 /
+0.407 / 0.848 / 0.747 / 0.827):
+
+* no current-keyframe weight, prior 1 s, base weight 0.3: 0.655 / 0.700 / 0.752 / 0.886 / 0.774 / 0.640 (new
+  pairs wait a second for evidence: KITTI's short co-visible pairs are lost);
+* ``temporal_current_weight`` 0.5 s, prior 0.5 s, base weight 0: 0.750 / 0.849 / 0.812 / 0.968 / 0.803 / 0.860;
+  base weight 0.3 there: 0.718 / 0.793 / 0.784 / 0.937 / 0.819 / 0.834 (Z-DBSCAN misleads on the overhead
+  views, helps on MOT17);
+* ``temporal_tau`` 5 / 10 / 20 / 30 s: little change up to 20 s (seq_eth 0.753 / 0.750 / 0.753 / 0.733);
+* true pairs missed on seq_eth were a median 1.3 box heights apart (found pairs: 0.65), so pairs walking in step
+  count as close up to ``temporal_companion_distance``: 1.5 gave 0.785 / 0.899 / 0.773 / 0.934 / 0.737 / 0.860;
+* the defaults (companion 1.35, base weight 0.1, tau 10 s, link threshold 0.5):
+  0.768 / 0.880 / 0.796 / 0.921 / 0.755 / 0.849, every target met, the worst by 0.008 (MOT17-02).
+
+These are six scenes of three kinds; the margins are small, so other cameras may want other values.
 """
 
 from __future__ import annotations
