@@ -230,3 +230,17 @@ def test_tracker_keeps_the_group_ids_of_a_persistent_method() -> None:
         out += tr.on_frame(100.1, image) + tr.on_keyframe_groups(100.1, [b2, a2, c], method)
         got = [sorted(tg.group.id for tg in o.groups) for o in out]
         assert got == [sorted(e) for e in expected], method
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 12), cut=st.floats(0.05, 0.95))
+def test_tree_cut_equals_scipy_fcluster(seed: int, n: int, cut: float) -> None:
+    from scipy.cluster.hierarchy import fcluster, linkage
+    from scipy.spatial.distance import pdist
+
+    from zone_group_ros.grouping.clustering import relabel_first_appearance
+    from zone_group_ros.grouping.temporal import _cut_tree
+
+    tree = linkage(pdist(np.random.default_rng(seed).uniform(0, 1, (n, 2))), method='average')
+    expected = relabel_first_appearance(fcluster(tree, t=cut, criterion='distance'))
+    assert _cut_tree(tree, cut).tolist() == expected.tolist()

@@ -64,7 +64,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.cluster.hierarchy import fcluster, linkage
+from scipy.cluster.hierarchy import linkage
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import squareform
 
@@ -222,9 +222,7 @@ class TemporalGrouper:
         for root in np.flatnonzero(np.bincount(components, minlength=n) >= 3):
             members = np.flatnonzero(components == root)
             sub = gap[np.ix_(members, members)]
-            tree = linkage(squareform(sub, checks=False), method='average')
-            # fcluster's 'distance' criterion joins clusters whose linkage distance is <= t
-            parts = fcluster(tree, t=cut, criterion='distance')
+            parts = _cut_tree(linkage(squareform(sub, checks=False), method='average'), cut)
             for k in np.unique(parts)[1:]:
                 labels[members[parts == k]] = next_label
                 next_label += 1
@@ -275,6 +273,26 @@ class TemporalGrouper:
             del self._groups[gid]
         if gone:
             self._track_group = {t: g for t, g in self._track_group.items() if g not in gone}
+
+
+def _cut_tree(tree: NDArray[np.float64], cut: float) -> NDArray[np.int64]:
+    """Flat clusters of a linkage matrix joined at heights <= ``cut`` (``fcluster(..., criterion='distance')``).
+
+    Average-linkage heights never decrease, so the merges at or below the cut are a prefix of the rows. Written
+    out because ``fcluster`` validates the tree on every call (about 0.9 ms, half the temporal budget).
+    """
+    n = tree.shape[0] + 1
+    parent = np.arange(2 * n - 1)
+    for i in range(n - 1):
+        if tree[i, 2] > cut:
+            break
+        parent[int(tree[i, 0])] = parent[int(tree[i, 1])] = n + i
+    roots = np.arange(n)
+    while True:
+        up = parent[roots]
+        if np.array_equal(up, roots):
+            return relabel_first_appearance(roots)
+        roots = up
 
 
 def group_sequence(frames: dict[int, Frame], params: GroupingParams, frame_rate: float, *,
