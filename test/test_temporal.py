@@ -31,11 +31,6 @@ def frame(i: int, peds: list[Pedestrian]) -> Frame:
     return Frame(i, peds, 1920, 1080)
 
 
-def groups_of(result: object) -> list[set[int]]:
-    """The kept pedestrians' ids per group."""
-    return [set(g.member_ids) for g in result.grouping.groups]  # type: ignore[attr-defined]
-
-
 def together(result: object, a: int, b: int) -> bool:
     labels = result.grouping.label_map()  # type: ignore[attr-defined]
     return labels[a] == labels[b]
