@@ -107,7 +107,7 @@ def grouping_exchange(domain: int, processes: Processes, k: list[float] | None, 
                     DIAGNOSTICS.update(values)
 
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        node.create_subscription(PedestrianArray, '/located_pedestrians', LOCATED.append, 10)
+        node.create_subscription(PedestrianArray, '/tracked_pedestrians', LOCATED.append, 10)
         assert spin_until(ex, lambda: ped_pub.get_subscription_count() >= 1 and info_pub.get_subscription_count() >= 1)
         for i in range(1, 40):
             if k is not None:

@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--size', default='960x540', help='image size WxH (default 960x540)')
     parser.add_argument('--seed', type=int, default=0, help='scene seed (default 0)')
     parser.add_argument('--detector', default='hog', help='detector backend: hog (default), ssdlite, fasterrcnn')
-    parser.add_argument('--method', default='z-dbscan', help='grouping method (default z-dbscan)')
+    parser.add_argument('--method', help="grouping method (default: the config's, temporal in config/synthetic.yaml)")
     parser.add_argument('--rate', type=float, default=1.0, help='bag playback rate (default 1.0 = 10 fps)')
     parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
     parser.add_argument('--fresh', action='store_true', help='regenerate the scene and the bag')
@@ -102,10 +102,10 @@ def run(args: argparse.Namespace) -> int:
         convert_sequence(seq, bag, labels=labels, progress=True)
         timings['convert_s'] = round(time.monotonic() - t0, 1)
 
-    params = write_params(_config_path(args.config), out / 'params.yaml', {
-        'detector_node': {'backend': args.detector},
-        'grouping_node': {'method': args.method},
-    })
+    overrides: dict[str, dict[str, Any]] = {'detector_node': {'backend': args.detector}}
+    if args.method:
+        overrides['grouping_node'] = {'method': args.method}
+    params = write_params(_config_path(args.config), out / 'params.yaml', overrides)
     shutil.rmtree(record, ignore_errors=True)
     stats_file = out / 'launch_stats.json'
     t0 = time.monotonic()
@@ -224,6 +224,7 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'keyframe_f1_2_3': nan_none(ev.f1_two_thirds.f1),
         'keyframe_f1_1': nan_none(ev.f1_one.f1),
         'pedestrians_compared': ev.pedestrians,
+        'end_to_end': _end_to_end_summary(scores.end_to_end, nan_none),
         'group_id_switches': scores.id_switches,
         'true_group_frames_covered': scores.true_group_frames,
         'keyframe_box_iou': nan_none(keyframe_scores.keyframe_box_iou),
@@ -232,6 +233,19 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'output_fps': stats.get('output_fps'),
         'ground_points': sum(len(v) for v in tracks.values()),
     }
+
+
+def _end_to_end_summary(e2e: Any, nan_none: Any) -> dict[str, Any]:
+    """Pedestrian recall and group precision / recall / F1 against all true groups of the keyframes."""
+    from zone_group_ros.evaluation.sequence import E2E_NAMES
+
+    out: dict[str, Any] = {'true_pedestrians': e2e.true_pedestrians, 'found_pedestrians': e2e.found_pedestrians,
+                           'pedestrian_recall': nan_none(e2e.pedestrian_recall)}
+    for (t, score), name in zip(e2e.scores.items(), E2E_NAMES):
+        out[name] = {'precision': nan_none(score.precision), 'recall': nan_none(score.recall),
+                     'f1': nan_none(score.f1), 'matched': score.true_positives, 'predicted': score.predicted,
+                     'true': score.truth}
+    return out
 
 
 def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -> None:
@@ -275,6 +289,7 @@ def _or_dash(value: Any) -> str:
 def format_summary(s: dict[str, Any]) -> str:
     """The printed table."""
     lat = s['latency']
+    e2e = s['end_to_end']
 
     def ms(stage: str) -> str:
         v = lat.get(stage) or {}
@@ -287,8 +302,13 @@ def format_summary(s: dict[str, Any]) -> str:
         ('pedestrian boxes (truth)', s['scene']['pedestrian_boxes']),
         ('keyframes, detections per keyframe', f'{s["keyframes"]}, {s["detections_per_keyframe"]}'),
         ('groups per frame (published / truth)', f'{s["groups_per_frame"]} / {s["scene"]["true_groups_per_frame"]}'),
-        (f'ARI on keyframes ({s["method"]}, {s["detector"]})', s['keyframe_ari']),
-        ('F1@2/3, F1@1 on keyframes', f'{s["keyframe_f1_2_3"]}, {s["keyframe_f1_1"]}'),
+        (f'ARI on keyframes, detected pedestrians only ({s["method"]}, {s["detector"]})', s['keyframe_ari']),
+        ('F1@2/3, F1@1 on keyframes, detected pedestrians only', f'{s["keyframe_f1_2_3"]}, {s["keyframe_f1_1"]}'),
+        ('pedestrian recall on keyframes (found / true)',
+         f'{e2e["pedestrian_recall"]} ({e2e["found_pedestrians"]} / {e2e["true_pedestrians"]})'),
+        ('end to end, all true groups: F1 half, 2/3, exact',
+         ', '.join(f'{e2e[n]["f1"]}' for n in ('half', '2_3', '1'))),
+        ('   precision / recall at 2/3', f'{e2e["2_3"]["precision"]} / {e2e["2_3"]["recall"]}'),
         ('group id switches', f'{s["group_id_switches"]} in {s["true_group_frames_covered"]} group-frames'),
         ('group box IoU (keyframes / tracked)', f'{s["keyframe_box_iou"]} / {s["tracked_box_iou"]}'),
         ('latency ms median / p95: detector', ms('detector')),

@@ -43,8 +43,12 @@ from zone_group_ros.types import Box, Frame, Group, Pedestrian
 METHODS: tuple[str, ...] = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
 #: Methods that cluster ground positions (metres) and need ``group_frame(..., ground=...)``.
 GROUND_METHODS: tuple[str, ...] = ('ground-dbscan',)
-#: Every method ``group_frame`` and the grouping node accept.
-ALL_METHODS: tuple[str, ...] = METHODS + GROUND_METHODS
+#: The online method that keeps state across keyframes (``zone_group_ros.grouping.temporal``).
+TEMPORAL = 'temporal'
+#: The methods that need the boxes only (what the offline CLI, the evaluation and the benchmarks run).
+BOX_METHODS: tuple[str, ...] = METHODS + (TEMPORAL,)
+#: Every method name the grouping node accepts.
+ALL_METHODS: tuple[str, ...] = BOX_METHODS + GROUND_METHODS
 #: Methods that split the image into zones first.
 ZONE_METHODS: frozenset[str] = frozenset({'z-kmeans', 'z-dbscan'})
 #: Largest eps_ratio and zone_gap_ratio: a million box widths already joins (or never splits) everything, and
@@ -96,6 +100,39 @@ class GroupingParams:
         ground-dbscan: DBSCAN epsilon (MinPts 1) on the ground positions, metres. 1.5 m: people walking together
         keep within about 1-1.5 m of their nearest companion (social-force and group-walking studies put the
         mean companion distance near 0.75-1 m), while strangers passing keep more than 2 m when they can.
+    temporal_base_method
+        ``temporal``: the single-frame method clustered on each keyframe (one of :data:`METHODS`).
+    track_ids
+        ``temporal``: ``associate`` (track ids from the association; input ids ignored) or ``given`` (the
+        input ids are track ids, e.g. ground truth).
+    assoc_gate, assoc_gate_speed, assoc_min_height_ratio, assoc_max_age, assoc_velocity_tau
+        The association's gate (box heights), its growth per second unseen (heights/s), the smallest box-height
+        ratio of a match, the seconds a track is kept unseen (also how long a lost group's id is remembered)
+        and the velocity smoothing time constant (s); see :mod:`zone_group_ros.grouping.association`.
+    temporal_tau
+        Forgetting time constant of the pair evidence, seconds.
+    temporal_prior
+        Seconds of "not together" every pair starts with (shrinks the evidence of short meetings).
+    temporal_current_weight
+        Extra seconds of weight of the current keyframe's observation in the pair evidence.
+    temporal_max_dt
+        Largest weight (seconds) of one keyframe's observation (after a long gap).
+    temporal_base_weight
+        Weight of the base clustering's co-membership in a pair observation, in [0, 1]; the proximity test
+        gets the rest.
+    temporal_max_distance, temporal_min_height_ratio, temporal_max_speed_diff
+        The proximity test: foot distance (box heights), smallest box-height ratio, velocity difference
+        (heights per second).
+    temporal_companion_distance
+        Pairs walking in step (known velocities within half of ``temporal_max_speed_diff``) count as close up to
+        this foot distance (box heights); at most ``temporal_max_distance`` disables it.
+    temporal_link_threshold
+        Smallest mean pair evidence that joins two parts into one group, in (0, 1].
+    temporal_split_distance
+        Pairs farther apart than this (box heights) cannot be linked on a keyframe.
+
+    The temporal defaults were chosen by a grid search (``tools/tune_temporal.py``) on the ETH/UCY scenes, the
+    synthetic scene, MOT17-02 and KITTI-0013; see :mod:`zone_group_ros.grouping.temporal`.
     """
 
     method: str = 'z-dbscan'
@@ -116,6 +153,24 @@ class GroupingParams:
     image_width: int = 0
     image_height: int = 0
     ground_eps: float = 1.5
+    temporal_base_method: str = 'z-dbscan'
+    track_ids: str = 'associate'
+    assoc_gate: float = 1.0
+    assoc_gate_speed: float = 1.0
+    assoc_min_height_ratio: float = 0.5
+    assoc_max_age: float = 2.0
+    assoc_velocity_tau: float = 0.5
+    temporal_tau: float = 10.0
+    temporal_prior: float = 0.5
+    temporal_current_weight: float = 0.5
+    temporal_max_dt: float = 1.0
+    temporal_base_weight: float = 0.1
+    temporal_max_distance: float = 1.0
+    temporal_companion_distance: float = 1.35
+    temporal_min_height_ratio: float = 0.7
+    temporal_max_speed_diff: float = 0.5
+    temporal_link_threshold: float = 0.5
+    temporal_split_distance: float = 3.0
 
     def __post_init__(self) -> None:
         """Check every value; raises ConfigError naming the parameter and the reason."""
@@ -133,6 +188,9 @@ class GroupingParams:
     def _problem(self) -> str | None:
         if self.method not in ALL_METHODS:
             return f"method '{self.method}' is not one of {', '.join(ALL_METHODS)}"
+        problem = self._temporal_problem()
+        if problem is not None:
+            return problem
         for name in ('min_visibility', 'horizon_ratio', 'eps_ratio', 'zone_gap_ratio', 'ground_eps'):
             value = getattr(self, name)
             if not math.isfinite(value):
@@ -172,6 +230,53 @@ class GroupingParams:
             if getattr(self, name) > MAX_IMAGE_SIZE:
                 return f'{name} must be at most {MAX_IMAGE_SIZE} (uint32, as in the messages), got {getattr(self, name)}'
         return None
+
+    def _temporal_problem(self) -> str | None:
+        from zone_group_ros.grouping.association import association_problem
+
+        if self.temporal_base_method not in METHODS:
+            return f"temporal_base_method '{self.temporal_base_method}' is not one of {', '.join(METHODS)}"
+        # association_problem checks the values of an AssociationParams without building one (which raises)
+        from zone_group_ros.grouping.association import AssociationParams
+
+        probe = object.__new__(AssociationParams)
+        for key, value in self._association_values().items():
+            object.__setattr__(probe, key, value)
+        problem = association_problem(probe)
+        if problem is not None:
+            return problem
+        for name in ('temporal_tau', 'temporal_prior', 'temporal_current_weight', 'temporal_max_dt', 'temporal_base_weight',
+                     'temporal_max_distance', 'temporal_companion_distance', 'temporal_min_height_ratio', 'temporal_max_speed_diff',
+                     'temporal_link_threshold', 'temporal_split_distance'):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                return f'{name} must be finite, got {value}'
+        for name in ('temporal_tau', 'temporal_max_dt', 'temporal_max_distance', 'temporal_companion_distance',
+                     'temporal_max_speed_diff',
+                     'temporal_split_distance'):
+            if getattr(self, name) <= 0:
+                return f'{name} must be positive, got {getattr(self, name)}'
+        for name in ('temporal_prior', 'temporal_current_weight'):
+            if getattr(self, name) < 0:
+                return f'{name} must not be negative, got {getattr(self, name)}'
+        for name in ('temporal_min_height_ratio', 'temporal_link_threshold'):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                return f'{name} must be in (0, 1], got {getattr(self, name)}'
+        if not 0.0 <= self.temporal_base_weight <= 1.0:
+            return f'temporal_base_weight must be in [0, 1], got {self.temporal_base_weight}'
+        return None
+
+    def _association_values(self) -> dict[str, Any]:
+        return {'mode': self.track_ids, 'gate': self.assoc_gate, 'gate_speed': self.assoc_gate_speed,
+                'min_height_ratio': self.assoc_min_height_ratio, 'max_age': self.assoc_max_age,
+                'velocity_tau': self.assoc_velocity_tau}
+
+    @property
+    def association_params(self) -> Any:
+        """The association part of the parameters (a ``zone_group_ros.grouping.association.AssociationParams``)."""
+        from zone_group_ros.grouping.association import AssociationParams
+
+        return AssociationParams(**self._association_values())
 
     @property
     def filter_rules(self) -> FilterRules:
@@ -342,7 +447,8 @@ def ground_dbscan(positions: NDArray[np.float64], eps: float) -> NDArray[np.int6
 
 
 def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: str | None = None,
-                apply_filter: bool = True, ground: NDArray[np.float64] | None = None) -> GroupingResult:
+                apply_filter: bool = True, ground: NDArray[np.float64] | None = None,
+                with_groups: bool = True) -> GroupingResult:
     """Group the pedestrians of one frame.
 
     Parameters
@@ -359,6 +465,8 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         Ground positions of ``frame.pedestrians`` (N, 2: x right, z forward; or N, 3 camera-frame points, whose
         x and z are used), metres, NaN rows for pedestrians without one: needed by ``ground-dbscan`` only
         (see :mod:`zone_group_ros.geometry`); the other methods ignore it.
+    with_groups
+        False leaves ``groups`` empty (the labels only; the temporal method builds its own groups).
 
     Returns
     -------
@@ -377,8 +485,11 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
     """
     params = params or GroupingParams()
     chosen = params.method if method is None else method
-    if chosen not in ALL_METHODS:
-        raise ConfigError(f"method '{chosen}' is not one of {', '.join(ALL_METHODS)}")
+    if chosen == TEMPORAL:
+        raise ConfigError("method 'temporal' keeps state across keyframes: use "
+                          'zone_group_ros.grouping.temporal.TemporalGrouper, not group_frame')
+    if chosen not in METHODS + GROUND_METHODS:
+        raise ConfigError(f"method '{chosen}' is not one of {', '.join(METHODS + GROUND_METHODS)}")
     validate_frame(frame)
     width = frame.image_width or params.image_width
     height = frame.image_height or params.image_height
@@ -418,4 +529,5 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         labels = ground_dbscan(kept_ground, params.ground_eps)
     else:
         labels = clustering.zone_dbscan(points, widths, zones, params.eps_ratio)
-    return GroupingResult(kept, labels, zones, build_groups(kept, labels, zones), dividers)
+    groups = build_groups(kept, labels, zones) if with_groups else ()
+    return GroupingResult(kept, labels, zones, groups, dividers)
