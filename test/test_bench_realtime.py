@@ -63,7 +63,7 @@ def test_a_short_run_over_dds_answers_or_counts_every_image(tmp_path: Path) -> N
     result = subprocess.run(
         [str(VENV_BIN / 'zone-group'), 'bench', 'realtime', '--duration', '2', '--rates', '15', '--sizes', '480x270',
          '--trackers', 'kcf', '--detector', 'ground_truth', '--work', str(tmp_path / 'work'), '--json', str(out_json)],
-        env=ros_env(204), capture_output=True, text=True, timeout=400)
+        env=ros_env(70), capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stderr[-3000:]
     data = json.loads(out_json.read_text())
     (row,) = data['rows']

@@ -141,7 +141,7 @@ def _public_arrays(bag: Path) -> tuple[list[int], dict[int, list]]:
 def test_pipeline_replays_public_detections_over_dds(scene: Path, tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
     assert _convert(scene, bag) == 0
-    result = _launch(tmp_path, bag, 225, {'detector_node': {'score_threshold': 0.5}})  # drops the 0.2 decoys
+    result = _launch(tmp_path, bag, 80, {'detector_node': {'score_threshold': 0.5}})  # drops the 0.2 decoys
     assert result.returncode == 0, result.stderr[-3000:]
     stamps, keyframes, pedestrians = _recorded(tmp_path / 'rec')
     images, dets = _public_arrays(bag)
@@ -168,7 +168,7 @@ def test_real_mot17_public_detections_over_dds(tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
     assert main(['convert', 'mot17', str(seq_dir), '--detections', str(det), '--out', str(bag), '--quiet',
                  '--no-labels']) == 0
-    result = _launch(tmp_path, bag, 226)
+    result = _launch(tmp_path, bag, 81)
     assert result.returncode == 0, result.stderr[-3000:]
     stamps, keyframes, pedestrians = _recorded(tmp_path / 'rec')
     images, dets = _public_arrays(bag)

@@ -16,7 +16,7 @@ rclpy = pytest.importorskip('rclpy')
 from test_grouping_node import Driver, array, pedestrian  # noqa: E402
 from zone_group_msgs.msg import GroupArray, PedestrianArray  # noqa: E402
 
-DOMAIN = 230
+DOMAIN = 75  # this file uses 75
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'mot17.yaml'
 
 

@@ -33,7 +33,7 @@ from zone_group_ros.ros.tracker_node import TrackerNode, tracking_config  # noqa
 from zone_group_ros.tracking.group_tracker import GroupTracker  # noqa: E402
 from zone_group_ros.types import Box  # noqa: E402
 
-DOMAIN = 200
+DOMAIN = 60  # this file uses 60-63
 W, H = 160, 120
 FPS = 30.0
 
