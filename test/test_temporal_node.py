@@ -1,6 +1,6 @@
 """The grouping node with method temporal, in its own process over DDS: track ids and velocities on the published
 pedestrians, group ids that persist across messages (GroupArray.persistent_ids), resets by a jump back in time
-(with a warning) and by the ``reset`` parameter. ROS_DOMAIN_ID 230-233 belong to these tests."""
+(with a warning) and by the ``reset`` parameter. ROS_DOMAIN_ID 75 belongs to these tests."""
 
 from __future__ import annotations
 
