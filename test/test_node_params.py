@@ -23,6 +23,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
 
 from zone_group_ros.errors import ConfigError  # noqa: E402
+from zone_group_ros.geometry.parameters import PARAMETERS as CAMERA_PARAMETERS  # noqa: E402
 from zone_group_ros.ros import detector_node, grouping_node, tracker_node  # noqa: E402
 from zone_group_ros.ros.params_file import (  # noqa: E402
     MAX_SECONDS,
@@ -229,8 +230,10 @@ def test_shipped_configs_pass_the_params_file_checks() -> None:
     """config/*.yaml serve every node at once: each node finds its section and knows every parameter in it."""
     configs = sorted((Path(__file__).resolve().parents[1] / 'config').glob('*.yaml'))
     assert configs
-    tables = {'/detector_node': set(detector_node.PARAMETERS), '/tracker_node': set(tracker_node.PARAMETERS),
-              '/grouping_node': set(grouping_node.GROUPING_DESCRIPTIONS) | set(grouping_node.NODE_PARAMETERS)}
+    camera = set(CAMERA_PARAMETERS)  # ros/ground.py declares them on the grouping and tracker nodes
+    tables = {'/detector_node': set(detector_node.PARAMETERS),
+              '/tracker_node': set(tracker_node.PARAMETERS) | camera,
+              '/grouping_node': set(grouping_node.GROUPING_DESCRIPTIONS) | set(grouping_node.NODE_PARAMETERS) | camera}
     for config in configs:
         for section in read_sections(config):
             if section.path in tables:

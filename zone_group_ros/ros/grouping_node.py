@@ -119,9 +119,9 @@ class GroupingNode(Node):
         check_seconds(node_values, 'diagnostics_period')
         self.declare_parameter('reset', False, ParameterDescriptor(
             description='set (to any value) to reset the temporal state: tracks, pair evidence, group ids'))
+        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
-        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
 
         self.messages_in = 0
         self.messages_out = 0
@@ -162,6 +162,8 @@ class GroupingNode(Node):
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
+        if not any(p.name in GROUPING_DESCRIPTIONS or p.name == 'reset' for p in params):
+            return  # the camera parameters (ros/ground.py) do not touch the grouping state
         self._params = self._candidate(params)
         self._reset_state()
 

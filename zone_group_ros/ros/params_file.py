@@ -151,6 +151,11 @@ def _pattern(path: str) -> re.Pattern[str]:
     return re.compile(''.join(parts) + r'\Z')
 
 
+def has_section_for(path: Path, name: str) -> bool:
+    """Whether a parameter file has a section (exact or rcl wildcard) for the fully qualified node ``name``."""
+    return any(_pattern(s.path).match(name) for s in read_sections(path))
+
+
 def check_params_file_sections(node: Any, paths: Sequence[Path]) -> None:
     """Refuse a parameter file that has no section for this node, or a parameter the node does not declare in
     a section naming the node exactly (wildcard sections serve several nodes, so their names are not checked).

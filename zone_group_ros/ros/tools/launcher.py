@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from zone_group_ros.ros.params_file import has_section_for
 from zone_group_ros.errors import ZoneGroupError
 
 NODES = ('detector_node', 'grouping_node', 'tracker_node', 'markers_node')
@@ -244,7 +245,10 @@ def run(args: argparse.Namespace) -> int:
     code = 0
     try:
         for node in NODES:
-            pipe.start(node, _venv_command(node) + ros_args)
+            # a node gets the file only when the file has a section for it (the nodes refuse a
+            # parameter file that would apply nothing to them: ros/params_file.py)
+            node_args = ros_args if args.config is None or has_section_for(args.config, f'/{node}') else []
+            pipe.start(node, _venv_command(node) + node_args)
         _wait_for(monitor, spin_for, check_alive, lambda: _nodes_up(monitor, NODES), args.startup_timeout,
                   f'nodes {", ".join(NODES)} did not all come up')
         print(f'launch: {", ".join(NODES)} up (logs: {pipe.log_dir})', file=sys.stderr)
