@@ -196,11 +196,11 @@ def watch_parameters(node: Node, values: dict[str, Any], startup_only: Collectio
     node.add_on_set_parameters_callback(lambda params: check_parameter_change(params, values, startup_only, validate))
 
     def after(params: list[Parameter]) -> None:
-        for p in params:
-            if p.name in values:
-                values[p.name] = coerce_parameter(p.name, p.value, values[p.name])
-        if on_change is not None:
-            on_change(params)
+        mine = [p for p in params if p.name in values]  # parameters declared by others (ros/ground.py) are theirs
+        for p in mine:
+            values[p.name] = coerce_parameter(p.name, p.value, values[p.name])
+        if on_change is not None and mine:
+            on_change(mine)
 
     node.add_post_set_parameters_callback(after)
 

@@ -173,9 +173,9 @@ class TrackerNode(Node):
         super().__init__('tracker_node')
         self._values = declare_parameter_table(self, PARAMETERS)
         validate_values(self._values)
+        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
         watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
         self._tracker = GroupTracker(tracking_config(self._values))
-        self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
         self._pedestrians: OrderedDict[float, list[Pedestrian]] = OrderedDict()
         self._groups_waiting: OrderedDict[float, tuple[list[Group], str]] = OrderedDict()
         self._pending_since: tuple[int, float] | None = None
