@@ -168,7 +168,7 @@ def test_real_mot17_public_detections_over_dds(tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
     assert main(['convert', 'mot17', str(seq_dir), '--detections', str(det), '--out', str(bag), '--quiet',
                  '--no-labels']) == 0
-    result = _launch(tmp_path, bag, 81)
+    result = _launch(tmp_path, bag, 81, {'tracker_node': {'max_latency': 0.0}})  # hold back: the keyframe is one
     assert result.returncode == 0, result.stderr[-3000:]
     stamps, keyframes, pedestrians = _recorded(tmp_path / 'rec')
     images, dets = _public_arrays(bag)
