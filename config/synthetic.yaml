@@ -59,7 +59,7 @@
     threads: 2                    # update the group trackers of a frame in parallel
     max_misses: 3
     keyframe_wait_timeout: 2.0
-    max_latency: 0.1              # latency budget (s): hold keyframes at most 50 ms, coast frames that are late
+    max_latency: 0.0              # replay: hold keyframes back (no frame coasted, group ids kept); 0.1 live
     overload_policy: coast        # late frames get the last known boxes (source COASTED), none is dropped
     buffer_size: 90               # 3 s at 30 fps: late keyframe groups still find their frame
     # Ground positions (zone_group_ros.ros.ground): the synthetic camera is level at eye height 1.5 m over an

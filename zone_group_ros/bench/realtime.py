@@ -35,6 +35,11 @@ NODES = ('detector_node', 'grouping_node', 'tracker_node')
 TRACKER_STATUS = 'tracker_node: tracking'
 
 
+
+def _tracker_defaults() -> dict:
+    from zone_group_ros.ros.tracker_node import PARAMETERS  # noqa: PLC0415 - rclpy only when the bench runs
+    return PARAMETERS
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``zone-group bench realtime`` (all have defaults; the defaults take 4-5 minutes on an idle
     2-core machine, twice that under load)."""
@@ -107,7 +112,11 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
     overrides = _override(args.set)
+    TRACKER_DEFAULTS = _tracker_defaults()  # noqa: N806
     overrides.setdefault('tracker_node', {})['tracker'] = tracker
+    # A camera's pipeline: the tracker node's own overload defaults (the replay config holds keyframes back).
+    for name in ('max_latency', 'overload_policy'):
+        overrides['tracker_node'].setdefault(name, TRACKER_DEFAULTS[name][0])
     overrides.setdefault('detector_node', {})['backend'] = args.detector
     if args.detector == 'hog' and size[0] > 960:  # HOG on a 960-wide copy: the walkers are big enough there
         overrides['detector_node'].setdefault('hog_upscale', round(960 / size[0], 4))

@@ -224,7 +224,7 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'keyframe_f1_2_3': nan_none(ev.f1_two_thirds.f1),
         'keyframe_f1_1': nan_none(ev.f1_one.f1),
         'pedestrians_compared': ev.pedestrians,
-        'end_to_end': _end_to_end_summary(scores.end_to_end, nan_none),
+        'end_to_end': _end_to_end_summary(keyframe_scores.end_to_end, nan_none),
         'group_id_switches': scores.id_switches,
         'true_group_frames_covered': scores.true_group_frames,
         'keyframe_box_iou': nan_none(keyframe_scores.keyframe_box_iou),
