@@ -141,7 +141,9 @@ def _public_arrays(bag: Path) -> tuple[list[int], dict[int, list]]:
 def test_pipeline_replays_public_detections_over_dds(scene: Path, tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
     assert _convert(scene, bag) == 0
-    result = _launch(tmp_path, bag, 80, {'detector_node': {'score_threshold': 0.5}})  # drops the 0.2 decoys
+    # score 0.5 drops the 0.2 decoys; max_latency 0 holds keyframes back, as the keyframe flags are counted
+    result = _launch(tmp_path, bag, 80, {'detector_node': {'score_threshold': 0.5},
+                                         'tracker_node': {'max_latency': 0.0}})
     assert result.returncode == 0, result.stderr[-3000:]
     stamps, keyframes, pedestrians = _recorded(tmp_path / 'rec')
     images, dets = _public_arrays(bag)
