@@ -5,13 +5,12 @@ The ONNX models are built in the test (yolo_onnx_models.py). ROS_DOMAIN_IDs 221-
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import Processes
-from test_detector_node import RELIABLE, W, H, Driver, raw_msg, start_node, stamp, stop
+from test_detector_node import RELIABLE, W, H, Driver, driver, raw_msg, start_node, stamp, stop  # noqa: F401 - driver is a fixture
 from yolo_onnx_models import box_finder_model, constant_model
 
 from sensor_msgs.msg import Image  # noqa: E402  (rclpy is there: test_detector_node imported it)
@@ -19,15 +18,6 @@ from zone_group_msgs.msg import ImageBox, PedestrianArray  # noqa: E402
 from zone_group_msgs.msg import Pedestrian as PedestrianMsg  # noqa: E402
 
 DOMAIN = 221  # this file uses 221-229
-
-
-@pytest.fixture
-def driver(request: pytest.FixtureRequest) -> Iterator[Driver]:
-    d = Driver(request.param)
-    try:
-        yield d
-    finally:
-        d.close()
 
 
 @pytest.mark.parametrize('driver', [DOMAIN], indirect=True)

@@ -83,7 +83,7 @@ class GroundFiller:
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
             intrinsics = CameraModel.from_camera_info(msg)
-        except ZoneGroupError as exc:
+        except Exception as exc:  # noqa: BLE001 - a callback must not raise: an odd CameraInfo is a bad one
             self.bad_camera_infos += 1
             self._info, self._camera = None, None
             self._problem = f"bad CameraInfo on {self._values['camera_info_topic']}: {exc}"
