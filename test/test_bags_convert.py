@@ -19,12 +19,9 @@ from zone_group_ros.bags.convert import (
 )
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.cli.main import main as cli_main
-from zone_group_ros.datasets.readers import (
-    open_kitti_sequence,
-    open_mot_sequence,
-    read_group_labels,
-    write_group_labels,
-)
+from zone_group_ros.datasets.groups_csv import read_group_labels, write_group_labels
+from zone_group_ros.datasets.kitti import open_kitti_sequence
+from zone_group_ros.datasets.mot import open_mot_sequence
 from zone_group_ros.errors import BagError, DatasetError
 from zone_group_ros.types import Box, Frame, Pedestrian
 

@@ -340,7 +340,7 @@ def test_convert_refuses_undecodable_and_truncated_images(tmp_path: Path) -> Non
     from test_bags_convert import make_sequence
 
     from zone_group_ros.bags.convert import check_image, convert_sequence
-    from zone_group_ros.datasets.readers import open_mot_sequence
+    from zone_group_ros.datasets.mot import open_mot_sequence
 
     good = cv2.imencode('.jpg', np.full((16, 16, 3), 128, np.uint8))[1].tobytes()
     png = cv2.imencode('.png', np.full((16, 16, 3), 128, np.uint8))[1].tobytes()

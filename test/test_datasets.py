@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.datasets.readers: MOT, KITTI and group-label readers and writers."""
+"""Tests of the dataset readers and writers: zone_group_ros.datasets.mot, .kitti, .groups_csv, .sequence."""
 
 from __future__ import annotations
 
@@ -8,19 +8,10 @@ import cv2
 import numpy as np
 import pytest
 
-from zone_group_ros.datasets.readers import (
-    SeqInfo,
-    frame_ranges,
-    open_kitti_sequence,
-    open_mot_sequence,
-    read_group_labels,
-    read_kitti_boxes,
-    read_kitti_calib,
-    read_mot_boxes,
-    read_seqinfo,
-    write_group_labels,
-    write_mot_boxes,
-)
+from zone_group_ros.datasets.groups_csv import read_group_labels, write_group_labels
+from zone_group_ros.datasets.kitti import open_kitti_sequence, read_kitti_boxes, read_kitti_calib
+from zone_group_ros.datasets.mot import SeqInfo, open_mot_sequence, read_mot_boxes, read_seqinfo, write_mot_boxes
+from zone_group_ros.datasets.sequence import frame_ranges
 from zone_group_ros.errors import DatasetError
 from zone_group_ros.types import Box, Frame, Pedestrian
 
@@ -317,7 +308,7 @@ def test_real_kitti_0016_sequence() -> None:
 
 
 def test_kitti_pedestrian_types() -> None:
-    from zone_group_ros.datasets.readers import kitti_pedestrian_types
+    from zone_group_ros.datasets.kitti import kitti_pedestrian_types
 
     assert kitti_pedestrian_types() == frozenset({'Pedestrian'})
     assert kitti_pedestrian_types(include_sitting=True) == frozenset({'Pedestrian', 'Person', 'Person_sitting'})

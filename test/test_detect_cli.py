@@ -71,7 +71,7 @@ def _onnx_model(tmp_path: Path) -> Path:
 @pytest.mark.parametrize('size', [None, '480x270'])
 def test_detect_out_writes_mot_det_rows_in_stored_pixels(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                          size: str | None) -> None:
-    from zone_group_ros.datasets.readers import read_mot_boxes
+    from zone_group_ros.datasets.mot import read_mot_boxes
 
     seq = write_sequence(tmp_path, frames=3)
     out = tmp_path / 'dets' / 'SEQ-01.txt'

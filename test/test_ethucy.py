@@ -10,12 +10,8 @@ import pytest
 
 from zone_group_ros.cli.main import main as cli_main
 from zone_group_ros.datasets import ethucy
-from zone_group_ros.datasets.readers import (
-    open_mot_sequence,
-    read_group_labels,
-    read_mot_boxes,
-    read_seqinfo,
-)
+from zone_group_ros.datasets.groups_csv import read_group_labels
+from zone_group_ros.datasets.mot import open_mot_sequence, read_mot_boxes, read_seqinfo
 from zone_group_ros.errors import DatasetError
 
 DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data' / 'eth-ucy-groups'

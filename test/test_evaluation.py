@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 from conftest import VENV_BIN, shared_data
 
-from zone_group_ros.datasets.readers import write_group_labels, write_mot_boxes
+from zone_group_ros.datasets.groups_csv import write_group_labels
+from zone_group_ros.datasets.mot import write_mot_boxes
 from zone_group_ros.evaluation.sequence import (
     evaluate_sequence,
     load_boxes,

@@ -192,7 +192,7 @@ def test_shipped_configs(name: str, method: str, columns: int, rows: int, classe
 def test_mot17_02_first_frame_kmeans_elbow_is_six_as_in_the_paper() -> None:
     from conftest import shared_data
 
-    from zone_group_ros.datasets.readers import read_mot_boxes
+    from zone_group_ros.datasets.mot import read_mot_boxes
     from zone_group_ros.grouping.clustering import elbow_index, kmeans_sse_curve
     from zone_group_ros.grouping.groups import foot_points
 

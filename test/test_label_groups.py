@@ -9,11 +9,8 @@ import pytest
 
 from zone_group_ros.cli.main import main as cli_main
 from zone_group_ros.datasets import label_groups as lg
-from zone_group_ros.datasets.readers import (
-    read_group_labels,
-    write_group_labels,
-    write_mot_boxes,
-)
+from zone_group_ros.datasets.groups_csv import read_group_labels, write_group_labels
+from zone_group_ros.datasets.mot import write_mot_boxes
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.types import Box, Frame, Pedestrian
 

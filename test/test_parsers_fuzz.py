@@ -18,7 +18,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from zone_group_ros.datasets import ethucy, readers
+from zone_group_ros.datasets import ethucy, groups_csv, kitti, mot
 from zone_group_ros.errors import ConfigError, DatasetError
 from zone_group_ros.grouping.groups import GroupingParams
 
@@ -57,11 +57,11 @@ def _params_file(path: Path) -> Any:
 
 
 PARSERS: dict[str, tuple[Callable[[Path], Any], type[Exception]]] = {
-    'mot': (readers.read_mot_boxes, DatasetError),
-    'kitti': (readers.read_kitti_boxes, DatasetError),
-    'labels': (readers.read_group_labels, DatasetError),
-    'seqinfo': (readers.read_seqinfo, DatasetError),
-    'calib': (readers.read_kitti_calib, DatasetError),
+    'mot': (mot.read_mot_boxes, DatasetError),
+    'kitti': (kitti.read_kitti_boxes, DatasetError),
+    'labels': (groups_csv.read_group_labels, DatasetError),
+    'seqinfo': (mot.read_seqinfo, DatasetError),
+    'calib': (kitti.read_kitti_calib, DatasetError),
     'obsmat': (ethucy.read_obsmat, DatasetError),
     'groups': (ethucy.read_groups, DatasetError),
     'vsp': (ethucy.read_vsp, DatasetError),
@@ -182,14 +182,14 @@ def test_overflowing_boxes_fail_at_read_time_with_file_and_line(workdir: Path) -
     path = workdir / 'overflow.txt'
     path.write_text('1,1,10,20,30,40,1,1,1\n1,2,100,1e308,10,1e308,1,1,1\n', encoding='utf-8')
     with pytest.raises(DatasetError, match=rf'^{path}:2: box y 1e\+308 is beyond \+-2\*\*52 px$'):
-        readers.read_mot_boxes(path)
+        mot.read_mot_boxes(path)
     path.write_text('1,1,10,20,30,40,1,1,1\n1,2,100,3e15,10,3e15,1,1,1\n', encoding='utf-8')
     with pytest.raises(DatasetError, match=rf'^{path}:2: box y \+ height 6e\+15 is beyond \+-2\*\*52 px$'):
-        readers.read_mot_boxes(path)
-    kitti = workdir / 'overflow_kitti.txt'
-    kitti.write_text('0 1 Pedestrian 0 0 -1 -1.7e308 120 1.7e308 300 1.7 0.6 0.8 1 2 10 0\n', encoding='utf-8')
-    with pytest.raises(DatasetError, match=rf'^{kitti}:1: box width is inf$'):
-        readers.read_kitti_boxes(kitti)
+        mot.read_mot_boxes(path)
+    kitti_file = workdir / 'overflow_kitti.txt'
+    kitti_file.write_text('0 1 Pedestrian 0 0 -1 -1.7e308 120 1.7e308 300 1.7 0.6 0.8 1 2 10 0\n', encoding='utf-8')
+    with pytest.raises(DatasetError, match=rf'^{kitti_file}:1: box width is inf$'):
+        kitti.read_kitti_boxes(kitti_file)
 
 
 def test_seqinfo_percent_and_infinite_values(workdir: Path) -> None:
@@ -198,7 +198,7 @@ def test_seqinfo_percent_and_infinite_values(workdir: Path) -> None:
     path.write_text('[Sequence]\nname=100%(x)s\nframeRate=30\nseqLength=600\nimWidth=inf\nimHeight=1080\n',
                     encoding='utf-8')
     with pytest.raises(DatasetError, match=r"imWidth='inf' is not a number"):
-        readers.read_seqinfo(path)
+        mot.read_seqinfo(path)
     path.write_text('[Sequence]\nname=100%(x)s\nframeRate=30\nseqLength=600\nimWidth=1920\nimHeight=1080\n',
                     encoding='utf-8')
-    assert readers.read_seqinfo(path).name == '100%(x)s'
+    assert mot.read_seqinfo(path).name == '100%(x)s'

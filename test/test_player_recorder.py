@@ -19,7 +19,8 @@ from test_bags_convert import make_sequence
 
 from zone_group_ros.bags.convert import convert_sequence
 from zone_group_ros.bags.reader import BagReader
-from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+from zone_group_ros.datasets.groups_csv import read_group_labels
+from zone_group_ros.datasets.mot import open_mot_sequence
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.ros.tools import bag_player_node, recorder
 
@@ -391,8 +392,8 @@ def test_record_all_with_bounded_sequences_strings_and_chars(tmp_path: Path, pro
     .msg naming a missing type)
     is skipped with a warning, and the recording goes on."""
     rclpy = pytest.importorskip('rclpy')
-    from shape_msgs.msg import SolidPrimitive
     from nav_msgs.msg import Goals
+    from shape_msgs.msg import SolidPrimitive
     from std_msgs.msg import Char
     from type_description_interfaces.msg import IndividualTypeDescription
 

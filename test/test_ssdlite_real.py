@@ -15,13 +15,13 @@ import cv2
 import pytest
 from conftest import shared_data
 
-from zone_group_ros.datasets.readers import open_mot_sequence
-from zone_group_ros.detection.evaluation import (
+from zone_group_ros.datasets.mot import open_mot_sequence
+from zone_group_ros.detection.factory import make_detector
+from zone_group_ros.evaluation.detection import (
     DetectionRun,
     evaluate_detector,
     mot_truth_and_ignore,
 )
-from zone_group_ros.detection.factory import make_detector
 
 
 def mot17_samples() -> list[tuple]:

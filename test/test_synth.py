@@ -11,12 +11,8 @@ import numpy as np
 import pytest
 
 from zone_group_ros.cli.main import main as cli_main
-from zone_group_ros.datasets.readers import (
-    open_mot_sequence,
-    read_group_labels,
-    read_mot_boxes,
-    read_seqinfo,
-)
+from zone_group_ros.datasets.groups_csv import read_group_labels
+from zone_group_ros.datasets.mot import open_mot_sequence, read_mot_boxes, read_seqinfo
 from zone_group_ros.datasets.synth import generate_sequence, hog_people, recall_at_iou
 from zone_group_ros.datasets.synth_render import draw_person
 from zone_group_ros.datasets.synth_scene import (

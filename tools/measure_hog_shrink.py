@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from zone_group_ros.datasets.readers import read_mot_boxes
+from zone_group_ros.datasets.mot import read_mot_boxes
 
 SEQUENCES = ['MOT17-09-FRCNN', 'MOT17-04-FRCNN', 'MOT17-02-FRCNN', 'MOT17-11-FRCNN', 'MOT17-05-FRCNN']
 

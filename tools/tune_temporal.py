@@ -55,7 +55,7 @@ def scenes(data: Path, work: Path) -> list[tuple[str, str, Path, Path, Path]]:
 
 def main() -> int:
     """Run the grid and print one line per combination."""
-    from zone_group_ros.datasets.readers import read_group_labels
+    from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.evaluation.sequence import evaluate_sequence, load_boxes
     from zone_group_ros.grouping.groups import GroupingParams
 

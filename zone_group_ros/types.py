@@ -7,10 +7,18 @@ that the paper clusters (Section IV).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+#: Largest magnitude of a box coordinate or size, in pixels: 2**52, where float64 can no longer hold the half
+#: pixel of a foot point (x + w / 2). Far beyond any image, and small enough that nothing computed from valid
+#: boxes overflows: edges and foot points (x + w, y + h), squared distances between foot points (cdist,
+#: K-Means inertia: about 1e32), sums and means of widths (the zone gap and Z-DBSCAN epsilon). Boxes whose
+#: fields are finite but whose sums are not (y = h = 1e308) used to reach the clustering as inf and NaN.
+MAX_COORDINATE = 2.0 ** 52
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,6 +60,30 @@ class Box:
         x2 = max(b.x2 for b in boxes)
         y2 = max(b.y2 for b in boxes)
         return Box(x1, y1, x2 - x1, y2 - y1)
+
+    def problem(self) -> str | None:
+        """Say what is wrong with the box, or None when it is valid.
+
+        Returns
+        -------
+        str or None
+            A short reason (``'x is nan'``, ``'width -2.0 is not positive'``, ``'y 1e+308 is beyond +-2**52 px'``)
+            or None for a finite box with positive width and height whose fields, edges and foot point lie
+            within +-:data:`MAX_COORDINATE`. The grouping core's input check and the dataset readers use it.
+        """
+        for name, value in (('x', self.x), ('y', self.y), ('width', self.w), ('height', self.h)):
+            if not math.isfinite(value):
+                return f'{name} is {value}'
+        if self.w <= 0:
+            return f'width {self.w} is not positive'
+        if self.h <= 0:
+            return f'height {self.h} is not positive'
+        foot_x, _ = self.foot
+        for name, value in (('x', self.x), ('y', self.y), ('width', self.w), ('height', self.h),
+                            ('x + width', self.x2), ('y + height', self.y2), ('foot point x', foot_x)):
+            if not abs(value) <= MAX_COORDINATE:  # also catches an overflow to inf
+                return f'{name} {value:g} is beyond +-2**52 px'
+        return None
 
     def iou(self, other: Box) -> float:
         """Intersection over union with another box (0 when either is empty)."""

@@ -32,11 +32,8 @@ import numpy as np
 
 from zone_group_ros.bags.typestore import make_typestore
 from zone_group_ros.bags.writer import BagWriter
-from zone_group_ros.datasets.readers import (
-    ImageSequence,
-    frame_ranges,
-    read_kitti_calib,
-)
+from zone_group_ros.datasets.kitti import read_kitti_calib
+from zone_group_ros.datasets.sequence import ImageSequence, frame_ranges
 from zone_group_ros.errors import DatasetError
 from zone_group_ros.types import Box, Frame
 
@@ -113,7 +110,8 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
     Parameters
     ----------
     seq:
-        From :func:`~zone_group_ros.datasets.readers.open_mot_sequence` or ``open_kitti_sequence``.
+        From :func:`~zone_group_ros.datasets.mot.open_mot_sequence` or
+        :func:`~zone_group_ros.datasets.kitti.open_kitti_sequence`.
     out:
         Bag folder to create (must not exist).
     labels:

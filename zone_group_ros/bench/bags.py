@@ -71,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     """Generate, convert, play; print the figures."""
     from zone_group_ros.bags.convert import TOPIC_COMPRESSED, convert_sequence  # noqa: PLC0415
     from zone_group_ros.bags.reader import BagReader  # noqa: PLC0415
-    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels  # noqa: PLC0415
+    from zone_group_ros.datasets.groups_csv import read_group_labels  # noqa: PLC0415
+    from zone_group_ros.datasets.mot import open_mot_sequence  # noqa: PLC0415
     from zone_group_ros.datasets.synth import generate_sequence  # noqa: PLC0415
     from zone_group_ros.datasets.synth_scene import SynthConfig  # noqa: PLC0415
 

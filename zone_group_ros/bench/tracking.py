@@ -100,7 +100,7 @@ def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[Ben
     """The first ``frames`` consecutive images present of a MOT17 sequence, resized, gt boxes on every frame."""
     import cv2
 
-    from zone_group_ros.datasets.readers import open_mot_sequence
+    from zone_group_ros.datasets.mot import open_mot_sequence
 
     seq = open_mot_sequence(seq_dir)
     out = []

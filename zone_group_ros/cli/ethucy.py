@@ -42,20 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Convert the scene(s) and print one summary line per scene."""
     from zone_group_ros.datasets import ethucy
-    from zone_group_ros.errors import ConfigError, DatasetError
+    from zone_group_ros.errors import ConfigError
 
     for name in ('height_m', 'width_m', 'upright_factor', 'frame_rate'):
         if not getattr(args, name) > 0:
             raise ConfigError(f'--{name.replace("_", "-")} must be positive, got {getattr(args, name)}')
-    root: Path = args.scene
-    if (root / 'obsmat.txt').is_file():
-        scenes = [(root, args.out)]
-    else:
-        found = sorted(p.parent for p in root.glob('**/obsmat.txt'))
-        if not found:
-            raise DatasetError(f'{root}: no obsmat.txt in it or below it')
-        scenes = [(p, args.out / p.name) for p in found]
-    for scene, out in scenes:
+    for scene, out in ethucy.find_scenes(args.scene, args.out):
         conv = ethucy.convert_scene(scene, homography=args.homography, height_m=args.height_m,
                                     width_m=args.width_m, upright_factor=args.upright_factor,
                                     keep_outside=args.keep_outside)

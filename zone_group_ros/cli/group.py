@@ -99,15 +99,11 @@ def run(args: argparse.Namespace) -> int:
 
 def run_group(args: argparse.Namespace) -> int:
     """Group every frame of a box file and write the labels CSV."""
-    from zone_group_ros.datasets.readers import (
-        read_kitti_boxes,
-        read_mot_boxes,
-        read_seqinfo,
-        write_group_labels,
-    )
     from dataclasses import replace
 
-    from zone_group_ros.datasets.readers import KITTI_FRAME_RATE
+    from zone_group_ros.datasets.groups_csv import write_group_labels
+    from zone_group_ros.datasets.kitti import KITTI_FRAME_RATE, read_kitti_boxes
+    from zone_group_ros.datasets.mot import read_mot_boxes, read_seqinfo
     from zone_group_ros.grouping.groups import TEMPORAL, GroupingParams, group_frame
     from zone_group_ros.grouping.temporal import TemporalGrouper
 
@@ -161,7 +157,7 @@ def run_group(args: argparse.Namespace) -> int:
 
 def run_evaluate(args: argparse.Namespace) -> int:
     """Print the metrics of a predicted labels CSV against a true one."""
-    from zone_group_ros.datasets.readers import read_group_labels
+    from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.evaluation.metrics import evaluate
 
     result = evaluate(read_group_labels(args.pred), read_group_labels(args.truth))

@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     import cv2  # noqa: PLC0415
     from tqdm import tqdm  # noqa: PLC0415
 
-    from zone_group_ros.datasets.readers import read_mot_boxes  # noqa: PLC0415
+    from zone_group_ros.datasets.mot import read_mot_boxes  # noqa: PLC0415
     from zone_group_ros.datasets.synth import (  # noqa: PLC0415
         generate_sequence,
         hog_people,

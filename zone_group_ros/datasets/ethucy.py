@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from zone_group_ros.datasets.readers import read_text, text_lines
+from zone_group_ros.datasets.text import read_text, text_lines
 from zone_group_ros.errors import DatasetError
 from zone_group_ros.types import Box, Frame, Pedestrian
 
@@ -523,6 +523,17 @@ def convert_scene(scene_dir: Path, homography: str = 'auto', height_m: float = P
                            dropped_outside=dropped, inside_fraction=float(inside.mean()))
 
 
+def find_scenes(root: Path, out: Path) -> list[tuple[Path, Path]]:
+    """(scene folder, output folder): ``root`` itself when it holds ``obsmat.txt``, else every scene below it
+    (output ``out/<scene name>``). DatasetError when there is none."""
+    if (root / 'obsmat.txt').is_file():
+        return [(root, out)]
+    found = sorted(p.parent for p in root.glob('**/obsmat.txt'))
+    if not found:
+        raise DatasetError(f'{root}: no obsmat.txt in it or below it')
+    return [(p, out / p.name) for p in found]
+
+
 def write_mot_sequence(conv: SceneConversion, out_dir: Path, reference: Path | None = None,
                        frame_rate: float = ANNOTATION_RATE_HZ) -> None:
     """Write ``out_dir/gt/gt.txt``, ``seqinfo.ini``, ``groups.csv`` (``frame,id,group``), ``homography.txt``
@@ -534,7 +545,8 @@ def write_mot_sequence(conv: SceneConversion, out_dir: Path, reference: Path | N
     (``seqinfo.ini`` says so in ``imgNote``); use it as a background, never as input to a detector. ``seqinfo.ini`` records the source frame mapping
     (``sourceFirstFrame``, ``sourceFrameStep``) and where the homography came from.
     """
-    from zone_group_ros.datasets.readers import write_group_labels, write_mot_boxes  # noqa: PLC0415
+    from zone_group_ros.datasets.groups_csv import write_group_labels  # noqa: PLC0415
+    from zone_group_ros.datasets.mot import write_mot_boxes  # noqa: PLC0415
 
     out_dir = Path(out_dir)
     (out_dir / 'gt').mkdir(parents=True, exist_ok=True)

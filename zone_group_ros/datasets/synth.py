@@ -14,7 +14,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from zone_group_ros.datasets.readers import write_group_labels, write_mot_boxes
+from zone_group_ros.datasets.groups_csv import write_group_labels
+from zone_group_ros.datasets.mot import write_mot_boxes
 from zone_group_ros.datasets.synth_render import Renderer
 from zone_group_ros.datasets.synth_scene import SynthConfig, SynthScene, simulate
 from zone_group_ros.errors import DatasetError

@@ -11,7 +11,6 @@ the filter.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
@@ -22,43 +21,20 @@ from zone_group_ros.types import Frame, Pedestrian
 #: ground-truth class ``1`` and ``-1`` (class absent, as in MOT det.txt, whose rows are all pedestrians).
 #: Names are compared exactly: KITTI's ``Person`` (a sitting person) must not pass as COCO's ``person``.
 DEFAULT_PEDESTRIAN_CLASSES: tuple[str, ...] = ('person', 'Pedestrian', '1', '-1')
-#: Largest magnitude of a box coordinate or size, in pixels: 2**52, where float64 can no longer hold the half
-#: pixel of a foot point (x + w / 2). Far beyond any image, and small enough that nothing computed from valid
-#: boxes overflows: edges and foot points (x + w, y + h), squared distances between foot points (cdist,
-#: K-Means inertia: about 1e32), sums and means of widths (the zone gap and Z-DBSCAN epsilon). Boxes whose
-#: fields are finite but whose sums are not (y = h = 1e308) used to reach the clustering as inf and NaN.
-MAX_COORDINATE = 2.0 ** 52
 
 
 def box_problem(pedestrian: Pedestrian) -> str | None:
     """Say what is wrong with a pedestrian's box, or None when it is valid.
 
+    The check is :meth:`~zone_group_ros.types.Box.problem`: finite, positive size, fields, edges and foot point
+    within +-:data:`~zone_group_ros.types.MAX_COORDINATE` px.
+
     Parameters
     ----------
     pedestrian
         The pedestrian to check.
-
-    Returns
-    -------
-    str or None
-        A short reason (``'x is nan'``, ``'width -2.0 is not positive'``, ``'y 1e+308 is beyond +-2**52 px'``)
-        or None for a finite box with positive width and height whose fields, edges and foot point lie within
-        +-:data:`MAX_COORDINATE`.
     """
-    box = pedestrian.box
-    for name, value in (('x', box.x), ('y', box.y), ('width', box.w), ('height', box.h)):
-        if not math.isfinite(value):
-            return f'{name} is {value}'
-    if box.w <= 0:
-        return f'width {box.w} is not positive'
-    if box.h <= 0:
-        return f'height {box.h} is not positive'
-    foot_x, foot_y = box.foot
-    for name, value in (('x', box.x), ('y', box.y), ('width', box.w), ('height', box.h), ('x + width', box.x2),
-                        ('y + height', box.y2), ('foot point x', foot_x)):
-        if not abs(value) <= MAX_COORDINATE:  # also catches an overflow to inf
-            return f'{name} {value:g} is beyond +-2**52 px'
-    return None
+    return pedestrian.box.problem()
 
 
 def validate_frame(frame: Frame) -> None:
