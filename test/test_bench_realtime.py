@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from conftest import VENV_BIN, ros_env
 
-from zone_group_ros.bench.realtime import format_table, tracked_box_iou
 from zone_group_ros.evaluation.online import OutputFrame, OutputGroup
-from zone_group_ros.evaluation.report import REALTIME_BEGIN, REALTIME_END, _splice_realtime
+from zone_group_ros.evaluation.realtime import format_table, tracked_box_iou
+from zone_group_ros.evaluation.report import REALTIME_BEGIN, REALTIME_END, splice_realtime
 from zone_group_ros.types import Box, Frame, Pedestrian
 
 TRUTH = {5: Frame(5, [Pedestrian(1, Box(0, 0, 10, 20)), Pedestrian(2, Box(10, 0, 10, 20)),
@@ -50,8 +50,8 @@ def test_the_table_and_its_section_in_results_md(tmp_path: Path) -> None:
     assert table.index('| csrt') < table.index('| kcf')  # side by side: same size and rate together
     page = tmp_path / 'results.md'
     page.write_text('# Evaluation results\n\nthe rest\n')
-    page.write_text(_splice_realtime(page, result))
-    page.write_text(_splice_realtime(page, {**result, 'rows': [ROW]}))  # replaced, not appended twice
+    page.write_text(splice_realtime(page, result))
+    page.write_text(splice_realtime(page, {**result, 'rows': [ROW]}))  # replaced, not appended twice
     text = page.read_text()
     assert text.count(REALTIME_BEGIN) == 1 and text.count(REALTIME_END) == 1 and 'the rest' in text
     assert '| kcf | 960x540 |' in text and '| csrt |' not in text

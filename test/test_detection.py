@@ -23,16 +23,16 @@ from zone_group_ros.detection.base import (
     to_pedestrians,
     touches_inner_edge,
 )
-from zone_group_ros.detection.evaluation import (
+from zone_group_ros.detection.factory import backend_parameters, make_detector
+from zone_group_ros.detection.hog import HOGDetector, shrink_box
+from zone_group_ros.detection.ssdlite import SSDLiteDetector, default_ssdlite_model
+from zone_group_ros.errors import ConfigError, DetectorError
+from zone_group_ros.evaluation.detection import (
     DetectionCounts,
     evaluate_detector,
     match_detections,
     mot_truth_and_ignore,
 )
-from zone_group_ros.detection.factory import backend_parameters, make_detector
-from zone_group_ros.detection.hog import HOGDetector, shrink_box
-from zone_group_ros.detection.ssdlite import SSDLiteDetector, default_ssdlite_model
-from zone_group_ros.errors import ConfigError, DetectorError
 from zone_group_ros.types import Box
 
 MOT17_09 = 'MOT17-09-FRCNN'
@@ -54,7 +54,7 @@ def rendered_people() -> tuple[np.ndarray, list[Box]]:
 
 def mot_frame(index: int = 1) -> tuple[np.ndarray, list[Box]]:
     """A real MOT17-09 frame and its ground-truth people at least 50 % visible (skips when the data is absent)."""
-    from zone_group_ros.datasets.readers import read_mot_boxes
+    from zone_group_ros.datasets.mot import read_mot_boxes
 
     seq = shared_data('mot17', MOT17_09)
     image = cv2.imread(str(seq / 'img1' / f'{index:06d}.jpg'))

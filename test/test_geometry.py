@@ -237,8 +237,8 @@ def test_locate_cli_camera_info_yaml(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize('seq', ['0013', '0016'])
 def test_kitti_targets(seq: str) -> None:
-    from zone_group_ros.datasets.readers import read_kitti_calib
-    from zone_group_ros.geometry.evaluate import evaluate_kitti
+    from zone_group_ros.datasets.kitti import read_kitti_calib
+    from zone_group_ros.evaluation.locate import evaluate_kitti
 
     root = shared_data('kitti-tracking', 'training')
     p2 = read_kitti_calib(root / 'calib' / f'{seq}.txt').p2

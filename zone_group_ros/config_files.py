@@ -1,8 +1,11 @@
-"""Where the shipped parameter files (``config/*.yaml``) are: the source tree, else the installed share folder."""
+"""Where the shipped parameter files (``config/*.yaml``) are (the source tree, else the installed share folder), and
+copies of one with per-node overrides (the demo's and the benchmarks' ``params.yaml``)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from zone_group_ros.errors import ConfigError
 
@@ -29,3 +32,27 @@ def find_config(name: str) -> Path:
     if not installed.is_file():
         raise ConfigError(f'config/{name} not found in {SOURCE_CONFIG} nor in {installed.parent}')
     return installed
+
+
+def config_or_default(explicit: Path | None, default: str = 'synthetic.yaml') -> Path:
+    """The given parameter file, else the shipped ``config/<default>`` (:func:`find_config`)."""
+    return explicit if explicit is not None else find_config(default)
+
+
+def write_params(base: Path, out: Path, overrides: Mapping[str, Mapping[str, Any]]) -> Path:
+    """Copy the node parameter YAML ``base`` to ``out`` with per-node overrides, e.g.
+    ``{'detector_node': {'backend': 'hog'}}`` (``/<node>: ros__parameters:`` sections, created when missing).
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
+    import yaml  # noqa: PLC0415 - only the commands that write parameter files need it
+
+    data = yaml.safe_load(base.read_text()) or {}
+    for node, values in overrides.items():
+        section = data.setdefault(f'/{node}', {}).setdefault('ros__parameters', {})
+        section.update(values)
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out

@@ -28,10 +28,11 @@ from typing import Any
 
 import numpy as np
 
+from zone_group_ros.evaluation.realtime import NODES, format_table, tracked_box_iou
+
 DEFAULT_TRACKERS = ('flow', 'csrt')
 DEFAULT_RATES = (10.0, 15.0, 30.0)
 DEFAULT_SIZES = ('960x540', '1920x1080')
-NODES = ('detector_node', 'grouping_node', 'tracker_node')
 TRACKER_STATUS = 'tracker_node: tracking'
 
 
@@ -62,7 +63,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _scene_bag(work: Path, width: int, height: int, fps: float, frames: int) -> tuple[Path, Path]:
     """(scene folder, bag) of the synthetic scene at this size and rate, generated once and cached."""
     from zone_group_ros.bags.convert import convert_sequence
-    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+    from zone_group_ros.datasets.groups_csv import read_group_labels
+    from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.datasets.synth import generate_sequence
     from zone_group_ros.datasets.synth_scene import SynthConfig
 
@@ -103,8 +105,11 @@ def _percentiles(values: list[float]) -> dict[str, float | None]:
 def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: float, duration: float,
             tag: str) -> dict[str, Any]:
     """One launched run; the figures of one table row."""
-    from zone_group_ros.cli.demo import _config_path, _venv, read_recording, write_params
-    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+    from zone_group_ros.config_files import config_or_default, write_params
+    from zone_group_ros.datasets.groups_csv import read_group_labels
+    from zone_group_ros.datasets.mot import open_mot_sequence
+    from zone_group_ros.evaluation.recording import read_recording
+    from zone_group_ros.ros.tools.scripts import console_script
 
     frames = max(1, int(round(duration * fps)))
     scene, bag = _scene_bag(args.work, size[0], size[1], fps, frames)
@@ -120,10 +125,10 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     overrides.setdefault('detector_node', {})['backend'] = args.detector
     if args.detector == 'hog' and size[0] > 960:  # HOG on a 960-wide copy: the walkers are big enough there
         overrides['detector_node'].setdefault('hog_upscale', round(960 / size[0], 4))
-    params = write_params(_config_path(args.config), run_dir / 'params.yaml', overrides)
+    params = write_params(config_or_default(args.config), run_dir / 'params.yaml', overrides)
     stats_file = run_dir / 'stats.json'
     started = time.monotonic()
-    proc = subprocess.run([_venv('zone-group'), 'launch', '--config', str(params), '--bag', str(bag), '--record',
+    proc = subprocess.run([console_script('zone-group'), 'launch', '--config', str(params), '--bag', str(bag), '--record',
                            str(run_dir / 'record'), '--stats', str(stats_file), '--log-dir', str(run_dir / 'logs'),
                            '--no-progress', '--expected-frames', str(frames)],
                           check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -155,65 +160,6 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     return row
 
 
-def tracked_box_iou(outputs: list[Any], truth: dict[int, Any], labels: dict[int, dict[int, int]]) -> float | None:
-    """Mean IoU of every published group box between keyframes with the best-matching true group box (the union of
-    its members' true boxes) on that frame, one-to-one (``scipy.optimize.linear_sum_assignment``); an unmatched
-    output group scores 0. Member ids are not used: under a latency budget a frame's member ids may refer to an
-    older keyframe's detections than the scoring of ``evaluation.online`` assumes."""
-    from scipy.optimize import linear_sum_assignment
-
-    from zone_group_ros.types import Box
-
-    scores: list[float] = []
-    for out in outputs:
-        if out.keyframe or not out.groups or out.frame not in truth:
-            continue
-        frame_labels = labels.get(out.frame, {})
-        members: dict[int, list[Any]] = {}
-        for p in truth[out.frame].pedestrians:
-            if p.id in frame_labels:
-                members.setdefault(frame_labels[p.id], []).append(p.box)
-        true_boxes = [Box.union(b) for b in members.values()]
-        if not true_boxes:
-            scores.extend([0.0] * len(out.groups))
-            continue
-        iou = np.array([[g.box.iou(t) for t in true_boxes] for g in out.groups])
-        rows, cols = linear_sum_assignment(iou, maximize=True)
-        scores.extend(iou[rows, cols].tolist() + [0.0] * (len(out.groups) - len(rows)))
-    return float(np.mean(scores)) if scores else None
-
-
-def _ms(stage: dict[str, Any] | None) -> str:
-    stage = stage or {}
-    return f"{stage['median_ms']:.0f}/{stage['p95_ms']:.0f}" if 'median_ms' in stage else '-'
-
-
-def format_table(result: dict[str, Any]) -> str:
-    """Markdown table of the rows, side by side by tracker, then the long run (if any)."""
-    head = ('| tracker | size | fps in | frames | answered | skipped | coasted | fps out | detector ms med/p95 | '
-            'grouping ms | image -> groups ms | CPU % det/grp/trk | tracked IoU |')
-    lines = [head, '|' + '---|' * head.count(' | ') + '---|']
-    for r in sorted(result['rows'], key=lambda r: (r['size'], r['fps'], r['tracker'])):
-        if 'latency' not in r:
-            lines.append(f"| {r['tracker']} | {r['size']} | {r['fps']:g} | {r['frames']} | error: {r.get('error')} |")
-            continue
-        cpu = '/'.join('-' if r['cpu_percent'][n] is None else f"{r['cpu_percent'][n]:.0f}" for n in NODES)
-        lat = r['latency']
-        lines.append(f"| {r['tracker']} | {r['size']} | {r['fps']:g} | {r['frames']} | {r['published']} | "
-                     f"{r['skipped']} | {r['coasted']} | {r['output_fps']} | {_ms(lat['detector'])} | "
-                     f"{_ms(lat['grouping'])} | {_ms(lat['tracker'])} | {cpu} | {r['tracked_box_iou']} |")
-    long = result.get('long')
-    if long and 'latency' in long:
-        lines += ['', f"Long run ({long['tracker']}, {long['size']}, {long['fps']:g} fps, {long['frames']} frames): "
-                      f"image -> /pedestrian_groups p95 {long['first_10s']['p95_ms']} ms in the first 10 s, "
-                      f"{long['last_10s']['p95_ms']} ms in the last 10 s; {long['published']} answered, "
-                      f"{long['skipped']} skipped, {long['coasted']} coasted."]
-    env = result.get('machine', {})
-    lines += ['', f"Machine: {env.get('cpus')} CPUs, load average {env.get('loadavg_before')} before / "
-                  f"{env.get('loadavg_after')} after; detector {result.get('detector')}; {result.get('when')}."]
-    return '\n'.join(lines)
-
-
 def _loadavg() -> str:
     try:
         return ' '.join(Path('/proc/loadavg').read_text().split()[:3])
@@ -223,7 +169,7 @@ def _loadavg() -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run every configuration, print the table, write --json."""
-    from zone_group_ros.cli.evaluate_sequence import parse_size
+    from zone_group_ros.datasets.sequence import parse_size
 
     sizes = []
     for text in args.sizes:

@@ -127,14 +127,14 @@ def run(args: argparse.Namespace) -> int:
     """Run ``zone-group detect``; returns the exit code."""
     import cv2
 
-    from zone_group_ros.datasets.readers import open_mot_sequence
-    from zone_group_ros.detection.evaluation import (
+    from zone_group_ros.datasets.mot import open_mot_sequence
+    from zone_group_ros.detection.factory import make_detector
+    from zone_group_ros.errors import DatasetError
+    from zone_group_ros.evaluation.detection import (
         DetectionCounts,
         evaluate_detector,
         mot_truth_and_ignore,
     )
-    from zone_group_ros.detection.factory import make_detector
-    from zone_group_ros.errors import DatasetError
 
     if args.step < 1 or args.max_frames < 0 or args.warmup < 0:
         raise ConfigError('--step must be >= 1, --max-frames and --warmup >= 0')

@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Print the Markdown table."""
     from zone_group_ros.errors import DatasetError
-    from zone_group_ros.geometry.evaluate import format_table, kitti_table
+    from zone_group_ros.evaluation.locate import format_table, kitti_table
 
     scores = kitti_table(args.kitti, [s.strip() for s in args.sequences.split(',') if s.strip()])
     if not scores:

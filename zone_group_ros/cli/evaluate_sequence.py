@@ -26,49 +26,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-filter', action='store_true', help='group every valid box (no object filtering)')
 
 
-def parse_size(text: str | None) -> tuple[int, int] | None:
-    """``WxH`` -> (W, H)."""
-    if text is None:
+def _frame_range(text: str | None) -> tuple[int, int] | None:
+    """``A:B`` (or ``A``) -> (A, B)."""
+    if not text:
         return None
-    try:
-        w, h = (int(v) for v in text.lower().split('x'))
-    except ValueError:
-        raise SystemExit(f'--image-size must look like 1920x1080, got {text!r}') from None
-    if w <= 0 or h <= 0:
-        raise SystemExit(f'--image-size must be positive, got {text!r}')
-    return (w, h)
+    first, _, last = text.partition(':')
+    return int(first), int(last or first)
 
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the table."""
-    from dataclasses import replace
-
-    from zone_group_ros.datasets.readers import read_group_labels
-    from zone_group_ros.errors import ConfigError
-    from zone_group_ros.evaluation.sequence import (
-        evaluate_sequence,
-        format_table,
-        load_boxes,
-        write_outputs,
-    )
-    from zone_group_ros.grouping.groups import BOX_METHODS, GroupingParams
+    from zone_group_ros.datasets.sequence import parse_size
+    from zone_group_ros.evaluation.sequence import evaluate_to_folder, format_table
+    from zone_group_ros.grouping.groups import BOX_METHODS
 
     methods = list(BOX_METHODS) if args.methods == 'all' else [m.strip() for m in args.methods.split(',') if m.strip()]
-    unknown = [m for m in methods if m not in BOX_METHODS]
-    if unknown:
-        raise ConfigError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(BOX_METHODS)}")
     labels_path = args.labels or (args.seq / 'groups.csv' if args.seq.is_dir() else None)
-    if labels_path is None or not labels_path.is_file():
-        raise ConfigError(f'group labels not found: {labels_path} (pass --labels; zone-group label-groups proposes them)')
-    params = GroupingParams.from_yaml(args.config) if args.config else GroupingParams()
-    boxes = load_boxes(args.dataset, args.seq, args.boxes, parse_size(args.image_size), args.images)
-    if args.frames:
-        first, _, last = args.frames.partition(':')
-        lo, hi = int(first), int(last or first)
-        boxes = replace(boxes, frames={f: fr for f, fr in boxes.frames.items() if lo <= f <= hi})
-    truth = read_group_labels(labels_path)
-    results = evaluate_sequence(boxes, truth, methods, params, apply_filter=not args.no_filter)
-    summary = write_outputs(args.out, boxes, truth, results, args.dataset, args.plot_frame)
+    boxes, summary = evaluate_to_folder(args.dataset, args.seq, labels_path, args.out, args.config, methods,
+                                        args.boxes, parse_size(args.image_size), args.images,
+                                        _frame_range(args.frames), not args.no_filter, args.plot_frame)
     print(f'{boxes.name}: {boxes.source}, labels {labels_path}')
     print(format_table(summary['methods']))
     print(f'wrote {args.out}/summary.json, per_frame.csv, methods.png, ari_per_frame.png'

@@ -6,7 +6,8 @@
     zone-group label-groups --format mot --boxes out/ethucy/zara01/gt/gt.txt --out /tmp/z.csv \\
         --truth out/ethucy/zara01/groups.csv        # score against human labels (mean per-frame ARI)
 
-The result approximates human annotation (see :mod:`zone_group_ros.datasets.label_groups`); correct the CSV by
+The result approximates human annotation (see :mod:`zone_group_ros.datasets.label_groups`; the file is read and
+filtered by :func:`zone_group_ros.evaluation.labels.propose_file_labels`); correct the CSV by
 hand where needed. Only pedestrians are labelled (MOT class 1 with the consider flag set, KITTI
 ``Pedestrian``); the far-away filter is not applied, so labels cover every pedestrian.
 """
@@ -15,9 +16,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-
-#: Frame rate used when none is given and no seqinfo.ini is found (MOT17 sequences are mostly 30 fps).
-MOT_DEFAULT_FRAME_RATE = 30.0
 
 
 def _image_size(text: str) -> tuple[int, int]:
@@ -66,36 +64,15 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     from collections import Counter
 
-    from zone_group_ros.datasets import label_groups
-    from zone_group_ros.datasets import readers as datasets
-    from zone_group_ros.errors import ConfigError
-    from zone_group_ros.grouping import filtering
+    from zone_group_ros.datasets import groups_csv, label_groups
+    from zone_group_ros.evaluation.labels import propose_file_labels
 
-    width, height = args.image_size or (0, 0)
-    frame_rate = float(args.frame_rate)
-    if frame_rate < 0:
-        raise ConfigError(f'--frame-rate must be positive, got {frame_rate}')
-    if args.format == 'mot':
-        seqinfo = args.boxes.parent.parent / 'seqinfo.ini'
-        if seqinfo.is_file():
-            info = datasets.read_seqinfo(seqinfo)
-            width, height = (width, height) if args.image_size else (info.width, info.height)
-            frame_rate = frame_rate or info.frame_rate
-        frame_rate = frame_rate or MOT_DEFAULT_FRAME_RATE
-        frames = datasets.read_mot_boxes(args.boxes, width, height)
-    else:
-        frame_rate = frame_rate or datasets.KITTI_FRAME_RATE
-        frames = datasets.read_kitti_boxes(args.boxes, width, height)
-    classes = tuple(c.strip() for c in args.classes.split(',') if c.strip()) or filtering.DEFAULT_PEDESTRIAN_CLASSES
-    rules = filtering.FilterRules(pedestrian_classes=classes, require_consider=True, min_visibility=0.0,
-                                  horizon_ratio=0.0)
-    kept = {n: filtering.filter_frame(f, rules) for n, f in frames.items()}
-    kept = {n: f for n, f in kept.items() if f.pedestrians}
+    classes = tuple(c.strip() for c in args.classes.split(',') if c.strip())
     params = label_groups.ProposerParams(**{name: getattr(args, name)
                                             for name in label_groups.ProposerParams.__dataclass_fields__})
-    params.validate()
-    labels = label_groups.propose_group_labels(kept, frame_rate, params)
-    datasets.write_group_labels(args.out, labels)
+    proposed = propose_file_labels(args.format, args.boxes, args.image_size, args.frame_rate, classes, params)
+    labels, frame_rate = proposed.labels, proposed.frame_rate
+    groups_csv.write_group_labels(args.out, labels)
 
     sizes = label_groups.group_size_counts(labels)
     people = sum(len(f) for f in labels.values())
@@ -108,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
           f'{in_groups / people:.1%} of pedestrian boxes in a group' if people else 'no pedestrians')
     print('group-instance counts by size: ' + ', '.join(f'{s}: {n}' for s, n in sizes.items()))
     if args.truth is not None:
-        truth = datasets.read_group_labels(args.truth)
+        truth = groups_csv.read_group_labels(args.truth)
         ari, scored = label_groups.mean_ari(labels, truth)
         print(f'mean per-frame ARI against {args.truth}: {ari:.3f} over {scored} frames')
     print(f'wrote {args.out}')

@@ -44,10 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the boxes and the camera, locate, write the CSV, print a summary."""
-    from zone_group_ros.datasets import readers
+    from zone_group_ros.datasets import kitti, mot
     from zone_group_ros.errors import ConfigError
+    from zone_group_ros.evaluation.locate import KITTI_PERSON_HEIGHT
     from zone_group_ros.geometry.camera import CameraModel, camera_from_kitti, mounting_from_degrees
-    from zone_group_ros.geometry.evaluate import KITTI_PERSON_HEIGHT
     from zone_group_ros.geometry.ground import CueModel
     from zone_group_ros.geometry.offline import locate_frames, write_positions
     from zone_group_ros.grouping import filtering
@@ -69,13 +69,13 @@ def run(args: argparse.Namespace) -> int:
     cues = CueModel(person_height=float(person), sigma_ground_deg=float(args.ground_sigma),
                     use_height=not args.no_height_cue)
     if args.calib is not None:
-        camera = camera_from_kitti(readers.read_kitti_calib(args.calib).p2, mounting)
+        camera = camera_from_kitti(kitti.read_kitti_calib(args.calib).p2, mounting)
     else:
         camera = CameraModel.from_yaml(args.camera_info, mounting)
     if args.format == 'mot':
-        frames = readers.read_mot_boxes(args.boxes)
+        frames = mot.read_mot_boxes(args.boxes)
     else:
-        frames = readers.read_kitti_boxes(args.boxes)
+        frames = kitti.read_kitti_boxes(args.boxes)
     rules = filtering.FilterRules(pedestrian_classes=filtering.DEFAULT_PEDESTRIAN_CLASSES, require_consider=True,
                                   min_visibility=0.0, horizon_ratio=0.0)
     kept = {n: filtering.filter_frame(f, rules) for n, f in frames.items()}

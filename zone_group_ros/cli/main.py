@@ -51,7 +51,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                         'KITTI ground-position errors against the labels\' 3-D locations (table)'),
     'bench': ('zone_group_ros.cli.bench',
              'run a benchmark (grouping, ...) or all of them'),
-    'report': ('zone_group_ros.evaluation.report',
+    'report': ('zone_group_ros.cli.report',
               'regenerate docs/results.md: every method on every dataset at hand, next to the paper'),
 }
 

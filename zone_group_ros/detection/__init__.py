@@ -1,8 +1,8 @@
 """Pedestrian detectors: one ``detect(bgr) -> list[Pedestrian]`` protocol, four backends and a factory.
 
 Modules: ``base`` (the protocol, checks, NMS, tiling), one module per backend (``ssdlite``, ``hog``,
-``fasterrcnn``, ``onnx_yolo``), ``factory`` (``make_detector`` by name), ``evaluation`` (recall / precision against ground truth),
-``stamp_match`` (the ``ground_truth`` oracle's stamp matching).
+``fasterrcnn``, ``onnx_yolo``), ``factory`` (``make_detector`` by name), ``stamp_match`` (the ``ground_truth``
+oracle's stamp matching). Recall / precision against ground truth: ``zone_group_ros.evaluation.detection``.
 
 The paper (Section III-A) detects pedestrians with Faster R-CNN on every keyframe; its groups are then built from the
 boxes' foot points. The backends here:

@@ -81,28 +81,28 @@ def homography_locator(world_to_image: NDArray[np.float64]) -> Locator:
 
 def run_all(data: Path, synth_dir: Path | None, kitti_labels: Path | None, cfg: Path) -> list[Comparison]:
     """Every comparison whose data is at hand (synthetic sequence folder, KITTI labels csv, ETH/UCY folder)."""
-    from zone_group_ros.datasets import ethucy, readers  # noqa: PLC0415
+    from zone_group_ros.datasets import ethucy, groups_csv, kitti, mot  # noqa: PLC0415
+    from zone_group_ros.evaluation.locate import KITTI_PERSON_HEIGHT  # noqa: PLC0415
     from zone_group_ros.geometry.calibrate import calibrate_person_height  # noqa: PLC0415
     from zone_group_ros.geometry.camera import CameraModel, Mounting, camera_from_kitti  # noqa: PLC0415
-    from zone_group_ros.geometry.evaluate import KITTI_PERSON_HEIGHT  # noqa: PLC0415
     from zone_group_ros.geometry.ground import CueModel  # noqa: PLC0415
 
     out: list[Comparison] = []
     if synth_dir is not None and (synth_dir / 'calib.txt').is_file():
-        seq = readers.open_mot_sequence(synth_dir)
-        cam = camera_from_kitti(readers.read_kitti_calib(synth_dir / 'calib.txt').p2, Mounting(1.5))
-        out.append(compare('synthetic (seed 0)', seq.boxes, readers.read_group_labels(synth_dir / 'groups.csv'),
+        seq = mot.open_mot_sequence(synth_dir)
+        cam = camera_from_kitti(kitti.read_kitti_calib(synth_dir / 'calib.txt').p2, Mounting(1.5))
+        out.append(compare('synthetic (seed 0)', seq.boxes, groups_csv.read_group_labels(synth_dir / 'groups.csv'),
                            camera_locator(cam, CueModel(use_height=False)),
                            GroupingParams.from_yaml(cfg / 'synthetic.yaml'), seq.width, seq.height))
     kitti_root = data / 'kitti-tracking' / 'training'
     if kitti_labels is not None and kitti_labels.is_file():
-        frames = readers.read_kitti_boxes(kitti_root / 'label_02' / '0013.txt', 1242, 375)
-        cam = camera_from_kitti(readers.read_kitti_calib(kitti_root / 'calib' / '0013.txt').p2, Mounting(1.65))
+        frames = kitti.read_kitti_boxes(kitti_root / 'label_02' / '0013.txt', 1242, 375)
+        cam = camera_from_kitti(kitti.read_kitti_calib(kitti_root / 'calib' / '0013.txt').p2, Mounting(1.65))
         peds = np.array([[p.box.x, p.box.y, p.box.w, p.box.h] for f in frames.values() for p in f.pedestrians
                          if p.class_name == 'Pedestrian']).reshape(-1, 4)
         cues = CueModel(person_height=calibrate_person_height(peds, cam,
                                                               CueModel(person_height=KITTI_PERSON_HEIGHT)).height)
-        out.append(compare('KITTI-0013', frames, readers.read_group_labels(kitti_labels), camera_locator(cam, cues),
+        out.append(compare('KITTI-0013', frames, groups_csv.read_group_labels(kitti_labels), camera_locator(cam, cues),
                            GroupingParams.from_yaml(cfg / 'kitti.yaml'), 1242, 375))
     eth = data / 'eth-ucy-groups'
     for scene in sorted(p.parent for p in eth.glob('**/obsmat.txt')) if eth.is_dir() else []:

@@ -10,7 +10,6 @@ that got a position.
 from __future__ import annotations
 
 import dataclasses
-
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path

@@ -1,38 +1,18 @@
-"""``zone-group report``: regenerate ``docs/results.md``, the evaluation next to the paper's numbers.
-
-Runs the same commands a user would (``label-groups``, ``ethucy``, ``evaluate-sequence``, ``bench pipeline``)
-on the data that is at hand and writes one Markdown page:
-
-- MOT17-02 and KITTI-0013 with ground-truth boxes and group labels *proposed* by ``label-groups`` (the paper's
-  human labels were never released), on the first ten frames (the paper's "ten-frame sequence") and on all frames;
-- the ETH/UCY scenes with their *human* group labels (boxes synthesised from the ground plane);
-- the synthetic street scene with its exact labels;
-- end-to-end scores (pedestrian recall, group F1 against all true groups at the half / 2/3 / exact criteria)
-  with ground-truth boxes and with detector boxes (MOT17-02's detection file and SSDLite on its shipped images,
-  HOG on the synthetic scene), beside the ARI over the detected pedestrians;
-- the detection + tracking time of the paper's Table 5 (``bench pipeline``);
-- ground positions on KITTI 0013 / 0016 against the labels' 3-D locations (``evaluate-locate``), and the metric
-  method ground-dbscan against Z-DBSCAN (``zone_group_ros.evaluation.ground_compare``).
-
-Datasets that are absent are listed as skipped. Nothing here is typed by hand: rerun the command to update.
+"""The Markdown of ``docs/results.md`` (``zone-group report``, :mod:`zone_group_ros.cli.report`): the ARI and F1
+tables next to the paper's numbers, the end-to-end scores, the paper's Table 5 timings, the real-time table and the
+ground positions, each rendered from the figures the evaluation computed (nothing typed by hand).
 """
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import io
-import json
 import platform
-import re
 import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.grouping.groups import BOX_METHODS, GroupingParams
+from zone_group_ros.evaluation.realtime import format_table
+from zone_group_ros.grouping.groups import BOX_METHODS
 
 METHODS = BOX_METHODS  # ground-dbscan has its own table
 #: The methods of the end-to-end table.
@@ -40,51 +20,11 @@ E2E_METHODS = ('z-dbscan', 'temporal')
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = {'MOT17-02': 0.635, 'KITTI-0013': 0.781}
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``zone-group report``."""
-    parser.add_argument('--data', type=Path, default=REPO / '..' / 'shared' / 'data',
-                        help='dataset root with mot17/, kitti-tracking/, eth-ucy-groups/ (default ../shared/data)')
-    parser.add_argument('--out', type=Path, default=REPO / 'docs' / 'results.md', help='Markdown file to write')
-    parser.add_argument('--work', type=Path, help='folder for intermediate files (default: a temp dir)')
-    parser.add_argument('--bench-json', type=Path, help='use these `bench pipeline --json` figures instead of '
-                                                       'running the benchmark')
-    parser.add_argument('--no-bench', action='store_true', help='leave the timing table out')
-    parser.add_argument('--synth-frames', type=int, default=150, help='frames of the synthetic scene (default 150)')
-    parser.add_argument('--realtime-json', type=Path, help='add the real-time table from this `bench realtime --json` '
-                                                           'file (the benchmark takes minutes, so it is not run here)')
-    parser.add_argument('--update-realtime', action='store_true',
-                        help='only replace the real-time section of the existing --out with --realtime-json')
-    parser.add_argument('--no-detectors', action='store_true',
-                        help='leave out the rows that run a detector on the synthetic scene')
-
-
-def _zone_group(*argv: str) -> str:
-    """Run a zone-group subcommand in this process; return what it printed; raise on failure."""
-    from zone_group_ros.cli.main import main
-
-    buffer = io.StringIO()
-    with contextlib.redirect_stdout(buffer):
-        code = main(list(argv))
-    if code != 0:
-        raise RuntimeError(f'zone-group {" ".join(argv)} exited with {code}')
-    return buffer.getvalue()
-
-
-def _evaluate(dataset: str, seq: Path, labels: Path, out: Path, config: Path, *extra: str) -> dict[str, Any]:
-    _zone_group('evaluate-sequence', '--dataset', dataset, '--seq', str(seq), '--labels', str(labels), '--methods',
-                'all', '--out', str(out), '--config', str(config), *extra)
-    return json.loads((out / 'summary.json').read_text())
-
-
 REALTIME_BEGIN, REALTIME_END = '<!-- realtime: zone-group report --realtime-json -->', '<!-- /realtime -->'
 
 
 def render_realtime(result: dict[str, Any]) -> list[str]:
     """The real-time section (``zone-group bench realtime``), between markers so that it can be replaced alone."""
-    from zone_group_ros.bench.realtime import format_table
-
     return [REALTIME_BEGIN, '## Real time: the launched pipeline at camera rates', '',
             'From one `zone-group bench realtime --json` run (three node processes over DDS, the synthetic scene at 1x; '
             'config/synthetic.yaml, detector HOG). Answered = /pedestrian_groups messages, skipped = images the '
@@ -95,7 +35,7 @@ def render_realtime(result: dict[str, Any]) -> list[str]:
             format_table(result), REALTIME_END, '']
 
 
-def _splice_realtime(path: Path, result: dict[str, Any]) -> str:
+def splice_realtime(path: Path, result: dict[str, Any]) -> str:
     """``path``'s text with its real-time section replaced (or appended)."""
     text = path.read_text(encoding='utf-8') if path.is_file() else '# Evaluation results\n'
     section = '\n'.join(render_realtime(result))
@@ -103,122 +43,6 @@ def _splice_realtime(path: Path, result: dict[str, Any]) -> str:
         head, rest = text.split(REALTIME_BEGIN, 1)
         return head + section + rest.split(REALTIME_END, 1)[1].lstrip('\n')
     return text.rstrip('\n') + '\n\n' + section
-
-
-def run(args: argparse.Namespace) -> int:
-    """Build the report."""
-    if args.update_realtime:
-        if args.realtime_json is None:
-            print('zone-group report: error: --update-realtime needs --realtime-json', file=sys.stderr)
-            return 2
-        args.out.write_text(_splice_realtime(args.out, json.loads(args.realtime_json.read_text())), encoding='utf-8')
-        print(f'wrote the real-time section of {args.out}', file=sys.stderr)
-        return 0
-    work = args.work or Path(tempfile.mkdtemp(prefix='zone_group_report_'))
-    work.mkdir(parents=True, exist_ok=True)
-    data: Path = args.data.resolve()
-    started = time.monotonic()
-    rows: list[tuple[str, str, str, dict[str, Any]]] = []   # (dataset, frames, labels, summary)
-    detected: list[tuple[str, str, str, dict[str, Any]]] = []   # the same, with detector boxes
-    proposer: dict[str, float] = {}   # ETH/UCY scene -> ARI of the label proposer against the human labels
-    skipped: list[str] = []
-    cfg = REPO / 'config'
-
-    mot = data / 'mot17' / 'MOT17-02-FRCNN'
-    if (mot / 'gt' / 'gt.txt').is_file():
-        labels = work / 'mot17-02-groups.csv'
-        _zone_group('label-groups', '--format', 'mot', '--boxes', str(mot / 'gt' / 'gt.txt'), '--out', str(labels))
-        rows.append(('MOT17-02', '1-10', 'proposed', _evaluate('mot17', mot, labels, work / 'mot17-10', cfg / 'mot17.yaml',
-                                                               '--frames', '1:10')))
-        rows.append(('MOT17-02', 'all', 'proposed', _evaluate('mot17', mot, labels, work / 'mot17-all', cfg / 'mot17.yaml')))
-        if (mot / 'det').is_dir() and list((mot / 'det').glob('*.txt')):
-            detected.append(('MOT17-02', 'all', 'proposed', _evaluate('mot17', mot, labels, work / 'mot17-det',
-                                                                       cfg / 'mot17.yaml', '--boxes', 'det')))
-        if (mot / 'img1').is_dir() and list((mot / 'img1').iterdir()):
-            with contextlib.redirect_stderr(io.StringIO()):
-                detected.append(('MOT17-02', 'with images', 'proposed',
-                                 _evaluate('mot17', mot, labels, work / 'mot17-ssdlite', cfg / 'mot17.yaml',
-                                           '--boxes', 'ssdlite')))
-    else:
-        skipped.append(f'MOT17-02 (no {mot / "gt" / "gt.txt"})')
-
-    kitti = data / 'kitti-tracking' / 'training' / 'label_02' / '0013.txt'
-    if kitti.is_file():
-        labels = work / 'kitti-0013-groups.csv'
-        _zone_group('label-groups', '--format', 'kitti', '--boxes', str(kitti), '--out', str(labels))
-        from zone_group_ros.datasets.readers import read_group_labels
-
-        first = sorted(read_group_labels(labels))[:10]
-        rows.append(('KITTI-0013', f'{first[0]}-{first[-1]} (first 10 with pedestrians)', 'proposed',
-                     _evaluate('kitti', kitti, labels, work / 'kitti-10', cfg / 'kitti.yaml', '--frames',
-                               f'{first[0]}:{first[-1]}')))
-        rows.append(('KITTI-0013', 'all', 'proposed', _evaluate('kitti', kitti, labels, work / 'kitti-all',
-                                                                 cfg / 'kitti.yaml')))
-    else:
-        skipped.append(f'KITTI-0013 (no {kitti})')
-
-    ethucy = data / 'eth-ucy-groups'
-    if ethucy.is_dir():
-        converted = work / 'ethucy'
-        with contextlib.redirect_stderr(io.StringIO()):
-            _zone_group('ethucy', str(ethucy), '--out', str(converted))
-        for scene in sorted(p for p in converted.iterdir() if (p / 'seqinfo.ini').is_file()):
-            printed = _zone_group('label-groups', '--format', 'mot', '--boxes', str(scene / 'gt' / 'gt.txt'), '--out',
-                                  str(work / f'proposed-{scene.name}.csv'), '--truth', str(scene / 'groups.csv'))
-            match = re.search(r'mean per-frame ARI against .*: ([-0-9.]+) over', printed)
-            if match:
-                proposer[scene.name] = float(match.group(1))
-            rows.append((f'ETH/UCY {scene.name}', 'all', 'human', _evaluate('ethucy', scene, scene / 'groups.csv',
-                                                                             work / f'eth-{scene.name}', cfg / 'ethucy.yaml')))
-    else:
-        skipped.append(f'ETH/UCY (no {ethucy})')
-
-    synth = work / 'synthetic'
-    if not synth.exists():
-        with contextlib.redirect_stderr(io.StringIO()):
-            _zone_group('synth', '--out', str(synth), '--frames', str(args.synth_frames), '--seed', '0',
-                        '--no-progress')
-    rows.append(('synthetic (seed 0)', 'all', 'exact', _evaluate('mot17', synth, synth / 'groups.csv',
-                                                                work / 'synth-eval', cfg / 'synthetic.yaml')))
-    if not args.no_detectors:
-        with contextlib.redirect_stderr(io.StringIO()):
-            detected.append(('synthetic (seed 0)', 'all', 'exact',
-                             _evaluate('mot17', synth, synth / 'groups.csv', work / 'synth-hog', cfg / 'synthetic.yaml',
-                                       '--boxes', 'hog')))
-
-    from zone_group_ros.evaluation import ground_compare
-    from zone_group_ros.geometry.evaluate import format_table, kitti_table
-    from zone_group_ros.geometry.evaluate import evaluate_synth as _synth_score
-
-    kitti_labels = work / 'kitti-0013-groups.csv'
-    metric = ground_compare.run_all(data, synth, kitti_labels if kitti_labels.is_file() else None, cfg)
-    locate_rows = kitti_table(data / 'kitti-tracking')
-    from zone_group_ros.datasets.synth_scene import SynthConfig, simulate
-    from zone_group_ros.geometry.ground import CueModel
-
-    scene = simulate(SynthConfig(frames=args.synth_frames, seed=0))
-    synth_scores = {'foot line only (the configured synthetic setting)': _synth_score(scene, CueModel(use_height=False)),
-                    'foot line + box height (defaults)': _synth_score(scene)}
-    ground_md = render_ground(locate_rows, format_table(locate_rows) if locate_rows else '', synth_scores) \
-        + ground_compare.render(metric, GroupingParams.from_yaml(cfg / 'synthetic.yaml').ground_eps)
-
-    bench: dict[str, Any] | None = None
-    if args.bench_json is not None:
-        bench = json.loads(args.bench_json.read_text())
-    elif not args.no_bench:
-        bench_file = work / 'bench_pipeline.json'
-        subprocess.run([sys.executable, '-m', 'zone_group_ros.cli.main', 'bench', 'pipeline', '--json', str(bench_file)],
-                       check=True)
-        bench = json.loads(bench_file.read_text())
-
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    text = render(rows, skipped, bench, proposer, time.monotonic() - started, detected)
-    if args.realtime_json is not None:
-        text += '\n' + '\n'.join(render_realtime(json.loads(args.realtime_json.read_text())))
-    text = text.rstrip('\n') + '\n\n' + '\n'.join(ground_md).rstrip('\n') + '\n'
-    args.out.write_text(text, encoding='utf-8')
-    print(f'wrote {args.out}', file=sys.stderr)
-    return 0
 
 
 def render_ground(locate_rows: list[Any], table: str, synth: dict[str, Any]) -> list[str]:

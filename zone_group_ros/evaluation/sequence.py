@@ -26,9 +26,10 @@ from typing import Any
 
 import numpy as np
 
-from zone_group_ros.errors import DatasetError
+from zone_group_ros.errors import ConfigError, DatasetError
 from zone_group_ros.evaluation.metrics import END_TO_END_THRESHOLDS, EndToEnd, Evaluation, end_to_end, evaluate
 from zone_group_ros.grouping.groups import (
+    BOX_METHODS,
     METHODS,
     TEMPORAL,
     GroupingParams,
@@ -104,21 +105,21 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
     images
         KITTI image folder (``image_02/<seq>``) for detector boxes.
     """
-    from zone_group_ros.datasets import readers as datasets
+    from zone_group_ros.datasets import kitti, mot
 
     if dataset not in DATASETS:
         raise DatasetError(f"dataset '{dataset}' is not one of {', '.join(DATASETS)}")
     if dataset == 'kitti':
         width, height = image_size or KITTI_IMAGE_SIZE
-        seq_images = datasets.open_kitti_sequence(images, seq) if images is not None else None
+        seq_images = kitti.open_kitti_sequence(images, seq) if images is not None else None
         if seq_images is not None and seq_images.width:
             width, height = seq_images.width, seq_images.height
-        truth = datasets.read_kitti_boxes(seq, width, height)
+        truth = kitti.read_kitti_boxes(seq, width, height)
         image_paths = seq_images.images if seq_images is not None else {}
         name = seq.stem
-        frame_rate = seq_images.frame_rate if seq_images is not None else datasets.KITTI_FRAME_RATE
+        frame_rate = seq_images.frame_rate if seq_images is not None else kitti.KITTI_FRAME_RATE
     else:
-        sequence = datasets.open_mot_sequence(seq)
+        sequence = mot.open_mot_sequence(seq)
         width, height = sequence.width, sequence.height
         if image_size is not None:
             width, height = image_size
@@ -137,7 +138,7 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
             det_path = others[0]  # e.g. a non-official detection file that is the folder's only one
         if not det_path.is_file():
             raise DatasetError(f'no public detections: {det_path} does not exist')
-        detected = datasets.read_mot_boxes(det_path, width, height)
+        detected = mot.read_mot_boxes(det_path, width, height)
         frames = {f: match_to_truth(_as_person(d), truth.get(f)) for f, d in detected.items()}
         return SequenceBoxes(name, frames, width, height, f'public detections ({det_path.name})', frame_rate)
     return replace(_detector_boxes(name, boxes, image_paths, truth, width, height, detector_params or {}, progress),
@@ -265,6 +266,47 @@ def write_outputs(out_dir: Path, boxes: SequenceBoxes, truth_labels: Mapping[int
         summary['scatter_frame'] = plot_frame
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2), encoding='utf-8')
     return summary
+
+
+def evaluate_to_folder(dataset: str, seq: Path, labels: Path | None, out: Path, config: Path | None = None,
+                       methods: Sequence[str] = BOX_METHODS, boxes: str = 'gt',
+                       image_size: tuple[int, int] | None = None, images: Path | None = None,
+                       frames: tuple[int, int] | None = None, apply_filter: bool = True,
+                       plot_frame: int | None = None) -> tuple[SequenceBoxes, dict[str, Any]]:
+    """``zone-group evaluate-sequence`` without the printing: score ``methods`` on one sequence against the
+    group labels in ``labels``, write ``out`` (:func:`write_outputs`), return the boxes and the summary.
+
+    Parameters
+    ----------
+    dataset, seq, boxes, image_size, images
+        As :func:`load_boxes`.
+    labels
+        Group labels CSV (``frame,id,group``); None is an error, as a missing file.
+    config
+        Grouping parameters YAML (a ``/grouping_node`` section); None: the defaults.
+    frames
+        Only frames ``first`` to ``last`` (inclusive); None: all.
+
+    Raises
+    ------
+    ConfigError
+        An unknown method, or no labels file.
+    """
+    from zone_group_ros.datasets.groups_csv import read_group_labels  # noqa: PLC0415
+
+    unknown = [m for m in methods if m not in BOX_METHODS]
+    if unknown:
+        raise ConfigError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(BOX_METHODS)}")
+    if labels is None or not labels.is_file():
+        raise ConfigError(f'group labels not found: {labels} (pass --labels; zone-group label-groups proposes them)')
+    params = GroupingParams.from_yaml(config) if config else GroupingParams()
+    loaded = load_boxes(dataset, seq, boxes, image_size, images)
+    if frames is not None:
+        lo, hi = frames
+        loaded = replace(loaded, frames={f: fr for f, fr in loaded.frames.items() if lo <= f <= hi})
+    truth = read_group_labels(labels)
+    results = evaluate_sequence(loaded, truth, list(methods), params, apply_filter=apply_filter)
+    return loaded, write_outputs(out, loaded, truth, results, dataset, plot_frame)
 
 
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:

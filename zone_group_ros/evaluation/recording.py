@@ -1,0 +1,214 @@
+"""A recorded pipeline run (``zone-group demo``, ``bench realtime``, the end-to-end tests): read it back from the
+bag, score it against the scene's truth, draw it, and summarise it as the demo's table.
+
+The recording holds ``/pedestrian_groups``, ``/keyframe_groups`` and ``/pedestrians`` (the recorder of
+``zone-group launch``); the scores are :func:`zone_group_ros.evaluation.online.score_run`'s.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from zone_group_ros.errors import ZoneGroupError
+
+
+def read_recording(record: Path, fps: float, first_frame: int, topic: str = '/pedestrian_groups'
+                   ) -> tuple[list[Any], dict[int, Any], list[str]]:
+    """Frames of the recorded ``topic`` (/pedestrian_groups, or /keyframe_groups) and /pedestrians, keyed by
+    sequence frame number; /keyframe_groups frames are marked keyframes."""
+    from zone_group_ros.bags.reader import BagReader
+    from zone_group_ros.evaluation.online import OutputFrame, OutputGroup
+    from zone_group_ros.types import Box, Frame, Pedestrian
+
+    def frame_of(header: Any) -> int:
+        sec = header.stamp.sec + header.stamp.nanosec * 1e-9
+        return first_frame + int(round(sec * fps))
+
+    outputs: list[OutputFrame] = []
+    detections: dict[int, Frame] = {}
+    methods: list[str] = []
+    with BagReader(record) as reader:
+        for message in reader.messages([topic, '/pedestrians']):
+            msg: Any = reader.deserialize(message)
+            frame = frame_of(msg.header)
+            if message.topic == '/pedestrians':
+                detections[frame] = Frame(frame, [
+                    Pedestrian(int(p.id), Box(p.box.x, p.box.y, p.box.width, p.box.height), float(p.score))
+                    for p in msg.pedestrians], int(msg.image_width), int(msg.image_height))
+                continue
+            if msg.method:
+                methods.append(msg.method)
+            outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
+                OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
+                            Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))
+                for g in msg.groups)))
+    return outputs, detections, methods
+
+
+def read_ground_tracks(record: Path) -> dict[int, list[tuple[float, float, float]]]:
+    """Per group id, (stamp s, lateral m, forward m) of every valid ground point recorded on /pedestrian_groups
+    (optical frame: x right, z forward; a base_footprint-style frame: -y, x)."""
+    from zone_group_ros.bags.reader import BagReader
+
+    tracks: dict[int, list[tuple[float, float, float]]] = {}
+    with BagReader(record) as reader:
+        for message in reader.messages(['/pedestrian_groups']):
+            msg: Any = reader.deserialize(message)
+            optical = not msg.ground_frame_id or msg.ground_frame_id == msg.header.frame_id
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            for g in msg.groups:
+                if g.ground.valid:
+                    p = g.ground.position
+                    lateral, forward = (p.x, p.z) if optical else (-p.y, p.x)
+                    tracks.setdefault(int(g.id), []).append((t, float(lateral), float(forward)))
+    return tracks
+
+
+def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: dict[str, Any], out: Path, *,
+              seed: int, detector: str, method: str | None) -> dict[str, Any]:
+    """Score the recording, write the video, contact sheet and bird's-eye plot into ``out``, return the summary.
+
+    ``seed``, ``detector`` and ``method`` (the one asked for; the recording's own wins) are recorded in it.
+    """
+    from zone_group_ros.evaluation.online import score_run
+
+    outputs, detections, methods = read_recording(record, seq.frame_rate, seq.first_frame)
+    scores = score_run(outputs, detections, seq.boxes, labels)
+    # The grouping on keyframes is scored on /keyframe_groups: under a latency budget the tracker publishes a
+    # keyframe before its groups arrive and folds them in later, so few /pedestrian_groups carry keyframe=true.
+    keyframe_outputs, _, _ = read_recording(record, seq.frame_rate, seq.first_frame, '/keyframe_groups')
+    keyframe_scores = score_run(keyframe_outputs, detections, seq.boxes, labels)
+    ev = keyframe_scores.keyframe_evaluation
+    per_frame = [len(o.groups) for o in outputs]
+    frames_with_output = {o.frame for o in outputs}
+    write_video(seq, outputs, out)
+    tracks = read_ground_tracks(record)
+    from zone_group_ros.evaluation.plots import birds_eye
+
+    birds_eye(out / 'birds_eye.png', tracks, f'groups on the ground ({sum(map(len, tracks.values()))} positions)')
+    truth_groups = [len(set(v.values())) for v in labels.values()]
+
+    def nan_none(x: float) -> float | None:
+        return None if math.isnan(x) else round(x, 4)
+
+    tracker_diag = (stats.get('diagnostics') or {}).get('tracker_node: tracking', {})
+
+    def diag_count(key: str) -> int | None:
+        value = tracker_diag.get(key)
+        return int(value) if value is not None and value.isdigit() else None
+
+    return {
+        'scene': {'frames': seq.length, 'size': [seq.width, seq.height], 'fps': seq.frame_rate, 'seed': seed,
+                  'pedestrian_boxes': sum(len(f.pedestrians) for f in seq.boxes.values()),
+                  'true_groups_per_frame': round(sum(truth_groups) / max(1, len(truth_groups)), 2)},
+        'detector': detector,
+        'method': methods[0] if methods else method,
+        'published_frames': len(outputs),
+        # images the tracker counted as skipped (overload, undecodable), from its last /diagnostics; None if unseen
+        'skipped_frames': diag_count('skipped_frames'),
+        'coasted_frames': diag_count('coasted_frames'),
+        'distinct_frames': len(frames_with_output),
+        'keyframes': len(detections),
+        'detections_per_keyframe': round(sum(len(d.pedestrians) for d in detections.values()) / max(1, len(detections)), 2),
+        'groups_per_frame': round(sum(per_frame) / max(1, len(per_frame)), 2),
+        'keyframe_ari': nan_none(ev.mean_ari),
+        'keyframe_f1_2_3': nan_none(ev.f1_two_thirds.f1),
+        'keyframe_f1_1': nan_none(ev.f1_one.f1),
+        'pedestrians_compared': ev.pedestrians,
+        'end_to_end': _end_to_end_summary(keyframe_scores.end_to_end, nan_none),
+        'group_id_switches': scores.id_switches,
+        'true_group_frames_covered': scores.true_group_frames,
+        'keyframe_box_iou': nan_none(keyframe_scores.keyframe_box_iou),
+        'tracked_box_iou': nan_none(scores.tracked_box_iou),
+        'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
+        'output_fps': stats.get('output_fps'),
+        'ground_points': sum(len(v) for v in tracks.values()),
+    }
+
+
+def _end_to_end_summary(e2e: Any, nan_none: Any) -> dict[str, Any]:
+    """Pedestrian recall and group precision / recall / F1 against all true groups of the keyframes."""
+    from zone_group_ros.evaluation.sequence import E2E_NAMES
+
+    out: dict[str, Any] = {'true_pedestrians': e2e.true_pedestrians, 'found_pedestrians': e2e.found_pedestrians,
+                           'pedestrian_recall': nan_none(e2e.pedestrian_recall)}
+    for (t, score), name in zip(e2e.scores.items(), E2E_NAMES):
+        out[name] = {'precision': nan_none(score.precision), 'recall': nan_none(score.recall),
+                     'f1': nan_none(score.f1), 'matched': score.true_positives, 'predicted': score.predicted,
+                     'true': score.truth}
+    return out
+
+
+def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -> None:
+    """demo.mp4 with the published groups drawn on every frame, and an 8-frame contact sheet."""
+    import cv2
+    import numpy as np
+
+    from zone_group_ros.tracking.draw import draw_groups
+    from zone_group_ros.types import Group
+
+    by_frame = {o.frame: o for o in outputs}
+    writer = cv2.VideoWriter(str(out / 'demo.mp4'), cv2.VideoWriter_fourcc(*'mp4v'), seq.frame_rate,
+                             (seq.width, seq.height))
+    if not writer.isOpened():
+        raise ZoneGroupError('OpenCV cannot write MP4 (mp4v) here')
+    picks = set(np.linspace(seq.first_frame, seq.first_frame + seq.length - 1, sheet_tiles).round().astype(int))
+    tiles = []
+    try:
+        for frame_no, path in sorted(seq.images.items()):
+            image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            o = by_frame.get(frame_no)
+            groups = [Group(g.id, g.box, g.member_ids, g.zone) for g in o.groups] if o else []
+            kind = 'keyframe' if o and o.keyframe else ('tracked' if o else 'no output')
+            drawn = draw_groups(image, groups, horizon_ratio=0.5, caption=f'frame {frame_no}  {kind}')
+            writer.write(drawn)
+            if frame_no in picks:
+                tiles.append(cv2.resize(drawn, (seq.width // 2, seq.height // 2), interpolation=cv2.INTER_AREA))
+    finally:
+        writer.release()
+    if tiles:
+        while len(tiles) % 2:
+            tiles.append(np.zeros_like(tiles[0]))
+        rows = [np.hstack(tiles[i:i + 2]) for i in range(0, len(tiles), 2)]
+        cv2.imwrite(str(out / 'contact_sheet.png'), np.vstack(rows))
+
+
+def _or_dash(value: Any) -> str:
+    return '-' if value is None else str(value)
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """The printed table."""
+    lat = s['latency']
+    e2e = s['end_to_end']
+
+    def ms(stage: str) -> str:
+        v = lat.get(stage) or {}
+        return f'{v["median_ms"]:.1f} / {v["p95_ms"]:.1f}' if 'median_ms' in v else '-'
+
+    rows = [
+        ('frames (scene / published / skipped)',
+         f'{s["scene"]["frames"]} / {s["published_frames"]} / {_or_dash(s.get("skipped_frames"))}'),
+        ('frames coasted under overload', _or_dash(s.get('coasted_frames'))),
+        ('pedestrian boxes (truth)', s['scene']['pedestrian_boxes']),
+        ('keyframes, detections per keyframe', f'{s["keyframes"]}, {s["detections_per_keyframe"]}'),
+        ('groups per frame (published / truth)', f'{s["groups_per_frame"]} / {s["scene"]["true_groups_per_frame"]}'),
+        (f'ARI on keyframes, detected pedestrians only ({s["method"]}, {s["detector"]})', s['keyframe_ari']),
+        ('F1@2/3, F1@1 on keyframes, detected pedestrians only', f'{s["keyframe_f1_2_3"]}, {s["keyframe_f1_1"]}'),
+        ('pedestrian recall on keyframes (found / true)',
+         f'{e2e["pedestrian_recall"]} ({e2e["found_pedestrians"]} / {e2e["true_pedestrians"]})'),
+        ('end to end, all true groups: F1 half, 2/3, exact',
+         ', '.join(f'{e2e[n]["f1"]}' for n in ('half', '2_3', '1'))),
+        ('   precision / recall at 2/3', f'{e2e["2_3"]["precision"]} / {e2e["2_3"]["recall"]}'),
+        ('group id switches', f'{s["group_id_switches"]} in {s["true_group_frames_covered"]} group-frames'),
+        ('group box IoU (keyframes / tracked)', f'{s["keyframe_box_iou"]} / {s["tracked_box_iou"]}'),
+        ('latency ms median / p95: detector', ms('detector')),
+        ('                         grouping', ms('grouping')),
+        ('                         image -> /pedestrian_groups', ms('tracker')),
+        ('output fps', s['output_fps']),
+        ('group ground positions (birds_eye.png)', s.get('ground_points', 0)),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)
