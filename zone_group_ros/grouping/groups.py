@@ -12,9 +12,8 @@ the zone-based methods (Section IV.A), clusters the foot points with the chosen 
 from __future__ import annotations
 
 import dataclasses
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,41 +22,19 @@ from numpy.typing import NDArray
 
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.grouping import clustering
-from zone_group_ros.grouping.filtering import (
-    DEFAULT_PEDESTRIAN_CLASSES,
-    FilterRules,
-    keep_mask,
-    validate_frame,
-)
-from zone_group_ros.grouping.zones import (
-    DEFAULT_FIXED_DIVIDERS,
-    DEFAULT_GAP_RATIO,
-    DEFAULT_MIN_DIVIDERS,
-    assign_zones,
-    zone_dividers,
-)
+from zone_group_ros.grouping.filtering import FilterRules, keep_mask, validate_frame
+from zone_group_ros.grouping.parameters import ALL_METHODS as ALL_METHODS
+from zone_group_ros.grouping.parameters import BOX_METHODS as BOX_METHODS
+from zone_group_ros.grouping.parameters import GROUND_METHODS, GROUPING_PARAMETERS, METHODS, TEMPORAL, ZONE_METHODS
+from zone_group_ros.grouping.parameters import MAX_IMAGE_SIZE as MAX_IMAGE_SIZE
+from zone_group_ros.grouping.parameters import MAX_RATIO as MAX_RATIO
+from zone_group_ros.grouping.zones import assign_zones, zone_dividers
+from zone_group_ros.params import validate
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
-#: Method names, as in ``zone_group_msgs/GroupArray.method``.
-#: The paper's five image-plane methods (what the evaluation, benchmarks and ``zone-group group`` iterate over).
-METHODS: tuple[str, ...] = ('kmeans', 'dbscan', 'grid', 'z-kmeans', 'z-dbscan')
-#: Methods that cluster ground positions (metres) and need ``group_frame(..., ground=...)``.
-GROUND_METHODS: tuple[str, ...] = ('ground-dbscan',)
-#: The online method that keeps state across keyframes (``zone_group_ros.grouping.temporal``).
-TEMPORAL = 'temporal'
-#: The methods that need the boxes only (what the offline CLI, the evaluation and the benchmarks run).
-BOX_METHODS: tuple[str, ...] = METHODS + (TEMPORAL,)
-#: Every method name the grouping node accepts.
-ALL_METHODS: tuple[str, ...] = BOX_METHODS + GROUND_METHODS
-#: Methods that split the image into zones first.
-ZONE_METHODS: frozenset[str] = frozenset({'z-kmeans', 'z-dbscan'})
-#: Largest eps_ratio and zone_gap_ratio: a million box widths already joins (or never splits) everything, and
-#: the bound keeps ratio x width finite for every valid box (widths up to 2**52 px, see filtering.MAX_COORDINATE).
-MAX_RATIO = 1e6
-#: Largest image_width / image_height: the messages' uint32 fields.
-MAX_IMAGE_SIZE = 2 ** 32 - 1
 #: Default node name whose section :meth:`GroupingParams.from_yaml` reads.
 NODE_NAME = 'grouping_node'
+_DEFAULTS = GROUPING_PARAMETERS.defaults()
 
 
 @dataclass(frozen=True)
@@ -135,136 +112,49 @@ class GroupingParams:
     synthetic scene, MOT17-02 and KITTI-0013; see :mod:`zone_group_ros.grouping.temporal`.
     """
 
-    method: str = 'z-dbscan'
-    pedestrian_classes: tuple[str, ...] = DEFAULT_PEDESTRIAN_CLASSES
-    require_consider: bool = True
-    min_visibility: float = 0.0
-    horizon_ratio: float = 0.5
-    eps_ratio: float = 1.5
-    kmeans_k_min: int = 4
-    kmeans_k_max: int = 8
-    zone_kmeans_k_min: int = 1
-    zone_kmeans_k_max: int = 4
-    grid_columns: int = 4
-    grid_rows: int = 7
-    zone_gap_ratio: float = DEFAULT_GAP_RATIO
-    min_zone_dividers: int = DEFAULT_MIN_DIVIDERS
-    fixed_zone_dividers: tuple[float, ...] = field(default=DEFAULT_FIXED_DIVIDERS)
-    image_width: int = 0
-    image_height: int = 0
-    ground_eps: float = 1.5
-    temporal_base_method: str = 'z-dbscan'
-    track_ids: str = 'associate'
-    assoc_gate: float = 1.0
-    assoc_gate_speed: float = 1.0
-    assoc_min_height_ratio: float = 0.5
-    assoc_max_age: float = 2.0
-    assoc_velocity_tau: float = 0.5
-    temporal_tau: float = 10.0
-    temporal_prior: float = 0.5
-    temporal_current_weight: float = 0.5
-    temporal_max_dt: float = 1.0
-    temporal_base_weight: float = 0.1
-    temporal_max_distance: float = 1.0
-    temporal_companion_distance: float = 1.35
-    temporal_min_height_ratio: float = 0.7
-    temporal_max_speed_diff: float = 0.5
-    temporal_link_threshold: float = 0.5
-    temporal_split_distance: float = 3.0
+    method: str = _DEFAULTS['method']
+    pedestrian_classes: tuple[str, ...] = _DEFAULTS['pedestrian_classes']
+    require_consider: bool = _DEFAULTS['require_consider']
+    min_visibility: float = _DEFAULTS['min_visibility']
+    horizon_ratio: float = _DEFAULTS['horizon_ratio']
+    eps_ratio: float = _DEFAULTS['eps_ratio']
+    kmeans_k_min: int = _DEFAULTS['kmeans_k_min']
+    kmeans_k_max: int = _DEFAULTS['kmeans_k_max']
+    zone_kmeans_k_min: int = _DEFAULTS['zone_kmeans_k_min']
+    zone_kmeans_k_max: int = _DEFAULTS['zone_kmeans_k_max']
+    grid_columns: int = _DEFAULTS['grid_columns']
+    grid_rows: int = _DEFAULTS['grid_rows']
+    zone_gap_ratio: float = _DEFAULTS['zone_gap_ratio']
+    min_zone_dividers: int = _DEFAULTS['min_zone_dividers']
+    fixed_zone_dividers: tuple[float, ...] = _DEFAULTS['fixed_zone_dividers']
+    image_width: int = _DEFAULTS['image_width']
+    image_height: int = _DEFAULTS['image_height']
+    ground_eps: float = _DEFAULTS['ground_eps']
+    temporal_base_method: str = _DEFAULTS['temporal_base_method']
+    track_ids: str = _DEFAULTS['track_ids']
+    assoc_gate: float = _DEFAULTS['assoc_gate']
+    assoc_gate_speed: float = _DEFAULTS['assoc_gate_speed']
+    assoc_min_height_ratio: float = _DEFAULTS['assoc_min_height_ratio']
+    assoc_max_age: float = _DEFAULTS['assoc_max_age']
+    assoc_velocity_tau: float = _DEFAULTS['assoc_velocity_tau']
+    temporal_tau: float = _DEFAULTS['temporal_tau']
+    temporal_prior: float = _DEFAULTS['temporal_prior']
+    temporal_current_weight: float = _DEFAULTS['temporal_current_weight']
+    temporal_max_dt: float = _DEFAULTS['temporal_max_dt']
+    temporal_base_weight: float = _DEFAULTS['temporal_base_weight']
+    temporal_max_distance: float = _DEFAULTS['temporal_max_distance']
+    temporal_companion_distance: float = _DEFAULTS['temporal_companion_distance']
+    temporal_min_height_ratio: float = _DEFAULTS['temporal_min_height_ratio']
+    temporal_max_speed_diff: float = _DEFAULTS['temporal_max_speed_diff']
+    temporal_link_threshold: float = _DEFAULTS['temporal_link_threshold']
+    temporal_split_distance: float = _DEFAULTS['temporal_split_distance']
 
     def __post_init__(self) -> None:
-        """Check every value; raises ConfigError naming the parameter and the reason."""
-        # Normalise sequences given as lists (YAML, ROS arrays) to tuples.
-        object.__setattr__(self, 'pedestrian_classes', tuple(str(c) for c in self.pedestrian_classes))
-        try:
-            dividers = tuple(float(d) for d in self.fixed_zone_dividers)
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f'fixed_zone_dividers must be a list of numbers, got {self.fixed_zone_dividers!r}') from exc
-        object.__setattr__(self, 'fixed_zone_dividers', dividers)
-        problem = self._problem()
-        if problem is not None:
-            raise ConfigError(problem)
-
-    def _problem(self) -> str | None:
-        if self.method not in ALL_METHODS:
-            return f"method '{self.method}' is not one of {', '.join(ALL_METHODS)}"
-        problem = self._temporal_problem()
-        if problem is not None:
-            return problem
-        for name in ('min_visibility', 'horizon_ratio', 'eps_ratio', 'zone_gap_ratio', 'ground_eps'):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                return f'{name} must be finite, got {value}'
-        if not 0.0 <= self.min_visibility <= 1.0:
-            return f'min_visibility must be in [0, 1], got {self.min_visibility}'
-        if not 0.0 <= self.horizon_ratio < 1.0:
-            return f'horizon_ratio must be in [0, 1), got {self.horizon_ratio}'
-        if self.eps_ratio <= 0:
-            return f'eps_ratio must be positive, got {self.eps_ratio}'
-        if self.ground_eps <= 0:
-            return f'ground_eps must be positive metres, got {self.ground_eps}'
-        if self.zone_gap_ratio < 0:
-            return f'zone_gap_ratio must not be negative, got {self.zone_gap_ratio}'
-        for name in ('eps_ratio', 'zone_gap_ratio'):
-            if getattr(self, name) > MAX_RATIO:
-                return f'{name} must be at most {MAX_RATIO:g}, got {getattr(self, name)}'
-        for low, high in (('kmeans_k_min', 'kmeans_k_max'), ('zone_kmeans_k_min', 'zone_kmeans_k_max')):
-            lo, hi = getattr(self, low), getattr(self, high)
-            if lo < 1:
-                return f'{low} must be at least 1, got {lo}'
-            if hi < lo:
-                return f'{high} ({hi}) must not be below {low} ({lo})'
-        for name in ('grid_columns', 'grid_rows'):
-            if getattr(self, name) < 1:
-                return f'{name} must be at least 1, got {getattr(self, name)}'
-        if self.min_zone_dividers < 0:
-            return f'min_zone_dividers must not be negative, got {self.min_zone_dividers}'
-        if self.min_zone_dividers > 0 and not self.fixed_zone_dividers:
-            return 'fixed_zone_dividers must not be empty while min_zone_dividers > 0'
-        for value in self.fixed_zone_dividers:
-            if not (math.isfinite(value) and 0.0 < value < 1.0):
-                return f'fixed_zone_dividers must be fractions of the image height in (0, 1), got {value}'
-        for name in ('image_width', 'image_height'):
-            if getattr(self, name) < 0:
-                return f'{name} must not be negative, got {getattr(self, name)}'
-            if getattr(self, name) > MAX_IMAGE_SIZE:
-                return f'{name} must be at most {MAX_IMAGE_SIZE} (uint32, as in the messages), got {getattr(self, name)}'
-        return None
-
-    def _temporal_problem(self) -> str | None:
-        from zone_group_ros.grouping.association import association_problem
-
-        if self.temporal_base_method not in METHODS:
-            return f"temporal_base_method '{self.temporal_base_method}' is not one of {', '.join(METHODS)}"
-        # association_problem checks the values of an AssociationParams without building one (which raises)
-        from zone_group_ros.grouping.association import AssociationParams
-
-        probe = object.__new__(AssociationParams)
-        for key, value in self._association_values().items():
-            object.__setattr__(probe, key, value)
-        problem = association_problem(probe)
-        if problem is not None:
-            return problem
-        for name in ('temporal_tau', 'temporal_prior', 'temporal_current_weight', 'temporal_max_dt', 'temporal_base_weight',
-                     'temporal_max_distance', 'temporal_companion_distance', 'temporal_min_height_ratio', 'temporal_max_speed_diff',
-                     'temporal_link_threshold', 'temporal_split_distance'):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                return f'{name} must be finite, got {value}'
-        for name in ('temporal_tau', 'temporal_max_dt', 'temporal_max_distance', 'temporal_companion_distance',
-                     'temporal_max_speed_diff',
-                     'temporal_split_distance'):
-            if getattr(self, name) <= 0:
-                return f'{name} must be positive, got {getattr(self, name)}'
-        for name in ('temporal_prior', 'temporal_current_weight'):
-            if getattr(self, name) < 0:
-                return f'{name} must not be negative, got {getattr(self, name)}'
-        for name in ('temporal_min_height_ratio', 'temporal_link_threshold'):
-            if not 0.0 < getattr(self, name) <= 1.0:
-                return f'{name} must be in (0, 1], got {getattr(self, name)}'
-        if not 0.0 <= self.temporal_base_weight <= 1.0:
-            return f'temporal_base_weight must be in [0, 1], got {self.temporal_base_weight}'
-        return None
+        """Check every value (:data:`~zone_group_ros.grouping.parameters.GROUPING_PARAMETERS`); raises ConfigError
+        naming the parameter and the reason. Sequences given as lists (YAML, ROS arrays) become tuples."""
+        checked = validate(GROUPING_PARAMETERS, {f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
+        for name, value in checked.items():
+            object.__setattr__(self, name, tuple(value) if isinstance(value, list) else value)
 
     def _association_values(self) -> dict[str, Any]:
         return {'mode': self.track_ids, 'gate': self.assoc_gate, 'gate_speed': self.assoc_gate_speed,
@@ -298,13 +188,10 @@ class GroupingParams:
             On an unknown parameter name, a value of the wrong type or an invalid value.
         """
         base = base or cls()
-        types = {f.name: type(getattr(base, f.name)) for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - set(types))
+        unknown = sorted(set(values) - set(GROUPING_PARAMETERS))
         if unknown:
             raise ConfigError(f"unknown grouping parameter(s): {', '.join(unknown)}")
-        changes: dict[str, Any] = {}
-        for name, value in values.items():
-            changes[name] = _coerce(name, value, types[name])
+        changes = validate(GROUPING_PARAMETERS, dict(values))
         return dataclasses.replace(base, **changes)
 
     @classmethod
@@ -344,38 +231,13 @@ class GroupingParams:
             values = {}  # an empty 'ros__parameters:' section
         if not isinstance(values, dict):
             raise ConfigError(f'parameter file {path}: /{node_name} has no ros__parameters mapping')
-        from zone_group_ros.geometry.parameters import PARAMETERS as GROUND_PARAMETERS  # noqa: PLC0415
+        from zone_group_ros.geometry.parameters import GROUND_PARAMETERS  # noqa: PLC0415
 
         values = {k: v for k, v in values.items() if k not in GROUND_PARAMETERS}  # the node's camera parameters
         try:
             return cls.from_mapping(values)
         except ConfigError as exc:
             raise ConfigError(f'parameter file {path}: {exc}') from exc
-
-
-def _coerce(name: str, value: Any, kind: type) -> Any:
-    """Check and convert one parameter value to the field's type."""
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f'{name} must be a boolean, got {value!r}')
-        return value
-    if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f'{name} must be an integer, got {value!r}')
-        return value
-    if kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f'{name} must be a number, got {value!r}')
-        return float(value)
-    if kind is str:
-        if not isinstance(value, str):
-            raise ConfigError(f'{name} must be a string, got {value!r}')
-        return value
-    if kind is tuple:
-        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
-            raise ConfigError(f'{name} must be a list, got {value!r}')
-        return tuple(value)
-    raise ConfigError(f'{name}: unsupported parameter type {kind.__name__}')  # pragma: no cover
 
 
 @dataclass(frozen=True)
@@ -444,6 +306,35 @@ def ground_dbscan(positions: NDArray[np.float64], eps: float) -> NDArray[np.int6
     start = int(labels[ok].max()) + 1 if ok.any() else 0
     labels[~ok] = np.arange(start, start + int((~ok).sum()))
     return clustering.relabel_first_appearance(labels)
+
+
+@dataclass(frozen=True)
+class _ClusterInputs:
+    """What a clustering method of :func:`group_frame` works on (the kept pedestrians')."""
+
+    points: NDArray[np.float64]  # foot points (N, 2), pixels
+    widths: NDArray[np.float64]  # box widths (N,), pixels
+    zones: NDArray[np.int64]  # zone of each (N,), -1 without zones
+    width: int  # image size, pixels (0: unknown)
+    height: int
+    ground: NDArray[np.float64] | None  # ground positions (N, 2), metres: ground methods only
+
+
+def _ground_dbscan(c: _ClusterInputs, p: GroupingParams) -> NDArray[np.int64]:
+    if c.ground is None:  # group_frame refuses a ground method without positions before clustering
+        raise ConfigError('ground-dbscan needs ground positions')
+    return ground_dbscan(c.ground, p.ground_eps)
+
+
+#: method -> its clustering of the kept pedestrians (labels 0..K-1).
+_CLUSTER: dict[str, Callable[[_ClusterInputs, GroupingParams], NDArray[np.int64]]] = {
+    'kmeans': lambda c, p: clustering.kmeans_elbow(c.points, p.kmeans_k_min, p.kmeans_k_max),
+    'dbscan': lambda c, p: clustering.dbscan_elbow(c.points),
+    'grid': lambda c, p: clustering.grid_cells(c.points, c.width, c.height, p.grid_columns, p.grid_rows),
+    'z-kmeans': lambda c, p: clustering.zone_kmeans(c.points, c.zones, p.zone_kmeans_k_min, p.zone_kmeans_k_max),
+    'z-dbscan': lambda c, p: clustering.zone_dbscan(c.points, c.widths, c.zones, p.eps_ratio),
+    'ground-dbscan': _ground_dbscan,
+}
 
 
 def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: str | None = None,
@@ -515,19 +406,10 @@ def group_frame(frame: Frame, params: GroupingParams | None = None, *, method: s
         dividers = zone_dividers(points[:, 1], widths, height, gap_ratio=params.zone_gap_ratio,
                                  min_dividers=params.min_zone_dividers, fixed_dividers=params.fixed_zone_dividers)
         zones = assign_zones(points[:, 1], dividers)
-    if not kept:
-        labels = np.zeros(0, dtype=np.int64)
-    elif chosen == 'kmeans':
-        labels = clustering.kmeans_elbow(points, params.kmeans_k_min, params.kmeans_k_max)
-    elif chosen == 'dbscan':
-        labels = clustering.dbscan_elbow(points)
-    elif chosen == 'grid':
-        labels = clustering.grid_cells(points, width, height, params.grid_columns, params.grid_rows)
-    elif chosen == 'z-kmeans':
-        labels = clustering.zone_kmeans(points, zones, params.zone_kmeans_k_min, params.zone_kmeans_k_max)
-    elif kept_ground is not None:
-        labels = ground_dbscan(kept_ground, params.ground_eps)
+    if kept:
+        inputs = _ClusterInputs(points, widths, zones, width, height, kept_ground)
+        labels = _CLUSTER[chosen](inputs, params)
     else:
-        labels = clustering.zone_dbscan(points, widths, zones, params.eps_ratio)
+        labels = np.zeros(0, dtype=np.int64)
     groups = build_groups(kept, labels, zones) if with_groups else ()
     return GroupingResult(kept, labels, zones, groups, dividers)

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
-from zone_group_ros.errors import ConfigError
+from zone_group_ros.params import ParamSpec, ParamTable, validate
 from zone_group_ros.tracking.visual import TRACKER_BACKENDS
 from zone_group_ros.types import Group
+
 
 class GroupSource(IntEnum):
     """Where a group's box in a frame comes from (same values as zone_group_msgs/Group SOURCE_*)."""
@@ -19,14 +20,49 @@ class GroupSource(IntEnum):
     COASTED = 2  # the tracker skipped this frame under overload: the last known box
 
 
+#: The tracker's parameters (the tracker node's names; the single source of TrackingConfig's defaults).
+TRACKING_PARAMETERS = ParamTable((
+    ParamSpec('tracker', 'flow', 'visual tracker: flow (default: median-flow LK, ~1-2 ms a group, the best box IoU '
+              'of the three on the synthetic scene and MOT17), csrt (the paper\'s, 50-100x slower), kcf; new '
+              'trackers use it', choices=TRACKER_BACKENDS),
+    ParamSpec('scale', 0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it; JPEG images '
+              'are decoded at 1/2, 1/4 or 1/8 when the scale allows (see decode_reduced); 1.0 is the paper\'s '
+              'full-resolution tracking', minimum=0.0, exclusive_minimum=True, maximum=1.0),
+    ParamSpec('threads', 2, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL), '
+              '>= 1', minimum=1),
+    ParamSpec('max_misses', 3, 'retire a group id after this many keyframes in a row without a match, >= 1',
+              minimum=1),
+    ParamSpec('min_match_score', 0.3, 'least member_weight * Jaccard + (1 - member_weight) * IoU that keeps a '
+              'group id, in [0, 1]', minimum=0.0, maximum=1.0),
+    ParamSpec('member_weight', 0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]',
+              minimum=0.0, maximum=1.0),
+    ParamSpec('velocity_smoothing', 0.5, 'exponential smoothing factor of the image-plane velocity, in (0, 1] '
+              '(1: no smoothing)', minimum=0.0, exclusive_minimum=True, maximum=1.0),
+    ParamSpec('buffer_size', 90, 'frames buffered (at the tracking scale) for late keyframe groups to start on and '
+              'catch up through: make it cover the detector + grouping latency in frames (90: 3 s at 30 fps); '
+              'also the most frames held back waiting for keyframe groups, >= 1', minimum=1),
+    ParamSpec('catchup_frames', 4, 'when a keyframe\'s groups come after frames following it were published, '
+              're-track on at most this many of them, evenly spaced up to the newest (0: all); bounds the cost '
+              'of a late keyframe, >= 0', minimum=0),
+    ParamSpec('track_individuals', False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
+              'comparison); needs the pedestrians topic'),
+    ParamSpec('keyframe_interval', 10, 'the first image and every Nth after it are keyframes (frame counter % N '
+              '== 0, as the detector node counts); 0: do not hold frames back, >= 0', minimum=0),
+))
+#: TrackingConfig field -> parameter name (the node calls the backend ``tracker``).
+_FIELD_PARAMETER = {'backend': 'tracker'}
+_DEFAULTS = TRACKING_PARAMETERS.defaults()
+
+
 @dataclass(frozen=True, slots=True)
 class TrackingConfig:
-    """Settings of a ``GroupTracker`` (the tracker node's parameters of the same names).
+    """Settings of a ``GroupTracker``: the tracker node's parameters of the same names (``backend`` is its
+    ``tracker``), with their defaults and checks (:data:`TRACKING_PARAMETERS`).
 
     Attributes
     ----------
     backend : str
-        Visual tracker, ``csrt`` (the paper's) or ``kcf``.
+        Visual tracker: ``flow`` (default), ``csrt`` (the paper's) or ``kcf``.
     scale : float
         Track on the frame resized by this factor (0 < scale <= 1); boxes are scaled back.
     threads : int
@@ -51,40 +87,39 @@ class TrackingConfig:
         the newest (the others are skipped: their outputs are out, re-tracking them only costs time); 0 = all.
     """
 
-    backend: str = 'csrt'
-    scale: float = 1.0
-    threads: int = 1
-    keyframe_interval: int = 10
-    buffer_size: int = 30
-    max_misses: int = 3
-    min_match_score: float = 0.3
-    member_weight: float = 0.5
-    velocity_smoothing: float = 0.5
-    track_individuals: bool = False
-    catchup_frames: int = 4
+    backend: str = _DEFAULTS['tracker']
+    scale: float = _DEFAULTS['scale']
+    threads: int = _DEFAULTS['threads']
+    keyframe_interval: int = _DEFAULTS['keyframe_interval']
+    buffer_size: int = _DEFAULTS['buffer_size']
+    max_misses: int = _DEFAULTS['max_misses']
+    min_match_score: float = _DEFAULTS['min_match_score']
+    member_weight: float = _DEFAULTS['member_weight']
+    velocity_smoothing: float = _DEFAULTS['velocity_smoothing']
+    track_individuals: bool = _DEFAULTS['track_individuals']
+    catchup_frames: int = _DEFAULTS['catchup_frames']
+
+    def to_params(self) -> dict[str, Any]:
+        """Parameter name -> value (the tracker node's names)."""
+        return {_FIELD_PARAMETER.get(f, f): getattr(self, f) for f in self.__dataclass_fields__}
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any]) -> TrackingConfig:
+        """A validated config from parameter values (names as in :data:`TRACKING_PARAMETERS`; others ignored).
+
+        Raises
+        ------
+        ConfigError
+            Naming the first invalid value.
+        """
+        checked = validate(TRACKING_PARAMETERS, {n: values[n] for n in TRACKING_PARAMETERS if n in values})
+        config = cls(**{f: checked[_FIELD_PARAMETER.get(f, f)] for f in cls.__dataclass_fields__
+                        if _FIELD_PARAMETER.get(f, f) in checked})
+        return config
 
     def validate(self) -> None:
-        """Raise ``ConfigError`` naming the first invalid setting."""
-        if self.backend not in TRACKER_BACKENDS:
-            raise ConfigError(f'backend must be one of {", ".join(TRACKER_BACKENDS)}, got {self.backend!r}')
-        if not (math.isfinite(self.scale) and 0.0 < self.scale <= 1.0):
-            raise ConfigError(f'scale must be in (0, 1], got {self.scale}')
-        if self.threads < 1:
-            raise ConfigError(f'threads must be at least 1, got {self.threads}')
-        if self.keyframe_interval < 0:
-            raise ConfigError(f'keyframe_interval must be 0 (no holding back) or more, got {self.keyframe_interval}')
-        if self.buffer_size < 1:
-            raise ConfigError(f'buffer_size must be at least 1, got {self.buffer_size}')
-        if self.max_misses < 1:
-            raise ConfigError(f'max_misses must be at least 1, got {self.max_misses}')
-        if self.catchup_frames < 0:
-            raise ConfigError(f'catchup_frames must be 0 (all) or more, got {self.catchup_frames}')
-        if not 0.0 <= self.min_match_score <= 1.0:
-            raise ConfigError(f'min_match_score must be in [0, 1], got {self.min_match_score}')
-        if not 0.0 <= self.member_weight <= 1.0:
-            raise ConfigError(f'member_weight must be in [0, 1], got {self.member_weight}')
-        if not 0.0 < self.velocity_smoothing <= 1.0:
-            raise ConfigError(f'velocity_smoothing must be in (0, 1], got {self.velocity_smoothing}')
+        """Raise ``ConfigError`` naming the first invalid setting (by its parameter name)."""
+        validate(TRACKING_PARAMETERS, self.to_params())
 
 
 @dataclass(frozen=True, slots=True)
