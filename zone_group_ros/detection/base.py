@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Final, Protocol, runtime_checkable
+from typing import Any, Final, Protocol, runtime_checkable
 
 import cv2
 import numpy as np
@@ -22,6 +22,13 @@ DEFAULT_BACKEND: Final[str] = 'ssdlite'
 #: Score thresholds used when none is given. Scores are not comparable between backends: SSDLite, Faster R-CNN and
 #: YOLO give probabilities, HOG gives the linear SVM's margin (roughly -0.5 to 3). onnx: Ultralytics' default 0.25.
 DEFAULT_SCORE_THRESHOLDS: Final[dict[str, float]] = {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5, 'onnx': 0.25}
+#: The settings a built detector takes between detections (:meth:`Detector.configure`); the others need a new one.
+LIVE_SETTINGS: Final[dict[str, tuple[str, ...]]] = {
+    'fasterrcnn': ('score_threshold', 'max_detections', 'classes'),
+    'hog': ('score_threshold', 'max_detections', 'classes'),
+    'onnx': ('score_threshold', 'max_detections', 'classes', 'nms_iou'),
+    'ssdlite': ('score_threshold', 'max_detections', 'classes', 'tiling'),
+}
 
 
 @runtime_checkable
@@ -33,6 +40,46 @@ class Detector(Protocol):
     def detect(self, bgr: NDArray[np.uint8]) -> list[Pedestrian]:
         """Detect pedestrians in an (H, W, 3) uint8 BGR image; ids are the detection indices (0, 1, ...)."""
         ...
+
+    def configure(self, **settings: Any) -> None:
+        """Change settings of the built detector (its :data:`LIVE_SETTINGS`), validated as the constructor does."""
+        ...
+
+
+class Configurable:
+    """The :meth:`Detector.configure` of the backends: the output filter and the few other settings that apply
+    from the next detection on (:data:`LIVE_SETTINGS` of the backend's ``name``)."""
+
+    name: str
+    score_threshold: float
+    max_detections: int
+    classes: tuple[str, ...]
+
+    def configure(self, **settings: Any) -> None:
+        """Change the given settings, all or none: ``score_threshold`` (None: the backend's default),
+        ``max_detections``, ``classes``, and ``tiling`` (ssdlite) or ``nms_iou`` (onnx).
+
+        Raises
+        ------
+        ConfigError
+            On a setting the backend does not take while built, or an invalid value (nothing is changed).
+        """
+        allowed = LIVE_SETTINGS[self.name]
+        unknown = sorted(set(settings) - set(allowed))
+        if unknown:
+            raise ConfigError(f"detector backend '{self.name}' cannot change {', '.join(unknown)} once built "
+                              f"(it can change: {', '.join(allowed)})")
+        score = settings.get('score_threshold', self.score_threshold)
+        score = DEFAULT_SCORE_THRESHOLDS[self.name] if score is None else float(score)
+        max_detections = settings.get('max_detections', self.max_detections)
+        classes = check_common(score, settings.get('classes', self.classes), max_detections)
+        if 'nms_iou' in settings:
+            check_iou('nms_iou', float(settings['nms_iou']))
+        self.score_threshold, self.max_detections, self.classes = score, int(max_detections), classes
+        if 'nms_iou' in settings:
+            self.nms_iou = float(settings['nms_iou'])
+        if 'tiling' in settings:
+            self.tiling = bool(settings['tiling'])
 
 
 # ---------------------------------------------------------------------------------------------------------------

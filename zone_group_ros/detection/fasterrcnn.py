@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from zone_group_ros.detection.base import (
     DEFAULT_SCORE_THRESHOLDS,
+    Configurable,
     check_common,
     check_image,
     to_pedestrians,
@@ -33,7 +34,7 @@ def _import_torch() -> tuple[Any, Any]:
     return torch, torchvision
 
 
-class FasterRCNNDetector:
+class FasterRCNNDetector(Configurable):
     """torchvision ``fasterrcnn_resnet50_fpn`` (COCO), the paper's detector.
 
     Parameters

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from zone_group_ros.detection.base import (
     DEFAULT_SCORE_THRESHOLDS,
+    Configurable,
     check_common,
     check_image,
     check_iou,
@@ -40,7 +41,7 @@ def shrink_box(x: float, y: float, w: float, h: float, side: float = HOG_SHRINK_
     return (x + side * w, y + top * h, w * (1.0 - 2.0 * side), h * (1.0 - top - bottom))
 
 
-class HOGDetector:
+class HOGDetector(Configurable):
     """OpenCV's HOG + linear SVM people detector (``cv2.HOGDescriptor_getDefaultPeopleDetector``).
 
     Parameters

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from zone_group_ros.detection.base import (
     DEFAULT_SCORE_THRESHOLDS,
+    Configurable,
     FloatArray,
     check_common,
     check_image,
@@ -163,7 +164,7 @@ def metadata_names(meta: dict[str, str], source: str) -> tuple[str, ...] | None:
     return tuple(str(value[i]) for i in range(len(value)))
 
 
-class OnnxYoloDetector:
+class OnnxYoloDetector(Configurable):
     """A YOLO model exported to ONNX (YOLOv8 / YOLO11 ``[1, 4+C, N]`` or end-to-end ``[1, N, 6]`` output).
 
     Parameters

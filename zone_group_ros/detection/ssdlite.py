@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from zone_group_ros.detection.base import (
     DEFAULT_SCORE_THRESHOLDS,
+    Configurable,
     FloatArray,
     check_common,
     check_image,
@@ -36,7 +37,7 @@ def default_ssdlite_model() -> Path:
     return Path(str(importlib.resources.files('zone_group_ros') / 'models' / SSDLITE_MODEL_NAME))
 
 
-class SSDLiteDetector:
+class SSDLiteDetector(Configurable):
     """SSDLite-MobileNetV2 person detector (ONNX, onnxruntime), with optional tiling.
 
     Parameters

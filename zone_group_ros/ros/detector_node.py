@@ -19,7 +19,6 @@ detections per keyframe, drops and detection latency about once per ``diagnostic
 
 from __future__ import annotations
 
-import math
 import queue
 import threading
 import time
@@ -30,27 +29,26 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import PedestrianArray
 
-from zone_group_ros.detection.base import BACKENDS, DEFAULT_SCORE_THRESHOLDS, Detector
+from zone_group_ros.detection.base import BACKENDS, Detector
 from zone_group_ros.detection.factory import make_detector
-from zone_group_ros.detection.onnx_yolo import LAYOUTS, parse_device
+from zone_group_ros.detection.parameters import DETECTOR_PARAMETERS, detector_arguments
 from zone_group_ros.detection.stamp_match import StampMatcher
-from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
+from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
+from zone_group_ros.params import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 from zone_group_ros.ros.node_base import (
     CallbackErrors,
-    check_seconds,
     declare_parameter_table,
     guarded,
+    image_input_parameters,
     run_node,
     subscribe_images,
-    validate_camera_values,
     watch_parameters,
 )
 from zone_group_ros.types import Frame
@@ -58,130 +56,44 @@ from zone_group_ros.types import Frame
 GROUND_TRUTH = 'ground_truth'
 RECORDED = 'recorded'
 ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH, RECORDED)
-#: string-array parameters with an empty default: declared with their type (rclpy cannot infer it from [])
-_STRING_ARRAYS = ('class_names',)
-
-# name -> (default, description)
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    'input_type': ('raw', 'raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage); read at start-up'),
-    'image_topic': ('/camera/image_raw', 'camera topic; with input_type compressed, <image_topic>/compressed is '
-                    'subscribed (image_transport naming); read at start-up'),
-    'qos_reliability': ('best_effort', 'image subscription reliability: best_effort (sensor-data QoS) or reliable; '
-                        'read at start-up'),
-    'qos_depth': (5, 'image subscription queue depth; read at start-up'),
-    'output_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
-    'keyframe_interval': (10, 'the first image and every Nth after it are keyframes (the paper uses 10), >= 1'),
-    'backend': ('ssdlite', f"detector: {', '.join(ALL_BACKENDS)}; read at start-up"),
-    'score_threshold': (-1.0, 'least detection score; negative: the backend\'s default '
-                        f'({", ".join(f"{k} {v}" for k, v in DEFAULT_SCORE_THRESHOLDS.items())}; recorded: keep '
-                        'every pedestrian)'),
-    'max_detections': (100, 'most pedestrians per keyframe, >= 1'),
-    'classes': (['person'], 'class names kept (COCO names for fasterrcnn; onnx: the model\'s, see class_names); '
-                '[\'*\'] keeps every class'),
-    'tiling': (False, 'ssdlite: also detect on overlapping tiles and merge with NMS (finds smaller people, ~5x time)'),
-    'tile_grid': ([2, 2], 'ssdlite tiling: columns, rows; read at start-up'),
-    'tile_overlap': (0.25, 'ssdlite tiling: overlap of neighbouring tiles, in [0, 1); read at start-up'),
-    'model_path': ('', 'ssdlite: ONNX model file; empty: the model shipped with the package; read at start-up'),
-    'weights_path': ('', 'fasterrcnn: state-dict file; empty: torchvision\'s COCO weights (downloaded once, needs '
-                     'network); none: untrained. onnx: the exported .onnx model (required); read at start-up'),
-    'device': ('cpu', 'fasterrcnn: cpu, cuda or cuda:<index>; onnx: cpu, cuda[:<index>] or tensorrt[:<index>] '
-               '(onnxruntime-gpu); read at start-up'),
-    'layout': ('auto', f"onnx: output layout, {', '.join(LAYOUTS)} (auto: [1, 4+C, N] is yolov8, [1, N, 6] end2end); "
-               'read at start-up'),
-    'input_size': (0, 'onnx: input side for a model with dynamic height and width, a multiple of 32; 0: the '
-                   'model\'s fixed size, or 640 when dynamic; read at start-up'),
-    'class_names': ([], 'onnx: names of the model\'s classes by id; empty: the model\'s names metadata, else COCO\'s '
-                    '80; read at start-up'),
-    'nms_iou': (0.7, 'onnx (yolov8 layout): IoU above which the lower-scored box of a class is suppressed, in '
-                '(0, 1]'),
-    'fasterrcnn_min_size': (800, 'fasterrcnn: shorter image side after its internal resize; read at start-up'),
-    'hog_scale': (1.05, 'hog: image pyramid step, > 1 (1.2 is ~3x faster and misses more); read at start-up'),
-    'hog_upscale': (1.0, 'hog: resize the image by this factor first (2 finds people under 100 px), in (0, 4]; '
-                    'read at start-up'),
-    'num_threads': (1, 'ssdlite and onnx (on CPU): onnxruntime threads, 0: one per core; 1 leaves a core to the '
-                    'tracker and is as fast for the small ssdlite model; read at start-up (fasterrcnn uses '
-                    'torch\'s default)'),
-    'ground_truth_topic': ('/ground_truth/pedestrians', 'ground_truth backend: recorded PedestrianArrays; read at '
-                           'start-up'),
-    'pedestrians_topic': ('/public_detections/pedestrians', 'recorded backend: the bag\'s PedestrianArrays to '
-                          'republish (zone-group convert --detections writes this one); read at start-up'),
-    'ground_truth_wait': (1.0, 'ground_truth and recorded backends: seconds a keyframe waits for its array (and an '
-                          'array for its keyframe), in [0, 1e6]'),
-    'no_publisher_warning_after': (3.0, 'warn when no publisher has matched the image topic for this many '
-                                   'seconds, in (0, 1e6]'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up'),
-}
-_STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'output_topic', 'backend',
-                 'tile_grid', 'tile_overlap', 'model_path', 'weights_path', 'device', 'layout', 'input_size',
-                 'class_names', 'fasterrcnn_min_size', 'hog_scale', 'hog_upscale', 'num_threads',
-                 'ground_truth_topic', 'pedestrians_topic', 'diagnostics_period')
 _WARN_PERIOD = 10.0  # seconds between repeated warnings of one kind
-#: Largest hog_upscale: 4 already turns a 1080p image into 7680x4320 (100 MB for HOG to scan).
-MAX_HOG_UPSCALE = 4.0
+
+#: The detector node's parameters: the camera input, the keyframes, the detector's (with the node's two
+#: republishing backends among its choices) and the recorded-pedestrians topics.
+PARAMETERS: ParamTable = (
+    image_input_parameters(5, 'image subscription queue depth, >= 1; read at start-up')
+    + ParamTable((
+        ParamSpec('output_topic', '/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at '
+                  'start-up', read_only=True),
+        ParamSpec('keyframe_interval', 10, 'the first image and every Nth after it are keyframes (the paper uses '
+                  '10), >= 1', minimum=1),
+    ))
+    + DETECTOR_PARAMETERS.replace('backend', choices=ALL_BACKENDS,
+                                  description=f"detector: {', '.join(ALL_BACKENDS)}; read at start-up")
+    + ParamTable((
+        ParamSpec('ground_truth_topic', '/ground_truth/pedestrians', 'ground_truth backend: recorded '
+                  'PedestrianArrays; read at start-up', read_only=True),
+        ParamSpec('pedestrians_topic', '/public_detections/pedestrians', 'recorded backend: the bag\'s '
+                  'PedestrianArrays to republish (zone-group convert --detections writes this one); read at '
+                  'start-up', read_only=True),
+        seconds('ground_truth_wait', 1.0, 'ground_truth and recorded backends: seconds a keyframe waits for its '
+                'array (and an array for its keyframe), in [0, 1e6]', zero_ok=True),
+        seconds('no_publisher_warning_after', 3.0, 'warn when no publisher has matched the image topic for this '
+                'many seconds, in (0, 1e6]'),
+        seconds('diagnostics_period', 1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up',
+                read_only=True),
+    )))
 
 
-def classes_filter(classes: list[str]) -> tuple[str, ...]:
-    """The ``classes`` parameter as a detector class filter: ``[]`` or ``['*']`` keep every class."""
-    names = tuple(str(c) for c in classes)
-    return () if names in ((), ('*',)) else names
-
-
-def validate_values(values: dict[str, Any]) -> None:
-    """Raise ConfigError naming the first invalid parameter value."""
-    v = values
-    validate_camera_values(v)
-    if v['keyframe_interval'] < 1:
-        raise ConfigError(f"keyframe_interval must be at least 1, got {v['keyframe_interval']}")
-    if v['backend'] not in ALL_BACKENDS:
-        raise ConfigError(f"backend must be one of {', '.join(ALL_BACKENDS)}, got {v['backend']!r}")
-    if not math.isfinite(v['score_threshold']):
-        raise ConfigError(f"score_threshold must be finite, got {v['score_threshold']}")
-    if v['max_detections'] < 1:
-        raise ConfigError(f"max_detections must be at least 1, got {v['max_detections']}")
-    grid = list(v['tile_grid'])
-    if len(grid) != 2 or min(grid) < 1:
-        raise ConfigError(f'tile_grid must be two integers >= 1 (columns, rows), got {grid}')
-    if not 0.0 <= v['tile_overlap'] < 1.0:
-        raise ConfigError(f"tile_overlap must be in [0, 1), got {v['tile_overlap']}")
-    parse_device(v['device'])  # fasterrcnn refuses tensorrt itself
-    if v['layout'] not in LAYOUTS:
-        raise ConfigError(f"layout must be one of {', '.join(LAYOUTS)}, got {v['layout']!r}")
-    if v['input_size'] < 0:
-        raise ConfigError(f"input_size must be >= 0, got {v['input_size']}")
-    if not 0.0 < v['nms_iou'] <= 1.0:
-        raise ConfigError(f"nms_iou must be in (0, 1], got {v['nms_iou']}")
-    if not all(isinstance(c, str) and c for c in v['class_names']):
-        raise ConfigError(f"class_names must be non-empty names, got {list(v['class_names'])}")
-    if v['fasterrcnn_min_size'] < 1:
-        raise ConfigError(f"fasterrcnn_min_size must be at least 1, got {v['fasterrcnn_min_size']}")
-    if not math.isfinite(v['hog_scale']) or not v['hog_scale'] > 1.0:
-        raise ConfigError(f"hog_scale must be > 1, got {v['hog_scale']}")
-    if not 0.0 < v['hog_upscale'] <= MAX_HOG_UPSCALE:
-        raise ConfigError(f"hog_upscale must be in (0, {MAX_HOG_UPSCALE:g}], got {v['hog_upscale']}")
-    if v['num_threads'] < 0:
-        raise ConfigError(f"num_threads must be >= 0, got {v['num_threads']}")
-    check_seconds(v, 'ground_truth_wait', zero_ok=True)
-    check_seconds(v, 'no_publisher_warning_after', 'diagnostics_period')
+def validate_values(values: dict[str, Any]) -> dict[str, Any]:
+    """The node's parameter values checked and converted (:func:`zone_group_ros.params.validate`); raises
+    ConfigError naming the first invalid one."""
+    return validate(PARAMETERS, values)
 
 
 def detector_params(values: dict[str, Any]) -> dict[str, Any]:
-    """Keyword arguments of ``make_detector`` for the configured backend."""
-    v = values
-    common = {'score_threshold': None if v['score_threshold'] < 0 else float(v['score_threshold']),
-              'classes': classes_filter(v['classes']), 'max_detections': int(v['max_detections'])}
-    if v['backend'] == 'ssdlite':
-        return {**common, 'model_path': v['model_path'], 'tiling': bool(v['tiling']),
-                'tile_grid': (int(v['tile_grid'][0]), int(v['tile_grid'][1])),
-                'tile_overlap': float(v['tile_overlap']), 'num_threads': int(v['num_threads'])}
-    if v['backend'] == 'hog':
-        return {**common, 'scale': float(v['hog_scale']), 'upscale': float(v['hog_upscale'])}
-    if v['backend'] == 'onnx':
-        return {**common, 'weights_path': v['weights_path'], 'device': v['device'], 'layout': v['layout'],
-                'input_size': int(v['input_size']), 'class_names': tuple(v['class_names']),
-                'nms_iou': float(v['nms_iou']), 'num_threads': int(v['num_threads'])}
-    min_size = int(v['fasterrcnn_min_size'])
-    return {**common, 'weights_path': v['weights_path'], 'device': v['device'], 'min_size': min_size,
-            'max_size': max(1333, min_size)}
+    """Keyword arguments of ``make_detector`` for the configured backend (from the detector spec)."""
+    return detector_arguments(str(values['backend']), values)
 
 
 def stamp_ns(header: Header) -> int:
@@ -204,15 +116,8 @@ class DetectorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('detector_node')
-        self._values = declare_parameter_table(
-            self, {k: d for k, d in PARAMETERS.items() if k not in _STRING_ARRAYS})
-        for name in _STRING_ARRAYS:
-            self.declare_parameter(name, Parameter.Type.STRING_ARRAY,
-                                   ParameterDescriptor(description=PARAMETERS[name][1]))
-            self._values[name] = list(self.get_parameter_or(
-                name, Parameter(name, Parameter.Type.STRING_ARRAY, [])).value or [])
-        validate_values(self._values)
-        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
+        self._values = declare_parameter_table(self, PARAMETERS)  # validated
+        watch_parameters(self, self._values, PARAMETERS, self._after_set_parameters)
         v = self._values
         self._backend = str(v['backend'])
         self._detector: Detector | None = None
@@ -275,23 +180,15 @@ class DetectorNode(Node):
         if self._detector is not None:
             # Handed to the worker, which applies it before its next detection: the executor thread never waits
             # for a detection to finish (it must keep counting frames).
-            params_now = detector_params(self._values)
-            threshold = params_now['score_threshold']
-            new = {'score_threshold': DEFAULT_SCORE_THRESHOLDS[self._backend] if threshold is None else threshold,
-                   'max_detections': params_now['max_detections'], 'classes': params_now['classes']}
-            if self._backend == 'ssdlite':
-                new['tiling'] = params_now['tiling']
-            if self._backend == 'onnx':
-                new['nms_iou'] = params_now['nms_iou']
+            new = detector_arguments(self._backend, self._values, live=True)
             with self._lock:
                 self._new_filter = new
 
     def _apply_new_filter(self) -> None:
         with self._lock:
             new, self._new_filter = self._new_filter, None
-        if new is not None:
-            for name, value in new.items():
-                setattr(self._detector, name, value)
+        if new is not None and self._detector is not None:
+            self._detector.configure(**new)  # validated by the backend itself
 
     # ------------------------------------------------------------------ input
 

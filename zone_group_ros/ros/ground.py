@@ -1,7 +1,7 @@
 """Ground positions in the nodes' messages: CameraInfo in, GroundPoint fields out (the geometry is ROS-free, in
 ``zone_group_ros.geometry``).
 
-:class:`GroundFiller` declares its parameters on a node (:data:`PARAMETERS`), subscribes ``camera_info_topic``
+:class:`GroundFiller` declares its parameters on a node (:data:`GROUND_PARAMETERS`), subscribes ``camera_info_topic``
 and fills the GroundPoint fields of outgoing messages. Frames (see ``msg_defs/msg/GroundPoint.msg``): with
 ``ground_frame_id`` empty the positions are in the camera's optical frame and ``ground_frame_id`` of the message is
 the header's ``frame_id`` (or the CameraInfo's, or ``camera`` when both are empty); otherwise they are in a
@@ -35,7 +35,7 @@ from zone_group_ros.geometry.ground import (
     group_ground,
     locate_boxes,
 )
-from zone_group_ros.geometry.parameters import PARAMETERS, validate_values
+from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
 
 _WARN = 5.0
 _HISTORY = 3000      # pedestrian boxes kept for the calibrations
@@ -58,7 +58,7 @@ def _point(valid: bool, pos: NDArray[np.float64], s_range: float, s_lat: float,
 class GroundFiller:
     """Camera model from CameraInfo + the mounting parameters; fills the GroundPoint fields of messages.
 
-    ``values`` is the node's parameter dict (it must hold :data:`PARAMETERS`; it is read on every use, so
+    ``values`` is the node's parameter dict (it must hold :data:`GROUND_PARAMETERS`; it is read on every use, so
     parameter changes apply at once).
     """
 
@@ -222,11 +222,11 @@ class GroundFiller:
 
 
 def attach(node: Node) -> GroundFiller:
-    """Declare :data:`PARAMETERS` on ``node`` (validated at start-up: a bad value raises ConfigError, refused
-    with the reason at run time; ``camera_info_topic`` is read at start-up only) and return its GroundFiller."""
+    """Declare :data:`~zone_group_ros.geometry.parameters.GROUND_PARAMETERS` on ``node`` (validated at start-up:
+    a bad value raises ConfigError, refused with the reason at run time; ``camera_info_topic`` is read-only) and
+    return its GroundFiller."""
     from zone_group_ros.ros.node_base import declare_parameter_table, watch_parameters  # noqa: PLC0415
 
-    values = declare_parameter_table(node, PARAMETERS)
-    validate_values(values)
-    watch_parameters(node, values, ('camera_info_topic',), validate_values)
+    values = declare_parameter_table(node, GROUND_PARAMETERS)  # validated
+    watch_parameters(node, values, GROUND_PARAMETERS)
     return GroundFiller(node, values)

@@ -34,74 +34,48 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
-from zone_group_ros.errors import ConfigError, ZoneGroupError
+from zone_group_ros.errors import ZoneGroupError
 from zone_group_ros.grouping.filtering import split_valid
-from zone_group_ros.grouping.association import TRACK_ID_MODES
-from zone_group_ros.grouping.groups import ALL_METHODS, METHODS, TEMPORAL, GroupingParams, group_frame
+from zone_group_ros.grouping.groups import TEMPORAL, GroupingParams, group_frame
+from zone_group_ros.grouping.parameters import GROUPING_PARAMETERS
 from zone_group_ros.grouping.temporal import TemporalGrouper
 from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg, stamp_to_sec, tracked_pedestrians_to_msg
-from zone_group_ros.ros.node_base import CallbackErrors, check_seconds, declare_parameter_table, guarded, run_node
+from zone_group_ros.params import ParamSpec, ParamTable, seconds
+from zone_group_ros.ros.node_base import (
+    CallbackErrors,
+    check_parameter_change,
+    declare_parameter_table,
+    guarded,
+    run_node,
+)
 
-#: Description of each grouping parameter (the defaults come from GroupingParams).
-GROUPING_DESCRIPTIONS: dict[str, str] = {
-    'method': f"clustering method: {', '.join(ALL_METHODS)} (temporal: online, keeps state across messages; "
-              'ground-dbscan needs the camera)',
-    'pedestrian_classes': "class names kept (exact match): COCO 'person', KITTI 'Pedestrian', MOT '1' "
-                          "('-1': class absent, as in MOT det.txt); [] keeps every class",
-    'require_consider': 'drop pedestrians whose score is exactly 0 (MOT ground truth consider flag)',
-    'min_visibility': 'drop pedestrians whose known visibility is below this, in [0, 1]',
-    'horizon_ratio': 'far-away filter: drop foot lines above horizon_ratio x image height, in [0, 1); 0: off',
-    'eps_ratio': 'z-dbscan: epsilon = mean box width in the zone x eps_ratio, in (0, 1e6]',
-    'kmeans_k_min': 'kmeans: smallest k of the elbow window, >= 1',
-    'kmeans_k_max': 'kmeans: largest k of the elbow window, >= kmeans_k_min',
-    'zone_kmeans_k_min': 'z-kmeans: smallest k per zone, >= 1',
-    'zone_kmeans_k_max': 'z-kmeans: largest k per zone, >= zone_kmeans_k_min',
-    'grid_columns': 'grid: cells across the image, >= 1',
-    'grid_rows': 'grid: cells down the image, >= 1',
-    'zone_gap_ratio': 'zones: divider where the foot-line gap exceeds this x the mean box width, in [0, 1e6]',
-    'min_zone_dividers': 'zones: fewer detected dividers than this selects fixed_zone_dividers, >= 0',
-    'fixed_zone_dividers': 'zones: fallback dividers as fractions of the image height, each in (0, 1)',
-    'image_width': 'image width used when the input carries none (0: unknown), in [0, 2**32 - 1]',
-    'image_height': 'image height used when the input carries none (0: unknown), in [0, 2**32 - 1]',
-    'ground_eps': 'ground-dbscan: DBSCAN epsilon on the ground positions, metres, > 0 (needs the camera: '
-                  'camera_info_topic and the mounting parameters)',
-    'temporal_base_method': f"temporal: single-frame method clustered on each keyframe, one of {', '.join(METHODS)}",
-    'track_ids': f"temporal: {' or '.join(TRACK_ID_MODES)} (associate: track ids from the association, input ids "
-                 'ignored; given: the input ids are track ids)',
-    'assoc_gate': 'temporal: largest predicted-to-detected foot distance of a match, box heights, > 0',
-    'assoc_gate_speed': 'temporal: gate growth per second a track was unseen, box heights per second, >= 0',
-    'assoc_min_height_ratio': 'temporal: smallest box-height ratio of a match, in (0, 1]',
-    'assoc_max_age': 'temporal: seconds a track (and a lost group id) is kept unseen, >= 0',
-    'assoc_velocity_tau': 'temporal: time constant of the velocity smoothing, seconds, > 0',
-    'temporal_tau': 'temporal: forgetting time constant of the pair evidence, seconds, > 0',
-    'temporal_prior': 'temporal: seconds of "not together" each pair starts with, >= 0',
-    'temporal_current_weight': 'temporal: extra seconds of weight of the current keyframe observation, >= 0',
-    'temporal_max_dt': 'temporal: largest weight of one keyframe observation, seconds, > 0',
-    'temporal_base_weight': 'temporal: weight of the base clustering co-membership in a pair observation, in [0, 1]',
-    'temporal_max_distance': 'temporal: proximity test, largest foot distance, box heights, > 0',
-    'temporal_companion_distance': 'temporal: pairs walking in step count as close up to this foot distance, '
-                                   'box heights, > 0 (<= temporal_max_distance: off)',
-    'temporal_min_height_ratio': 'temporal: proximity test, smallest box-height ratio (similar depth), in (0, 1]',
-    'temporal_max_speed_diff': 'temporal: proximity test, largest velocity difference, box heights per second, > 0',
-    'temporal_link_threshold': 'temporal: smallest mean pair evidence that joins two parts into a group, in (0, 1]',
-    'temporal_split_distance': 'temporal: pairs farther apart than this (box heights) cannot link, > 0',
-}
-#: Node-only parameters: name -> (default, description). Read at start-up.
-NODE_PARAMETERS: dict[str, tuple[Any, str]] = {
-    'input_topic': ('/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at start-up'),
-    'output_topic': ('/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up'),
-    'pedestrians_output_topic': ('/tracked_pedestrians', 'the grouped pedestrians with track ids, velocities and '
-                                 'ground points (zone_group_msgs/PedestrianArray), one per input; read at start-up'),
-    'qos_depth': (10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up'),
-}
+#: Node-only parameters, read at start-up (the grouping ones are GROUPING_PARAMETERS, GroupingParams' spec).
+NODE_PARAMETERS = ParamTable((
+    ParamSpec('input_topic', '/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at '
+              'start-up', read_only=True),
+    ParamSpec('output_topic', '/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up',
+              read_only=True),
+    ParamSpec('pedestrians_output_topic', '/tracked_pedestrians', 'the grouped pedestrians with track ids, '
+              'velocities and ground points (zone_group_msgs/PedestrianArray), one per input; read at start-up',
+              read_only=True),
+    ParamSpec('qos_depth', 10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up',
+              minimum=1, read_only=True),
+    seconds('diagnostics_period', 1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up',
+            read_only=True),
+))
+#: Set to any value to reset the temporal state (a trigger: its value means nothing).
+RESET_PARAMETER = ParamTable((
+    ParamSpec('reset', False, 'set (to any value) to reset the temporal state: tracks, pair evidence, group ids'),
+))
+#: Everything the grouping node declares itself (the camera parameters, ros/ground.py, come beside them).
+PARAMETERS: ParamTable = GROUPING_PARAMETERS + NODE_PARAMETERS + RESET_PARAMETER
 _WARN_PERIOD = 5.0  # seconds between repeated warnings of one kind
 
 
@@ -110,15 +84,8 @@ class GroupingNode(Node):
 
     def __init__(self) -> None:
         super().__init__('grouping_node')
-        defaults = GroupingParams().to_dict()
-        table = {name: (value, GROUPING_DESCRIPTIONS[name]) for name, value in defaults.items()}
-        self._params = GroupingParams.from_mapping(declare_parameter_table(self, table))
-        node_values = declare_parameter_table(self, NODE_PARAMETERS, read_only=NODE_PARAMETERS)
-        if node_values['qos_depth'] < 1:
-            raise ConfigError(f"qos_depth must be at least 1, got {node_values['qos_depth']}")
-        check_seconds(node_values, 'diagnostics_period')
-        self.declare_parameter('reset', False, ParameterDescriptor(
-            description='set (to any value) to reset the temporal state: tracks, pair evidence, group ids'))
+        self._params = GroupingParams.from_mapping(declare_parameter_table(self, GROUPING_PARAMETERS))
+        node_values = declare_parameter_table(self, NODE_PARAMETERS + RESET_PARAMETER)
         self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -151,18 +118,15 @@ class GroupingNode(Node):
     # ------------------------------------------------------------------ parameters
 
     def _candidate(self, params: list[Parameter]) -> GroupingParams:
-        changes = {p.name: p.value for p in params if p.name in GROUPING_DESCRIPTIONS}
+        changes = {p.name: p.value for p in params if p.name in GROUPING_PARAMETERS}
         return GroupingParams.from_mapping(changes, base=self._params)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        try:
-            self._candidate(params)
-        except (ConfigError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+        mine = [p for p in params if p.name in GROUPING_PARAMETERS]
+        return check_parameter_change(mine, self._params.to_dict(), GROUPING_PARAMETERS)
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
-        if not any(p.name in GROUPING_DESCRIPTIONS or p.name == 'reset' for p in params):
+        if not any(p.name in GROUPING_PARAMETERS or p.name in RESET_PARAMETER for p in params):
             return  # the camera parameters (ros/ground.py) do not touch the grouping state
         self._params = self._candidate(params)
         self._reset_state()

@@ -28,27 +28,26 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import ImageMarker, Marker, MarkerArray
 from zone_group_msgs.msg import GroupArray
 
-from zone_group_ros.errors import ConfigError
+from zone_group_ros.params import ParamSpec, ParamTable, validate
 from zone_group_ros.ros.node_base import declare_parameter_table, run_node, watch_parameters
 
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    'input_topic': ('/pedestrian_groups', 'groups to draw (zone_group_msgs/GroupArray); read at start-up'),
-    'markers_topic': ('/pedestrian_groups/markers', 'RViz markers (visualization_msgs/MarkerArray); read at start-up'),
-    'image_markers_topic': ('/pedestrian_groups/image_markers', 'box overlays for Foxglove '
-                            '(visualization_msgs/ImageMarker, one per group); read at start-up'),
-    'cylinder_height': (1.8, 'height of a group cylinder, metres, > 0'),
-    'line_width': (2.0, 'box outline width in the image overlays, pixels, > 0'),
-}
-_STARTUP_ONLY = ('input_topic', 'markers_topic', 'image_markers_topic')
+PARAMETERS = ParamTable((
+    ParamSpec('input_topic', '/pedestrian_groups', 'groups to draw (zone_group_msgs/GroupArray); read at start-up',
+              read_only=True),
+    ParamSpec('markers_topic', '/pedestrian_groups/markers', 'RViz markers (visualization_msgs/MarkerArray); read '
+              'at start-up', read_only=True),
+    ParamSpec('image_markers_topic', '/pedestrian_groups/image_markers', 'box overlays for Foxglove '
+              '(visualization_msgs/ImageMarker, one per group); read at start-up', read_only=True),
+    ParamSpec('cylinder_height', 1.8, 'height of a group cylinder, metres, > 0', minimum=0.0, exclusive_minimum=True),
+    ParamSpec('line_width', 2.0, 'box outline width in the image overlays, pixels, > 0', minimum=0.0,
+              exclusive_minimum=True),
+))
 NS_GROUPS, NS_IDS, NS_BOXES = 'groups', 'group_ids', 'group_boxes'
 
 
-def validate_values(values: dict[str, Any]) -> None:
-    """Raise ConfigError naming the first bad value."""
-    for name in ('cylinder_height', 'line_width'):
-        v = values[name]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0 or v == float('inf'):
-            raise ConfigError(f'{name} must be a positive finite number, got {v!r}')
+def validate_values(values: dict[str, Any]) -> dict[str, Any]:
+    """The node's parameter values checked and converted; raises ConfigError naming the first bad one."""
+    return validate(PARAMETERS, values)
 
 
 def group_color(gid: int, alpha: float = 0.6) -> ColorRGBA:
@@ -124,9 +123,8 @@ class MarkersNode(Node):
 
     def __init__(self) -> None:
         super().__init__('markers_node')
-        self._values = declare_parameter_table(self, PARAMETERS)
-        validate_values(self._values)
-        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values)
+        self._values = declare_parameter_table(self, PARAMETERS)  # validated
+        watch_parameters(self, self._values, PARAMETERS)
         v = self._values
         self._shown: set[int] = set()
         self.messages_in = 0

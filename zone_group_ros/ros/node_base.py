@@ -11,25 +11,29 @@ Nothing a callback meets kills the node: :func:`guarded` wraps each callback so 
 logged (throttled, with where it happened), counted in a :class:`CallbackErrors` that the node reports in
 ``/diagnostics``, and the node goes on with the next message.
 
-Parameters: a double parameter also accepts an integer (``eps_ratio: 2`` in a YAML file, ``-p rate:=2``), and
-every double must be finite (NaN and inf are refused by name). A bad ``--params-file`` or ``-p`` value ends the
-node with one ``<node>: error: ...`` line and exit status 1 (:func:`run_node`), never a traceback.
+Parameters come from a node's declarative spec (:class:`~zone_group_ros.params.ParamTable`):
+:func:`declare_parameter_table` declares them with descriptors derived from it (ranges, ``read_only`` for what is
+read at start-up) and :func:`watch_parameters` refuses a change that :func:`~zone_group_ros.params.validate`
+refuses. A double parameter also accepts an integer (``eps_ratio: 2`` in a YAML file, ``-p rate:=2``), and every
+double must be finite (NaN and inf are refused by name). A bad ``--params-file`` or ``-p`` value ends the node
+with one ``<node>: error: ...`` line and exit status 1 (:func:`run_node`), never a traceback.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 import signal
 import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Mapping
 from types import FrameType
 from typing import Any, TypeVar
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -53,14 +57,8 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
-from zone_group_ros.ros.params_file import (  # noqa: F401 - check_seconds and coerce_parameter: the nodes' API here
-    MAX_SECONDS,
-    check_params_file_sections,
-    check_params_files,
-    check_seconds,
-    coerce_parameter,
-    params_files,
-)
+from zone_group_ros.params import READ_AT_STARTUP, ParamSpec, ParamTable, validate
+from zone_group_ros.ros.params_file import check_params_file_sections, check_params_files, params_files
 
 F = TypeVar('F', bound=Callable[..., Any])
 #: seconds between repeated log lines of one failing callback
@@ -132,47 +130,92 @@ def guarded(node: Node, name: str, counter: CallbackErrors) -> Callable[[F], F]:
     return wrap
 
 
-def _is_double(default: Any) -> bool:
-    return isinstance(default, float) or (
-        isinstance(default, list) and bool(default) and all(isinstance(d, float) for d in default))
+#: The rclpy parameter type a spec kind is declared with (when its default cannot say it: an empty array).
+_ROS_TYPES = {'bool': Parameter.Type.BOOL, 'int': Parameter.Type.INTEGER, 'double': Parameter.Type.DOUBLE,
+              'string': Parameter.Type.STRING, 'int_array': Parameter.Type.INTEGER_ARRAY,
+              'double_array': Parameter.Type.DOUBLE_ARRAY, 'string_array': Parameter.Type.STRING_ARRAY}
+_INT64 = (-2 ** 63, 2 ** 63 - 1)
 
 
-def declare_parameter_table(node: Node, table: Mapping[str, tuple[Any, str]],
-                            read_only: Collection[str] = ()) -> dict[str, Any]:
-    """Declare ``{name: (default, description)}`` on the node and return the values it starts with.
+def _constraints(spec: ParamSpec) -> str:
+    """``additional_constraints`` text: what a range cannot say (choices, open ends, elements, length)."""
+    parts = []
+    bounds = spec.interval()
+    if bounds:
+        parts.append(f"{'each element ' if spec.is_array else ''}{'in ' if bounds[0] in '([' else ''}{bounds}")
+    if spec.length is not None:
+        parts.append(f'exactly {spec.length} elements')
+    if spec.kind in ('double', 'double_array'):
+        parts.append('finite; an integer is accepted')
+    return '; '.join(parts)
 
-    Double (and double array) parameters are declared with ``dynamic_typing`` so that an integer is accepted
-    for them (ROS would refuse ``rate: 2`` for a double with InvalidParameterTypeException); the values
-    returned are converted with :func:`coerce_parameter`, which also refuses NaN and inf.
+
+def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The rclpy descriptor of a spec: ``read_only`` for a start-up parameter, a ``floating_point_range`` for a
+    bounded double, an ``integer_range`` for a bounded integer (an open side is -inf / inf, or the int64 limit),
+    and the exact rule in ``additional_constraints`` (an open end like ``(0, 1]`` is checked by
+    :func:`check_parameter_change`: rclpy's ranges are closed). Doubles are dynamically typed, so that an
+    integer is accepted for them (ROS would refuse ``rate: 2`` with InvalidParameterTypeException)."""
+    descriptor = ParameterDescriptor(name=spec.name, description=spec.description, read_only=spec.read_only,
+                                     dynamic_typing=spec.kind in ('double', 'double_array'),
+                                     additional_constraints=_constraints(spec))
+    bounded = spec.minimum is not None or spec.maximum is not None
+    if spec.kind == 'double' and bounded:
+        low = -math.inf if spec.minimum is None else float(spec.minimum)
+        high = math.inf if spec.maximum is None else float(spec.maximum)
+        descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    elif spec.kind == 'int' and bounded:
+        low_int = _INT64[0] if spec.minimum is None else int(spec.minimum)
+        high_int = _INT64[1] if spec.maximum is None else int(spec.maximum)
+        descriptor.integer_range = [IntegerRange(from_value=low_int, to_value=high_int, step=0)]
+    return descriptor
+
+
+def declare_parameter_table(node: Node, table: ParamTable) -> dict[str, Any]:
+    """Declare the table's parameters on the node and return the values it starts with, validated.
+
+    Each parameter is declared with a plain descriptor first, so that a ``-p`` / ``--params-file`` value out of
+    range is refused by :func:`~zone_group_ros.params.validate` with its message (``scale must be in (0, 1],
+    got 1.5``) instead of rclpy's exception; then its full descriptor (:func:`parameter_descriptor`: range,
+    read-only) is set.
 
     Raises
     ------
     ConfigError
-        On a value of the wrong type or a non-finite double.
+        On a value of the wrong type, out of range, not finite, not among the choices, or refused by a
+        cross-field check of the table.
     """
-    for name, (default, description) in table.items():
-        descriptor = ParameterDescriptor(description=description, read_only=name in read_only,
-                                         dynamic_typing=_is_double(default))
-        node.declare_parameter(name, default, descriptor)
-    return {name: coerce_parameter(name, node.get_parameter(name).value, table[name][0]) for name in table}
+    raw: dict[str, Any] = {}
+    for spec in table.values():
+        plain = ParameterDescriptor(description=spec.description)
+        if spec.is_array and not spec.default:
+            node.declare_parameter(spec.name, _ROS_TYPES[str(spec.kind)], plain)
+        else:
+            plain.dynamic_typing = spec.kind in ('double', 'double_array')
+            node.declare_parameter(spec.name, spec.ros_default, plain)
+        raw[spec.name] = node.get_parameter(spec.name).value
+    values = validate(table, raw)
+    for spec in table.values():
+        node.set_descriptor(spec.name, parameter_descriptor(spec))
+    return values
 
 
-def check_parameter_change(params: list[Parameter], current: Mapping[str, Any], startup_only: Collection[str],
-                           validate: Callable[[dict[str, Any]], None]) -> SetParametersResult:
-    """Accept a parameter change only if the values after it validate and no start-up-only value changes.
+def check_parameter_change(params: list[Parameter], current: Mapping[str, Any],
+                           table: ParamTable) -> SetParametersResult:
+    """Accept a parameter change only if the values after it validate (:func:`~zone_group_ros.params.validate`,
+    cross-field checks included) and no read-only value changes (rclpy refuses those first).
 
-    Parameters not in ``current`` (declared elsewhere, e.g. ``use_sim_time``) pass through untouched.
+    Parameters not in ``table`` (declared elsewhere, e.g. ``use_sim_time``) pass through untouched.
     """
     values = dict(current)
     try:
         for p in params:
-            if p.name not in values:
+            if p.name not in table:
                 continue
-            value = coerce_parameter(p.name, p.value, current[p.name])
-            if p.name in startup_only and value != current[p.name]:
-                return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
-            values[p.name] = value
-        validate(values)
+            if table[p.name].read_only:
+                return SetParametersResult(successful=False, reason=f'{p.name} is {READ_AT_STARTUP} only')
+            values[p.name] = p.value
+        validate(table, values)
     except (ConfigError, TypeError) as exc:
         return SetParametersResult(successful=False, reason=str(exc))
     except Exception as exc:  # noqa: BLE001 - a parameter callback that raises takes the node down
@@ -188,31 +231,36 @@ def image_qos(reliability: str, depth: int) -> QoSProfile:
                       durability=qos_profile_sensor_data.durability, history=HistoryPolicy.KEEP_LAST)
 
 
-def watch_parameters(node: Node, values: dict[str, Any], startup_only: Collection[str],
-                     validate: Callable[[dict[str, Any]], None],
+def watch_parameters(node: Node, values: dict[str, Any], table: ParamTable,
                      on_change: Callable[[list[Parameter]], None] | None = None) -> None:
-    """Refuse invalid changes (``check_parameter_change``); after an accepted one, update ``values`` in place,
-    then call ``on_change(params)`` if given."""
-    node.add_on_set_parameters_callback(lambda params: check_parameter_change(params, values, startup_only, validate))
+    """Refuse invalid changes of the table's parameters (:func:`check_parameter_change`); after an accepted one,
+    update ``values`` in place (converted: integers for doubles as floats), then call ``on_change(params)`` with
+    the table's changed parameters, if any and if given."""
+    node.add_on_set_parameters_callback(lambda params: check_parameter_change(params, values, table))
 
     def after(params: list[Parameter]) -> None:
-        mine = [p for p in params if p.name in values]  # parameters declared by others (ros/ground.py) are theirs
+        mine = [p for p in params if p.name in table]  # parameters declared by others (ros/ground.py) are theirs
         for p in mine:
-            values[p.name] = coerce_parameter(p.name, p.value, values[p.name])
+            values[p.name] = table[p.name].check(p.value)
         if on_change is not None and mine:
             on_change(mine)
 
     node.add_post_set_parameters_callback(after)
 
 
-def validate_camera_values(values: Mapping[str, Any]) -> None:
-    """Raise ConfigError for a bad ``input_type`` / ``qos_reliability`` / ``qos_depth`` (see subscribe_images)."""
-    if values['input_type'] not in ('raw', 'compressed'):
-        raise ConfigError(f"input_type must be raw or compressed, got {values['input_type']!r}")
-    if values['qos_reliability'] not in ('best_effort', 'reliable'):
-        raise ConfigError(f"qos_reliability must be best_effort or reliable, got {values['qos_reliability']!r}")
-    if values['qos_depth'] < 1:
-        raise ConfigError(f"qos_depth must be at least 1, got {values['qos_depth']}")
+def image_input_parameters(qos_depth: int, qos_depth_description: str) -> ParamTable:
+    """The camera subscription's parameters (``input_type``, ``image_topic``, ``qos_reliability``, ``qos_depth``:
+    see :func:`subscribe_images`), all read at start-up; the queue depth is the node's own."""
+    return ParamTable((
+        ParamSpec('input_type', 'raw', 'raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage); read '
+                  'at start-up', choices=('raw', 'compressed'), read_only=True),
+        ParamSpec('image_topic', '/camera/image_raw', 'camera topic; with input_type compressed, '
+                  '<image_topic>/compressed is subscribed (image_transport naming); read at start-up',
+                  read_only=True),
+        ParamSpec('qos_reliability', 'best_effort', 'image subscription reliability: best_effort (sensor-data QoS) '
+                  'or reliable; read at start-up', choices=('best_effort', 'reliable'), read_only=True),
+        ParamSpec('qos_depth', qos_depth, qos_depth_description, minimum=1, read_only=True),
+    ))
 
 
 def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[Any], None],

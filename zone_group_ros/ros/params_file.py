@@ -11,16 +11,12 @@ names the node exactly, a parameter the node does not declare. Parameter *values
 The file grammar is rcl_yaml_param_parser's: nested mappings of namespace and node names down to a
 ``ros__parameters`` mapping, whose nested mappings are dotted parameter names. PyYAML (already a dependency)
 reads the files; its composed node tree gives the line numbers.
-
-The value checks every node shares, :func:`coerce_parameter` (integers for doubles, finite doubles) and
-:func:`check_seconds`, live here too: they need no rclpy, so the recorder can use them before importing it.
 """
 
 from __future__ import annotations
 
-import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -188,42 +184,3 @@ def check_params_file_sections(node: Any, paths: Sequence[Path]) -> None:
             if unknown:
                 raise ConfigError(f"parameter file {path}, line {section.line}: {name} has no parameter "
                                   f"{', '.join(unknown)}")
-
-
-def coerce_parameter(name: str, value: Any, default: Any) -> Any:
-    """A parameter value in the type of its default: an integer for a double becomes a float, a double (or
-    each element of a double array) must be finite; other types must match the default's.
-
-    Raises
-    ------
-    ConfigError
-        Naming the parameter: ``eps_ratio must be a number, got 'abc'``, ``rate must be finite, got nan``.
-    """
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f'{name} must be a number, got {value!r}')
-        number = float(value)
-        if not math.isfinite(number):
-            raise ConfigError(f'{name} must be finite, got {number}')
-        return number
-    if isinstance(default, list) and default and all(isinstance(d, float) for d in default):
-        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
-            raise ConfigError(f'{name} must be a list of numbers, got {value!r}')
-        return [coerce_parameter(f'{name}[{i}]', v, 0.0) for i, v in enumerate(value)]
-    return value
-
-
-#: Longest time a seconds parameter may give (about 11.6 days): far beyond any wait or period a pipeline needs,
-#: and far inside what rclpy timers and Durations (int64 nanoseconds) and threading waits can hold.
-MAX_SECONDS = 1e6
-
-
-def check_seconds(values: Mapping[str, Any], *names: str, zero_ok: bool = False) -> None:
-    """Raise ConfigError unless each named parameter is a number of seconds in (0, MAX_SECONDS] (``[0, ...]``
-    with ``zero_ok``). NaN fails both comparisons and is refused too."""
-    for name in names:
-        value = values[name]
-        low_ok = value >= 0 if zero_ok else value > 0
-        if not (low_ok and value <= MAX_SECONDS):
-            bound = '>= 0' if zero_ok else '> 0'
-            raise ConfigError(f'{name} must be {bound} seconds and at most {MAX_SECONDS:g}, got {value}')

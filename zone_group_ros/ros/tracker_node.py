@@ -15,7 +15,6 @@ it is coasted (published at once with the last known boxes, source COASTED, not 
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections import OrderedDict, deque
@@ -30,7 +29,7 @@ from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
-from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
+from zone_group_ros.errors import ImageDecodeError, TrackingError
 from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.images import decode_compressed_reduced, jpeg_size, reduction_for_scale
 from zone_group_ros.ros.conversions import (
@@ -41,80 +40,57 @@ from zone_group_ros.ros.conversions import (
     stamp_to_sec,
     tracked_frame_to_msg,
 )
+from zone_group_ros.params import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.ros.node_base import (
     declare_parameter_table,
+    image_input_parameters,
     run_node,
     subscribe_images,
-    validate_camera_values,
     watch_parameters,
 )
 from zone_group_ros.tracking.draw import draw_groups
+from zone_group_ros.tracking.config import TRACKING_PARAMETERS
 from zone_group_ros.tracking.group_tracker import GroupTracker, TrackedFrame, TrackingConfig
 from zone_group_ros.types import Group, Pedestrian
 
-# name -> (default, description); the tracking ones map one to one onto TrackingConfig fields.
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    'input_type': ('raw', 'raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage); read at start-up'),
-    'image_topic': ('/camera/image_raw', 'camera topic; with input_type compressed, <image_topic>/compressed is '
-                    'subscribed (image_transport naming); read at start-up'),
-    'qos_reliability': ('best_effort', 'image subscription reliability: best_effort (sensor-data QoS) or reliable; '
-                        'read at start-up'),
-    'qos_depth': (30, 'image subscription queue depth (the node takes images off it at once into its own queue, '
-                  'see max_queue); read at start-up'),
-    'keyframe_groups_topic': ('/keyframe_groups', 'groups of the grouping node (GroupArray); read at start-up'),
-    'pedestrians_topic': ('/pedestrians', 'keyframe pedestrians, used for the member boxes in track_individuals '
-                          'mode; read at start-up'),
-    'output_topic': ('/pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up'),
-    'output_qos_depth': (100, 'output publisher queue depth (reliable, keep-last); held frames go out in a burst, '
-                         'and a reliable subscriber loses any that fall out of this queue before it acknowledges '
-                         'them, so keep it above buffer_size; read at start-up'),
-    'tracker': ('flow', 'visual tracker: flow (default: median-flow LK, ~1-2 ms a group, the best box IoU of the '
-                'three on the synthetic scene and MOT17), csrt (the paper\'s, 50-100x slower), kcf; new trackers '
-                'use it'),
-    'scale': (0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it; JPEG images are '
-              'decoded at 1/2, 1/4 or 1/8 when the scale allows (see decode_reduced); 1.0 is the paper\'s '
-              'full-resolution tracking'),
-    'threads': (2, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL)'),
-    'max_misses': (3, 'retire a group id after this many keyframes in a row without a match'),
-    'min_match_score': (0.3, 'least member_weight * Jaccard + (1 - member_weight) * IoU that keeps a group id'),
-    'member_weight': (0.5, 'weight of member-id overlap vs box IoU in the id matching, in [0, 1]'),
-    'velocity_smoothing': (0.5, 'exponential smoothing factor of the image-plane velocity, in (0, 1]'),
-    'buffer_size': (90, 'frames buffered (at the tracking scale) for late keyframe groups to start on and catch up '
-                    'through: make it cover the detector + grouping latency in frames (90: 3 s at 30 fps); also the '
-                    'most frames held back waiting for keyframe groups'),
-    'catchup_frames': (4, 'when a keyframe\'s groups come after frames following it were published, re-track on '
-                       'at most this many of them, evenly spaced up to the newest (0: all); bounds the cost of a '
-                       'late keyframe'),
-    'keyframe_wait_timeout': (2.0, 'seconds to wait for a keyframe\'s groups before tracking the held frames with '
-                              'the previous groups, >= 0 and finite; 0 waits only for buffer_size frames (and '
-                              'max_latency)'),
-    'max_latency': (0.1, 'latency budget in seconds (image arrival -> /pedestrian_groups), >= 0 and finite: frames '
-                    'held for keyframe groups wait at most half of it, a frame that waited more than half of it in '
-                    'the node\'s queue is shed (overload_policy); 0: no budget (hold until the groups come, never '
-                    'shed: the paper\'s hold-back, for offline replays)'),
-    'overload_policy': ('coast', 'what a frame over the latency budget gets: coast (published at once with the last '
-                        'known boxes, source COASTED, not decoded) or drop (no message, counted as skipped; '
-                        'keyframes are never dropped)'),
-    'max_queue': (60, 'images queued in the node at most; when more come, the oldest is skipped (counted), >= 1'),
-    'decode_reduced': (True, 'decode JPEG images at the tracking scale (1/2, 1/4, 1/8; cheaper than decoding and '
-                       'resizing); off, or with publish_debug_image, they are decoded full size'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics messages, > 0 and finite; read at start-up'),
-    'track_individuals': (False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
-                          'comparison); needs the pedestrians topic'),
-    'keyframe_interval': (10, 'the first image and every Nth after it are keyframes (frame counter % N == 0, as '
-                          'the detector node counts); 0: do not hold frames back'),
-    'publish_debug_image': (False, 'publish an annotated image on <output_topic>/debug_image'),
-    'horizon_ratio': (0.5, 'far-away foot line drawn on the debug image at horizon_ratio * height, in [0, 1]'),
-}
-_TRACKING_FIELDS = {
-    'tracker': 'backend', 'scale': 'scale', 'threads': 'threads', 'max_misses': 'max_misses',
-    'min_match_score': 'min_match_score', 'member_weight': 'member_weight',
-    'velocity_smoothing': 'velocity_smoothing', 'buffer_size': 'buffer_size',
-    'track_individuals': 'track_individuals', 'keyframe_interval': 'keyframe_interval',
-    'catchup_frames': 'catchup_frames',
-}
-_STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'keyframe_groups_topic',
-                 'pedestrians_topic', 'output_topic', 'output_qos_depth', 'diagnostics_period')
+_TOPICS = ParamTable((
+    ParamSpec('keyframe_groups_topic', '/keyframe_groups', 'groups of the grouping node (GroupArray); read at '
+              'start-up', read_only=True),
+    ParamSpec('pedestrians_topic', '/pedestrians', 'keyframe pedestrians, used for the member boxes in '
+              'track_individuals mode; read at start-up', read_only=True),
+    ParamSpec('output_topic', '/pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up',
+              read_only=True),
+    ParamSpec('output_qos_depth', 100, 'output publisher queue depth (reliable, keep-last), >= 1; held frames go '
+              'out in a burst, and a reliable subscriber loses any that fall out of this queue before it '
+              'acknowledges them, so keep it above buffer_size; read at start-up', minimum=1, read_only=True),
+))
+_NODE = ParamTable((
+    ParamSpec('keyframe_wait_timeout', 2.0, 'seconds to wait for a keyframe\'s groups before tracking the held '
+              'frames with the previous groups, >= 0 and finite; 0 waits only for buffer_size frames (and '
+              'max_latency)', minimum=0.0),
+    ParamSpec('max_latency', 0.1, 'latency budget in seconds (image arrival -> /pedestrian_groups), >= 0 and '
+              'finite: frames held for keyframe groups wait at most half of it, a frame that waited more than half '
+              'of it in the node\'s queue is shed (overload_policy); 0: no budget (hold until the groups come, '
+              'never shed: the paper\'s hold-back, for offline replays)', minimum=0.0),
+    ParamSpec('overload_policy', 'coast', 'what a frame over the latency budget gets: coast (published at once with '
+              'the last known boxes, source COASTED, not decoded) or drop (no message, counted as skipped; '
+              'keyframes are never dropped)', choices=('coast', 'drop')),
+    ParamSpec('max_queue', 60, 'images queued in the node at most; when more come, the oldest is skipped '
+              '(counted), >= 1', minimum=1),
+    ParamSpec('decode_reduced', True, 'decode JPEG images at the tracking scale (1/2, 1/4, 1/8; cheaper than '
+              'decoding and resizing); off, or with publish_debug_image, they are decoded full size'),
+    seconds('diagnostics_period', 1.0, 'seconds between /diagnostics messages, in (0, 1e6]; read at start-up',
+            read_only=True),
+    ParamSpec('publish_debug_image', False, 'publish an annotated image on <output_topic>/debug_image'),
+    ParamSpec('horizon_ratio', 0.5, 'far-away foot line drawn on the debug image at horizon_ratio * height, in '
+              '[0, 1]', minimum=0.0, maximum=1.0),
+))
+#: The tracker node's own parameters: the camera input, its topics, the tracking (TrackingConfig's, with its
+#: defaults) and the latency budget. The camera parameters (ros/ground.py) are declared beside them.
+PARAMETERS: ParamTable = (
+    image_input_parameters(30, 'image subscription queue depth (the node takes images off it at once into its own '
+                           'queue, see max_queue), >= 1; read at start-up')
+    + _TOPICS + TRACKING_PARAMETERS + _NODE)
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
 _WARN_PERIOD = 5.0  # seconds between repeats of one warning
 _LATENCIES_KEPT = 300  # output latencies kept for the /diagnostics percentiles
@@ -124,33 +100,13 @@ _COST_DECAY = 0.93  # the expected cost shrinks by this per shed frame: a slow t
 
 def tracking_config(values: dict[str, Any]) -> TrackingConfig:
     """TrackingConfig from parameter values (names as in PARAMETERS); validated."""
-    config = TrackingConfig(**{field: values[name] for name, field in _TRACKING_FIELDS.items()})
-    config.validate()
-    return config
+    return TrackingConfig.from_params(values)
 
 
-def _finite_at_least(values: dict[str, Any], name: str, low: float, strict: bool = False) -> None:
-    v = float(values[name])
-    if not math.isfinite(v) or v < low or (strict and v == low):
-        bound = f'> {low:g}' if strict else f'>= {low:g}'
-        raise ConfigError(f'{name} must be finite and {bound}, got {values[name]}')
-
-
-def validate_values(values: dict[str, Any]) -> None:
-    """Raise ConfigError naming the first invalid parameter value (NaN and inf are invalid everywhere)."""
-    validate_camera_values(values)
-    if values['output_qos_depth'] < 1:
-        raise ConfigError(f"output_qos_depth must be at least 1, got {values['output_qos_depth']}")
-    _finite_at_least(values, 'keyframe_wait_timeout', 0.0)
-    _finite_at_least(values, 'max_latency', 0.0)
-    _finite_at_least(values, 'diagnostics_period', 0.0, strict=True)
-    if values['overload_policy'] not in ('coast', 'drop'):
-        raise ConfigError(f"overload_policy must be coast or drop, got {values['overload_policy']!r}")
-    if values['max_queue'] < 1:
-        raise ConfigError(f"max_queue must be at least 1, got {values['max_queue']}")
-    if not 0.0 <= values['horizon_ratio'] <= 1.0:
-        raise ConfigError(f"horizon_ratio must be in [0, 1], got {values['horizon_ratio']}")
-    tracking_config(values)
+def validate_values(values: dict[str, Any]) -> dict[str, Any]:
+    """The node's parameter values checked and converted (:func:`zone_group_ros.params.validate`); raises
+    ConfigError naming the first invalid one (NaN and inf are invalid everywhere)."""
+    return validate(PARAMETERS, values)
 
 
 class _Counters:
@@ -171,10 +127,9 @@ class TrackerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('tracker_node')
-        self._values = declare_parameter_table(self, PARAMETERS)
-        validate_values(self._values)
+        self._values = declare_parameter_table(self, PARAMETERS)  # validated
         self._ground = ground_ros.attach(self)  # CameraInfo + mounting -> GroundPoint fields (ros/ground.py)
-        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
+        watch_parameters(self, self._values, PARAMETERS, self._after_set_parameters)
         self._tracker = GroupTracker(tracking_config(self._values))
         self._pedestrians: OrderedDict[float, list[Pedestrian]] = OrderedDict()
         self._groups_waiting: OrderedDict[float, tuple[list[Group], str]] = OrderedDict()

@@ -21,63 +21,57 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from zone_group_ros.bags.reader import BagReader
-from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
+from zone_group_ros.errors import BagError, ZoneGroupError
+from zone_group_ros.params import Check, ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.ros.msg_dict import message_class
 from zone_group_ros.ros.tools.bag_qos import adapt_offer_to_recorded_offers, describe
-from zone_group_ros.ros.node_base import (
-    check_seconds,
-    declare_parameter_table,
-    run_node,
-    watch_parameters,
-)
-
-# name -> (default, description). 'topics' is a string array declared separately (empty default).
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    'bag': ('', 'bag to play: rosbag2 folder or .mcap/.db3 file (required); read at start-up'),
-    'rate': (1.0, 'playback speed factor, > 0 (2.0 plays twice as fast); can be changed while playing'),
-    'loop': (False, 'start again from the beginning at the end of the bag'),
-    'start': (0.0, 'seconds into the bag to start from, in [0, 1e6]; read at start-up'),
-    'clock': (False, 'publish /clock (rosgraph_msgs/Clock) with the bag time (held at the start time while '
-              'waiting for subscribers and during delay); read at start-up'),
-    'clock_hz': (100.0, '/clock publishing rate while waiting between messages, in [0.001, 1e6]'),
-    'qos_depth': (100, 'publisher queue depth, >= 1; read at start-up'),
-    'delay': (0.0, 'seconds to wait before playing (after waiting for subscribers), in [0, 1e6]; read at '
-              'start-up'),
-    'wait_for_subscribers': (0, 'before playing, wait until every played topic has this many subscribers '
-                             '(0: do not wait); read at start-up'),
-    'wait_timeout': (30.0, 'give up waiting for subscribers after this many seconds and play anyway, in (0, 1e6]'),
-}
-WAIT_TOPICS_DESCRIPTION = ('topics whose subscribers wait_for_subscribers counts (empty: every played topic); '
-                           'read at start-up')
-TOPICS_DESCRIPTION = 'topics to play (empty: all topics of the bag); read at start-up'
-_STARTUP_ONLY = ('bag', 'start', 'clock', 'qos_depth', 'delay', 'wait_for_subscribers', 'topics', 'wait_topics')
+from zone_group_ros.ros.node_base import declare_parameter_table, run_node, watch_parameters
 
 
-def validate_values(values: dict[str, Any]) -> None:
-    """Raise ConfigError naming the first invalid parameter value."""
-    if not values['bag']:
-        raise ConfigError('bag must name a bag folder or .mcap/.db3 file')
-    if not values['rate'] > 0:
-        raise ConfigError(f"rate must be > 0, got {values['rate']}")
-    check_seconds(values, 'start', 'delay', zero_ok=True)
-    check_seconds(values, 'wait_timeout')
-    if not 0.001 <= values['clock_hz'] <= 1e6:
-        raise ConfigError(f"clock_hz must be > 0 (in [0.001, 1e6]), got {values['clock_hz']}")
-    if values['qos_depth'] < 1:
-        raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
-    if values['wait_for_subscribers'] < 0:
-        raise ConfigError(f"wait_for_subscribers must be >= 0, got {values['wait_for_subscribers']}")
+def _bag_given(values: Mapping[str, Any]) -> str | None:
+    return None if values['bag'] else 'bag must name a bag folder or .mcap/.db3 file'
+
+
+PARAMETERS = ParamTable((
+    ParamSpec('bag', '', 'bag to play: rosbag2 folder or .mcap/.db3 file (required); read at start-up',
+              read_only=True),
+    ParamSpec('rate', 1.0, 'playback speed factor, > 0 (2.0 plays twice as fast); can be changed while playing',
+              minimum=0.0, exclusive_minimum=True),
+    ParamSpec('loop', False, 'start again from the beginning at the end of the bag'),
+    seconds('start', 0.0, 'seconds into the bag to start from, in [0, 1e6]; read at start-up', zero_ok=True,
+            read_only=True),
+    ParamSpec('clock', False, 'publish /clock (rosgraph_msgs/Clock) with the bag time (held at the start time while '
+              'waiting for subscribers and during delay); read at start-up', read_only=True),
+    ParamSpec('clock_hz', 100.0, '/clock publishing rate while waiting between messages, hertz, in [0.001, 1e6]',
+              minimum=0.001, maximum=1e6),
+    ParamSpec('qos_depth', 100, 'publisher queue depth, >= 1; read at start-up', minimum=1, read_only=True),
+    seconds('delay', 0.0, 'seconds to wait before playing (after waiting for subscribers), in [0, 1e6]; read at '
+            'start-up', zero_ok=True, read_only=True),
+    ParamSpec('wait_for_subscribers', 0, 'before playing, wait until every played topic has this many subscribers '
+              '(0: do not wait), >= 0; read at start-up', minimum=0, read_only=True),
+    seconds('wait_timeout', 30.0, 'give up waiting for subscribers after this many seconds and play anyway, in '
+            '(0, 1e6]'),
+    ParamSpec('topics', (), 'topics to play (empty: all topics of the bag); read at start-up', kind='string_array',
+              read_only=True),
+    ParamSpec('wait_topics', (), 'topics whose subscribers wait_for_subscribers counts (empty: every played '
+              'topic); read at start-up', kind='string_array', read_only=True),
+), (Check('bag given', ('bag',), _bag_given),))
+
+
+def validate_values(values: dict[str, Any]) -> dict[str, Any]:
+    """The player's parameter values checked and converted; raises ConfigError naming the first invalid one."""
+    return validate(PARAMETERS, values)
 
 
 @dataclass
@@ -100,17 +94,9 @@ class BagPlayerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('bag_player', **kwargs)
-        self._values = declare_parameter_table(self, PARAMETERS)
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
-                               ParameterDescriptor(description=TOPICS_DESCRIPTION))
-        self._values['topics'] = list(self.get_parameter_or(
-            'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
-        self.declare_parameter('wait_topics', Parameter.Type.STRING_ARRAY,
-                               ParameterDescriptor(description=WAIT_TOPICS_DESCRIPTION))
-        self._wait_topics: list[str] = list(self.get_parameter_or(
-            'wait_topics', Parameter('wait_topics', Parameter.Type.STRING_ARRAY, [])).value or [])
-        validate_values(self._values)
-        watch_parameters(self, self._values, _STARTUP_ONLY, validate_values, self._after_set_parameters)
+        self._values = declare_parameter_table(self, PARAMETERS)  # validated
+        self._wait_topics: list[str] = list(self._values['wait_topics'])
+        watch_parameters(self, self._values, PARAMETERS, self._after_set_parameters)
 
         self.reader = BagReader(Path(self._values['bag']))
         for warning in self.reader.warnings:

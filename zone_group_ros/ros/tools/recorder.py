@@ -25,43 +25,45 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
-from zone_group_ros.errors import ConfigError
-from zone_group_ros.ros.params_file import check_seconds, coerce_parameter
+from zone_group_ros.params import Check, ParamSpec, ParamTable, seconds, validate
 
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    'out': ('', 'bag folder to create (must not exist; required); read at start-up'),
-    'all_topics': (False, 'record every topic seen on the graph (instead of the topics list); read at start-up'),
-    'duration': (0.0, 'stop after this many seconds (0: until shut down), in [0, 1e6]; read at start-up'),
-    'qos_depth': (1000, 'subscription queue depth, >= 1; read at start-up'),
-    'qos_reliability': ('auto', 'auto (match the publishers, as ros2 bag record), reliable or best_effort '
-                        'subscriptions; read at start-up'),
-    'discovery_period': (0.5, 'seconds between looks at the graph for new topics, in (0, 1e6]; read at start-up'),
-    'flush_period': (1.0, 'seconds between flushes of the bag to disk, in (0, 1e6]; read at start-up'),
-}
-TOPICS_DESCRIPTION = 'topics to record; read at start-up'
+def _out_given(values: Mapping[str, Any]) -> str | None:
+    return None if values['out'] else 'out must name the bag folder to create'
 
 
-def validate_values(values: dict[str, Any]) -> None:
-    """Raise ConfigError naming the first invalid parameter value."""
-    if not values['out']:
-        raise ConfigError('out must name the bag folder to create')
-    if not values['topics'] and not values['all_topics']:
-        raise ConfigError('give topics to record, or all_topics')
-    for name, (default, _) in PARAMETERS.items():
-        coerce_parameter(name, values[name], default)  # finite doubles (NaN, inf refused)
-    check_seconds(values, 'duration', zero_ok=True)
-    check_seconds(values, 'discovery_period', 'flush_period')
-    if values['qos_depth'] < 1:
-        raise ConfigError(f"qos_depth must be >= 1, got {values['qos_depth']}")
-    if values['qos_reliability'] not in ('auto', 'reliable', 'best_effort'):
-        raise ConfigError(f"qos_reliability must be auto, reliable or best_effort, got {values['qos_reliability']!r}")
+def _topics_given(values: Mapping[str, Any]) -> str | None:
+    return None if values['topics'] or values['all_topics'] else 'give topics to record, or all_topics'
+
+
+#: Every parameter of the recorder is read at start-up (read-only).
+PARAMETERS = ParamTable((
+    ParamSpec('out', '', 'bag folder to create (must not exist; required); read at start-up', read_only=True),
+    ParamSpec('all_topics', False, 'record every topic seen on the graph (instead of the topics list); read at '
+              'start-up', read_only=True),
+    seconds('duration', 0.0, 'stop after this many seconds (0: until shut down), in [0, 1e6]; read at start-up',
+            zero_ok=True, read_only=True),
+    ParamSpec('qos_depth', 1000, 'subscription queue depth, >= 1; read at start-up', minimum=1, read_only=True),
+    ParamSpec('qos_reliability', 'auto', 'auto (match the publishers, as ros2 bag record), reliable or best_effort '
+              'subscriptions; read at start-up', choices=('auto', 'reliable', 'best_effort'), read_only=True),
+    seconds('discovery_period', 0.5, 'seconds between looks at the graph for new topics, in (0, 1e6]; read at '
+            'start-up', read_only=True),
+    seconds('flush_period', 1.0, 'seconds between flushes of the bag to disk, in (0, 1e6]; read at start-up',
+            read_only=True),
+    ParamSpec('topics', (), 'topics to record; read at start-up', kind='string_array', read_only=True),
+), (Check('out given', ('out',), _out_given), Check('topics given', ('topics', 'all_topics'), _topics_given)))
+
+
+def validate_values(values: dict[str, Any]) -> dict[str, Any]:
+    """The recorder's parameter values checked and converted; raises ConfigError naming the first invalid one."""
+    return validate(PARAMETERS, values)
 
 
 def _make_node_class() -> type:
     """Build the node class (deferred so that ``zone-group --help`` does not import rclpy)."""
-    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: PLC0415
+    from rcl_interfaces.msg import SetParametersResult  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
     from rclpy.parameter import Parameter  # noqa: PLC0415
     from rclpy.qos import ReliabilityPolicy  # noqa: PLC0415
@@ -78,12 +80,7 @@ def _make_node_class() -> type:
 
         def __init__(self, **kwargs: Any) -> None:
             super().__init__('bag_recorder', **kwargs)
-            self._values = declare_parameter_table(self, PARAMETERS)  # integers accepted for doubles
-            self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
-                                   ParameterDescriptor(description=TOPICS_DESCRIPTION))
-            self._values['topics'] = list(self.get_parameter_or(
-                'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
-            validate_values(self._values)
+            self._values = declare_parameter_table(self, PARAMETERS)  # validated; integers accepted for doubles
             self.add_on_set_parameters_callback(self._on_set_parameters)
             v = self._values
             self.writer = BagWriter(Path(v['out']), atomic=False)
