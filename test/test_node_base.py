@@ -40,15 +40,17 @@ def test_a_later_repeat_stops_at_once(request_: ShutdownRequest, monkeypatch: py
 
 
 @pytest.mark.parametrize(('change', 'reason'), [
-    ({'input_type': 'h264'}, "input_type must be raw or compressed, got 'h264'"),
-    ({'qos_reliability': 'maybe'}, "qos_reliability must be best_effort or reliable, got 'maybe'"),
-    ({'qos_depth': 0}, 'qos_depth must be at least 1, got 0'),
+    ({'input_type': 'h264'}, "^input_type must be one of raw, compressed, got 'h264'$"),
+    ({'qos_reliability': 'maybe'}, "^qos_reliability must be one of best_effort, reliable, got 'maybe'$"),
+    ({'qos_depth': 0}, '^qos_depth must be >= 1, got 0$'),
 ])
 def test_camera_parameters_are_validated(change: dict[str, object], reason: str) -> None:
     from zone_group_ros.errors import ConfigError
-    from zone_group_ros.ros.node_base import validate_camera_values
+    from zone_group_ros.params import validate
+    from zone_group_ros.ros.node_base import image_input_parameters
 
+    table = image_input_parameters(5, 'queue depth, >= 1; read at start-up')
     good = {'input_type': 'compressed', 'qos_reliability': 'reliable', 'qos_depth': 5}
-    validate_camera_values(good)
+    assert validate(table, good) == good
     with pytest.raises(ConfigError, match=reason):
-        validate_camera_values(good | change)
+        validate(table, good | change)

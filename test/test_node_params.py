@@ -23,15 +23,10 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
 
 from zone_group_ros.errors import ConfigError  # noqa: E402
-from zone_group_ros.geometry.parameters import PARAMETERS as CAMERA_PARAMETERS  # noqa: E402
+from zone_group_ros.geometry.parameters import GROUND_PARAMETERS  # noqa: E402
+from zone_group_ros.params import ParamSpec, ParamTable, seconds  # noqa: E402
 from zone_group_ros.ros import detector_node, grouping_node, tracker_node  # noqa: E402
-from zone_group_ros.ros.params_file import (  # noqa: E402
-    MAX_SECONDS,
-    check_seconds,
-    coerce_parameter,
-    params_files,
-    read_sections,
-)
+from zone_group_ros.ros.params_file import params_files, read_sections  # noqa: E402
 from zone_group_ros.ros.tools import bag_player_node, recorder  # noqa: E402
 
 DOMAIN = 226
@@ -68,21 +63,17 @@ def _recorder() -> Any:
     return recorder._make_node_class()()
 
 
+def _doubles(table: ParamTable) -> dict[str, Any]:
+    return {n: spec.default for n, spec in table.items() if spec.kind == 'double'}
+
+
 FACTORIES: dict[str, tuple[Callable[[], Any], dict[str, Any], tuple[str, ...]]] = {
     # node -> (factory, its float parameters with defaults, -p values it needs to get as far as validation)
-    'detector_node': (detector_node.DetectorNode,
-                      {n: d for n, (d, _) in detector_node.PARAMETERS.items() if isinstance(d, float)}, ()),
-    'grouping_node': (grouping_node.GroupingNode,
-                      {**{n: v for n, v in __import__('zone_group_ros.grouping.groups', fromlist=['x'])
-                          .GroupingParams().to_dict().items() if isinstance(v, float)},
-                       **{n: d for n, (d, _) in grouping_node.NODE_PARAMETERS.items() if isinstance(d, float)}}, ()),
-    'tracker_node': (tracker_node.TrackerNode,
-                     {n: d for n, (d, _) in tracker_node.PARAMETERS.items() if isinstance(d, float)}, ()),
-    'bag_player': (bag_player_node.BagPlayerNode,
-                   {n: d for n, (d, _) in bag_player_node.PARAMETERS.items() if isinstance(d, float)},
-                   ('bag:=/nonexistent.mcap',)),
-    'bag_recorder': (_recorder, {n: d for n, (d, _) in recorder.PARAMETERS.items() if isinstance(d, float)},
-                     ('out:=/nonexistent/bag', 'all_topics:=true')),
+    'detector_node': (detector_node.DetectorNode, _doubles(detector_node.PARAMETERS), ()),
+    'grouping_node': (grouping_node.GroupingNode, _doubles(grouping_node.PARAMETERS), ()),
+    'tracker_node': (tracker_node.TrackerNode, _doubles(tracker_node.PARAMETERS), ()),
+    'bag_player': (bag_player_node.BagPlayerNode, _doubles(bag_player_node.PARAMETERS), ('bag:=/nonexistent.mcap',)),
+    'bag_recorder': (_recorder, _doubles(recorder.PARAMETERS), ('out:=/nonexistent/bag', 'all_topics:=true')),
 }
 CASES = [(node, name, bad) for node, (_, floats, _) in FACTORIES.items() for name in floats
          for bad in ('nan', 'inf', '-inf')]
@@ -109,20 +100,20 @@ SECONDS = [('detector_node', 'ground_truth_wait'), ('detector_node', 'no_publish
 
 @pytest.mark.parametrize(('node', 'name'), SECONDS)
 def test_seconds_beyond_what_timers_hold_are_refused(node: str, name: str) -> None:
-    """A finite 1e300 s made rclpy's timer int(1e309 ns) overflow: bounded at MAX_SECONDS."""
+    """A finite 1e300 s made rclpy's timer int(1e309 ns) overflow: bounded at MAX_SECONDS (1e6)."""
     factory, _, needs = FACTORIES[node]
-    with pytest.raises(ConfigError, match=rf'^{name} must be .* seconds and at most {re.escape(f"{MAX_SECONDS:g}")}, got 1e\+300$'):
+    with pytest.raises(ConfigError, match=rf'^{name} must be in [\[(]0, 1e6\], got 1e\+300$'):
         build(factory, *needs, f'{name}:=1e300')
 
 
 def test_other_finite_bounds() -> None:
     with pytest.raises(ConfigError, match=r'^hog_upscale must be in \(0, 4\], got 1e\+300$'):
         build(detector_node.DetectorNode, 'hog_upscale:=1e300')
-    with pytest.raises(ConfigError, match=r'^eps_ratio must be at most 1e\+06, got 1e\+300$'):
+    with pytest.raises(ConfigError, match=r'^eps_ratio must be in \(0, 1e6\], got 1e\+300$'):
         build(grouping_node.GroupingNode, 'eps_ratio:=1e300')
-    with pytest.raises(ConfigError, match=r'^image_width must be at most 4294967295'):
+    with pytest.raises(ConfigError, match=r'^image_width must be in \[0, 4294967295\], got 4294967296$'):
         build(grouping_node.GroupingNode, 'image_width:=4294967296')
-    with pytest.raises(ConfigError, match=r'^clock_hz must be > 0 \(in \[0.001, 1e6\]\), got 1e-300$'):
+    with pytest.raises(ConfigError, match=r'^clock_hz must be in \[0.001, 1e6\], got 1e-300$'):
         build(bag_player_node.BagPlayerNode, 'bag:=/x.mcap', 'clock_hz:=1e-300')
 
 
@@ -230,10 +221,10 @@ def test_shipped_configs_pass_the_params_file_checks() -> None:
     """config/*.yaml serve every node at once: each node finds its section and knows every parameter in it."""
     configs = sorted((Path(__file__).resolve().parents[1] / 'config').glob('*.yaml'))
     assert configs
-    camera = set(CAMERA_PARAMETERS)  # ros/ground.py declares them on the grouping and tracker nodes
+    camera = set(GROUND_PARAMETERS)  # ros/ground.py declares them on the grouping and tracker nodes
     tables = {'/detector_node': set(detector_node.PARAMETERS),
               '/tracker_node': set(tracker_node.PARAMETERS) | camera,
-              '/grouping_node': set(grouping_node.GROUPING_DESCRIPTIONS) | set(grouping_node.NODE_PARAMETERS) | camera}
+              '/grouping_node': set(grouping_node.PARAMETERS) | camera}
     for config in configs:
         for section in read_sections(config):
             if section.path in tables:
@@ -245,19 +236,20 @@ def test_params_files_and_values_helpers() -> None:
     argv = ['node', 'x', '--ros-args', '-p', 'a:=1', '--params-file', 'one.yaml', '--', '--params-file', 'no',
             '--ros-args', '--params-file', 'two.yaml']
     assert params_files(argv) == [Path('one.yaml'), Path('two.yaml')]
-    assert coerce_parameter('r', 2, 1.0) == 2.0 and type(coerce_parameter('r', 2, 1.0)) is float
-    assert coerce_parameter('d', [1, 0.5], [0.6, 0.7]) == [1.0, 0.5]
-    assert coerce_parameter('n', 3, 1) == 3  # integers stay integers
+    r = ParamSpec('r', 1.0, 'a rate, unbounded')
+    assert r.check(2) == 2.0 and type(r.check(2)) is float
+    assert ParamSpec('d', [0.6, 0.7], 'fractions, unbounded').check([1, 0.5]) == [1.0, 0.5]
+    assert ParamSpec('n', 1, 'a count, unbounded').check(3) == 3  # integers stay integers
     for value, reason in ((True, "r must be a number, got True"), ('x', "r must be a number, got 'x'"),
                           (float('inf'), 'r must be finite, got inf')):
         with pytest.raises(ConfigError, match=f'^{reason}$'):
-            coerce_parameter('r', value, 1.0)
+            r.check(value)
     with pytest.raises(ConfigError, match=r'^d\[1\] must be finite, got nan$'):
-        coerce_parameter('d', [0.5, float('nan')], [0.6])
-    check_seconds({'t': 0.0}, 't', zero_ok=True)
-    for values in ({'t': 0.0}, {'t': float('nan')}, {'t': MAX_SECONDS * 2}):
-        with pytest.raises(ConfigError, match='^t must be > 0 seconds and at most'):
-            check_seconds(values, 't')
+        ParamSpec('d', [0.6], 'fractions').check([0.5, float('nan')])
+    assert seconds('t', 1.0, 'a wait', zero_ok=True).check(0.0) == 0.0
+    for value in (0.0, float('nan'), 2e6):
+        with pytest.raises(ConfigError, match=r'^t must be (in \(0, 1e6\]|finite), got'):
+            seconds('t', 1.0, 'a wait').check(value)
 
 
 def test_wildcard_sections_match_as_rcl_does(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

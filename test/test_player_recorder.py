@@ -182,24 +182,26 @@ def test_play_errors(tmp_path: Path, source_bag: Path) -> None:
 
 
 def test_player_parameter_validation() -> None:
-    values = {name: default for name, (default, _) in bag_player_node.PARAMETERS.items()}
+    values = bag_player_node.PARAMETERS.ros_defaults()
     values['bag'] = 'x'
     bag_player_node.validate_values(values)
-    for name, bad, message in [('bag', '', 'bag must name a bag folder'), ('start', -1.0, 'start must be >= 0'),
-                               ('qos_depth', 0, 'qos_depth must be >= 1'), ('clock_hz', 0.0, 'clock_hz must be > 0'),
-                               ('wait_timeout', 0.0, 'wait_timeout must be > 0')]:
+    for name, bad, message in [('bag', '', 'bag must name a bag folder'),
+                               ('start', -1.0, r'^start must be in \[0, 1e6\], got -1.0$'),
+                               ('qos_depth', 0, '^qos_depth must be >= 1, got 0$'),
+                               ('clock_hz', 0.0, r'^clock_hz must be in \[0.001, 1e6\], got 0.0$'),
+                               ('wait_timeout', 0.0, r'^wait_timeout must be in \(0, 1e6\], got 0.0$')]:
         with pytest.raises(ConfigError, match=message):
             bag_player_node.validate_values({**values, name: bad})
 
 
 def test_recorder_parameter_validation() -> None:
-    values = {name: default for name, (default, _) in recorder.PARAMETERS.items()}
+    values = recorder.PARAMETERS.ros_defaults()
     values.update(out='x', topics=['/a'])
     recorder.validate_values(values)
     for name, bad, message in [('topics', [], 'give topics to record, or all_topics'),
                                ('qos_reliability', 'maybe',
-                                "qos_reliability must be auto, reliable or best_effort, got 'maybe'"),
-                               ('duration', -1.0, 'duration must be >= 0 seconds')]:
+                                "^qos_reliability must be one of auto, reliable, best_effort, got 'maybe'$"),
+                               ('duration', -1.0, r'^duration must be in \[0, 1e6\], got -1.0$')]:
         with pytest.raises(ConfigError, match=message):
             recorder.validate_values({**values, name: bad})
 
