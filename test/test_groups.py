@@ -116,20 +116,24 @@ def test_unknown_method() -> None:
 
 
 @pytest.mark.parametrize('changes,message', [
-    ({'method': 'zdbscan'}, "method 'zdbscan' is not one of"),
-    ({'eps_ratio': 0.0}, 'eps_ratio must be positive, got 0.0'),
-    ({'eps_ratio': math.nan}, 'eps_ratio must be finite, got nan'),
-    ({'horizon_ratio': 1.0}, r'horizon_ratio must be in \[0, 1\), got 1.0'),
-    ({'min_visibility': 1.5}, r'min_visibility must be in \[0, 1\], got 1.5'),
-    ({'kmeans_k_min': 0}, 'kmeans_k_min must be at least 1, got 0'),
-    ({'kmeans_k_min': 6, 'kmeans_k_max': 5}, r'kmeans_k_max \(5\) must not be below kmeans_k_min \(6\)'),
-    ({'zone_kmeans_k_max': 0}, r'zone_kmeans_k_max \(0\) must not be below zone_kmeans_k_min \(1\)'),
-    ({'grid_rows': 0}, 'grid_rows must be at least 1, got 0'),
-    ({'fixed_zone_dividers': (0.5, 1.2)}, r'fixed_zone_dividers must be fractions of the image height in \(0, 1\), got 1.2'),
-    ({'fixed_zone_dividers': ()}, 'fixed_zone_dividers must not be empty while min_zone_dividers > 0'),
-    ({'fixed_zone_dividers': ('a',)}, 'fixed_zone_dividers must be a list of numbers'),
-    ({'image_height': -1}, 'image_height must not be negative, got -1'),
-    ({'zone_gap_ratio': -0.1}, 'zone_gap_ratio must not be negative, got -0.1'),
+    ({'method': 'zdbscan'}, "^method must be one of kmeans, dbscan, .*, got 'zdbscan'$"),
+    ({'eps_ratio': 0.0}, r'^eps_ratio must be in \(0, 1e6\], got 0.0$'),
+    ({'eps_ratio': math.nan}, '^eps_ratio must be finite, got nan$'),
+    ({'horizon_ratio': 1.0}, r'^horizon_ratio must be in \[0, 1\), got 1.0$'),
+    ({'min_visibility': 1.5}, r'^min_visibility must be in \[0, 1\], got 1.5$'),
+    ({'kmeans_k_min': 0}, '^kmeans_k_min must be >= 1, got 0$'),
+    ({'kmeans_k_min': 6, 'kmeans_k_max': 5}, r'^kmeans_k_max \(5\) must not be below kmeans_k_min \(6\)$'),
+    ({'zone_kmeans_k_max': 0}, '^zone_kmeans_k_max must be >= 1, got 0$'),
+    ({'zone_kmeans_k_max': 1, 'zone_kmeans_k_min': 2},
+     r'^zone_kmeans_k_max \(1\) must not be below zone_kmeans_k_min \(2\)$'),
+    ({'grid_rows': 0}, '^grid_rows must be >= 1, got 0$'),
+    ({'fixed_zone_dividers': (0.5, 1.2)}, r'^fixed_zone_dividers\[1\] must be in \(0, 1\), got 1.2$'),
+    ({'fixed_zone_dividers': ()}, '^fixed_zone_dividers must not be empty while min_zone_dividers > 0$'),
+    ({'fixed_zone_dividers': ('a',)}, r"^fixed_zone_dividers\[0\] must be a number, got 'a'$"),
+    ({'image_height': -1}, r'^image_height must be in \[0, 4294967295\], got -1$'),
+    ({'zone_gap_ratio': -0.1}, r'^zone_gap_ratio must be in \[0, 1e6\], got -0.1$'),
+    ({'track_ids': 'guess'}, "^track_ids must be one of associate, given, got 'guess'$"),
+    ({'assoc_gate': 0.0}, r'^assoc_gate must be > 0, got 0.0$'),
 ])
 def test_params_validation(changes: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
@@ -171,7 +175,7 @@ def test_from_yaml(tmp_path: Path) -> None:
     assert GroupingParams.from_yaml(other) == GroupingParams()
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/grouping_node:\n  ros__parameters:\n    eps_ratio: -1.0\n', encoding='utf-8')
-    with pytest.raises(ConfigError, match=r'bad.yaml: eps_ratio must be positive, got -1.0'):
+    with pytest.raises(ConfigError, match=r'bad.yaml: eps_ratio must be in \(0, 1e6\], got -1.0'):
         GroupingParams.from_yaml(bad)
     with pytest.raises(ConfigError, match='cannot read parameter file'):
         GroupingParams.from_yaml(tmp_path / 'missing.yaml')

@@ -217,7 +217,7 @@ def test_tracker_keeps_the_group_ids_of_a_persistent_method() -> None:
     image = np.zeros((240, 320, 3), np.uint8)
     a, b = Group(17, Box(10, 10, 20, 40), (0, 1)), Group(4, Box(200, 50, 30, 60), (2,))
     for method, expected in (('temporal', [[17, 4], [17, 4, 9]]), ('z-dbscan', [[0, 1], [0, 1, 2]])):
-        tr = GroupTracker(TrackingConfig(keyframe_interval=1), lambda backend, scale: Still())
+        tr = GroupTracker(TrackingConfig(keyframe_interval=1, scale=1.0, threads=1, buffer_size=30), lambda backend, scale: Still())
         out = tr.on_frame(100.0, image) + tr.on_keyframe_groups(100.0, [a, b], method)
         # next keyframe: the members changed (the tracker's member matching would still pair them) and a new group
         a2, b2 = replace(a, member_ids=(5, 6)), replace(b, member_ids=(7,))

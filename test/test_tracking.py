@@ -16,6 +16,13 @@ from zone_group_ros.tracking.matching import jaccard, match_groups, match_scores
 from zone_group_ros.tracking.visual import OpenCVTracker, make_tracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
+
+def paper_config(**changes: object) -> TrackingConfig:
+    """The paper's tracker settings (csrt at full scale, serial, 30 buffered frames) with ``changes``: what these
+    tests were written against; TrackingConfig's own defaults are the tracker node's (flow, 0.5, ...)."""
+    return TrackingConfig(**{'backend': 'csrt', 'scale': 1.0, 'threads': 1, 'buffer_size': 30,  # type: ignore[arg-type]
+                             **changes})
+
 W, H = 320, 240
 
 
@@ -107,7 +114,7 @@ def run_stream(tr: GroupTracker, n: int, results_after: dict[int, tuple[int, lis
 
 def test_catch_up_gives_one_output_per_frame_in_order() -> None:
     created: list[FakeTracker] = []
-    tr = GroupTracker(TrackingConfig(keyframe_interval=5, buffer_size=10), fake_factory(created, dx=2.0))
+    tr = GroupTracker(paper_config(keyframe_interval=5, buffer_size=10), fake_factory(created, dx=2.0))
     groups = [g(0, 10, 10, 20, 40, (0, 1)), g(1, 100, 50, 30, 60, (2,))]
     # keyframe 0's groups arrive after frame 2, keyframe 5's after frame 8
     out = run_stream(tr, 12, {2: (0, groups), 8: (5, groups)})
@@ -130,7 +137,7 @@ def test_catch_up_gives_one_output_per_frame_in_order() -> None:
 
 
 def test_frames_are_held_until_the_keyframe_groups_arrive() -> None:
-    tr = GroupTracker(TrackingConfig(keyframe_interval=10, buffer_size=10), fake_factory([]))
+    tr = GroupTracker(paper_config(keyframe_interval=10, buffer_size=10), fake_factory([]))
     assert tr.on_frame(stamp(0), blank()) == []
     assert tr.on_frame(stamp(1), blank()) == []
     assert tr.pending_index == 0
@@ -142,7 +149,7 @@ def test_frames_are_held_until_the_keyframe_groups_arrive() -> None:
 
 def test_buffer_bound_gives_up_waiting_and_late_groups_still_catch_up() -> None:
     created: list[FakeTracker] = []
-    tr = GroupTracker(TrackingConfig(keyframe_interval=100, buffer_size=3), fake_factory(created, dx=1.0))
+    tr = GroupTracker(paper_config(keyframe_interval=100, buffer_size=3), fake_factory(created, dx=1.0))
     out: list[TrackedFrame] = []
     for i in range(4):
         out += tr.on_frame(stamp(i), blank())
@@ -162,7 +169,7 @@ def test_buffer_bound_gives_up_waiting_and_late_groups_still_catch_up() -> None:
 
 
 def test_release_pending_tracks_held_frames_with_the_previous_groups() -> None:
-    tr = GroupTracker(TrackingConfig(keyframe_interval=3, buffer_size=20), fake_factory([], dx=1.0))
+    tr = GroupTracker(paper_config(keyframe_interval=3, buffer_size=20), fake_factory([], dx=1.0))
     out = run_stream(tr, 4, {0: (0, [g(0, 10, 10, 20, 40, (0,))])})
     assert [o.index for o in out] == [0, 1, 2]  # frame 3 is the next keyframe, held
     released = tr.release_pending()
@@ -173,7 +180,7 @@ def test_release_pending_tracks_held_frames_with_the_previous_groups() -> None:
 
 
 def test_groups_for_a_later_keyframe_give_up_the_pending_one() -> None:
-    tr = GroupTracker(TrackingConfig(keyframe_interval=2, buffer_size=20), fake_factory([]))
+    tr = GroupTracker(paper_config(keyframe_interval=2, buffer_size=20), fake_factory([]))
     out: list[TrackedFrame] = []
     for i in range(4):
         out += tr.on_frame(stamp(i), blank())
@@ -183,7 +190,7 @@ def test_groups_for_a_later_keyframe_give_up_the_pending_one() -> None:
 
 
 def test_groups_before_their_frame_are_kept_until_it_arrives() -> None:
-    tr = GroupTracker(TrackingConfig(keyframe_interval=10), fake_factory([]))
+    tr = GroupTracker(paper_config(keyframe_interval=10), fake_factory([]))
     assert tr.on_keyframe_groups(stamp(0), [g(0, 10, 10, 20, 40, (0,))], method='kmeans') == []
     out = tr.on_frame(stamp(0), blank())
     assert [(o.index, o.keyframe, o.method, len(o.groups)) for o in out] == [(0, True, 'kmeans', 1)]
@@ -193,7 +200,7 @@ def test_groups_before_their_frame_are_kept_until_it_arrives() -> None:
 
 def test_tracker_failure_drops_the_group_and_reports_it() -> None:
     created: list[FakeTracker] = []
-    tr = GroupTracker(TrackingConfig(keyframe_interval=4), fake_factory(created))
+    tr = GroupTracker(paper_config(keyframe_interval=4), fake_factory(created))
     groups = [g(0, 10, 10, 20, 40, (0,)), g(1, 100, 50, 30, 60, (1,))]
     out = tr.on_frame(stamp(0), blank()) + tr.on_keyframe_groups(stamp(0), groups)
     created[0].fail_on = {2}  # group 0's tracker fails on its 2nd update (frame 2)
@@ -212,7 +219,7 @@ def test_tracker_failure_drops_the_group_and_reports_it() -> None:
 
 
 def test_lost_groups_are_retired_after_max_misses_keyframes() -> None:
-    tr = GroupTracker(TrackingConfig(keyframe_interval=1, max_misses=2), fake_factory([]))
+    tr = GroupTracker(paper_config(keyframe_interval=1, max_misses=2), fake_factory([]))
     a, b = g(0, 10, 10, 20, 40, (0,)), g(1, 200, 50, 30, 60, (1,))
     out = tr.on_frame(stamp(0), blank()) + tr.on_keyframe_groups(stamp(0), [a, b])
     assert tr.track_ids == [0, 1]
@@ -243,7 +250,7 @@ def moving_scene(i: int, dx: float = 6.0) -> np.ndarray:
 @pytest.mark.parametrize(('backend', 'scale'), [('csrt', 1.0), ('kcf', 1.0), ('csrt', 0.5), ('flow', 1.0),
                                                ('flow', 0.5)])
 def test_velocity_sign_on_a_moving_rectangle(backend: str, scale: float) -> None:
-    tr = GroupTracker(TrackingConfig(backend=backend, scale=scale, keyframe_interval=20))
+    tr = GroupTracker(paper_config(backend=backend, scale=scale, keyframe_interval=20))
     out = tr.on_frame(stamp(0), moving_scene(0)) + tr.on_keyframe_groups(stamp(0), [g(0, 40, 90, 30, 60, (0,))])
     for i in range(1, 8):
         out += tr.on_frame(stamp(i), moving_scene(i))
@@ -257,7 +264,7 @@ def test_velocity_sign_on_a_moving_rectangle(backend: str, scale: float) -> None
 def test_threads_give_the_same_boxes_as_serial() -> None:
     boxes = []
     for threads in (1, 2):
-        with GroupTracker(TrackingConfig(backend='kcf', threads=threads, keyframe_interval=20)) as tr:
+        with GroupTracker(paper_config(backend='kcf', threads=threads, keyframe_interval=20)) as tr:
             out = tr.on_frame(stamp(0), moving_scene(0)) + tr.on_keyframe_groups(
                 stamp(0), [g(0, 40, 90, 30, 60, (0,)), g(1, 200, 20, 40, 40, (1,))])
             for i in range(1, 5):
@@ -268,7 +275,7 @@ def test_threads_give_the_same_boxes_as_serial() -> None:
 
 def test_track_individuals_unions_member_boxes() -> None:
     created: list[FakeTracker] = []
-    tr = GroupTracker(TrackingConfig(keyframe_interval=10, track_individuals=True), fake_factory(created, dx=1.0))
+    tr = GroupTracker(paper_config(keyframe_interval=10, track_individuals=True), fake_factory(created, dx=1.0))
     peds = [Pedestrian(7, Box(10, 10, 10, 30)), Pedestrian(8, Box(30, 12, 10, 30)), Pedestrian(9, Box(200, 50, 20, 40))]
     groups = [g(0, 10, 10, 30, 32, (7, 8)), g(1, 200, 50, 20, 40, (9,))]
     out = tr.on_frame(stamp(0), blank()) + tr.on_keyframe_groups(stamp(0), groups, pedestrians=peds)
@@ -285,7 +292,7 @@ def test_track_individuals_unions_member_boxes() -> None:
 # ---------------------------------------------------------------- bad input
 
 def test_bad_input_errors() -> None:
-    tr = GroupTracker(TrackingConfig(), fake_factory([]))
+    tr = GroupTracker(paper_config(), fake_factory([]))
     with pytest.raises(TrackingError, match=r'expected an \(H, W, 3\) uint8 image, got shape \(4, 4\) dtype uint8'):
         tr.on_frame(1.0, np.zeros((4, 4), np.uint8))
     tr.on_frame(1.0, blank())
@@ -300,22 +307,23 @@ def test_bad_input_errors() -> None:
 
 
 @pytest.mark.parametrize(('kwargs', 'message'), [
-    ({'backend': 'mil'}, "backend must be one of csrt, kcf, flow, got 'mil'"),
-    ({'scale': 0.0}, r'scale must be in \(0, 1\], got 0.0'),
-    ({'threads': 0}, 'threads must be at least 1, got 0'),
-    ({'buffer_size': 0}, 'buffer_size must be at least 1, got 0'),
-    ({'max_misses': 0}, 'max_misses must be at least 1, got 0'),
-    ({'min_match_score': 1.5}, r'min_match_score must be in \[0, 1\], got 1.5'),
-    ({'keyframe_interval': -1}, r'keyframe_interval must be 0 \(no holding back\) or more, got -1'),
+    ({'backend': 'mil'}, "^tracker must be one of csrt, kcf, flow, got 'mil'$"),
+    ({'scale': 0.0}, r'^scale must be in \(0, 1\], got 0.0$'),
+    ({'threads': 0}, '^threads must be >= 1, got 0$'),
+    ({'buffer_size': 0}, '^buffer_size must be >= 1, got 0$'),
+    ({'max_misses': 0}, '^max_misses must be >= 1, got 0$'),
+    ({'min_match_score': 1.5}, r'^min_match_score must be in \[0, 1\], got 1.5$'),
+    ({'keyframe_interval': -1}, '^keyframe_interval must be >= 0, got -1$'),
+    ({'threads': 1.5}, '^threads must be an integer, got 1.5$'),
 ])
 def test_config_validation(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
-        GroupTracker(TrackingConfig(**kwargs))  # type: ignore[arg-type]
+        GroupTracker(paper_config(**kwargs))  # type: ignore[arg-type]
 
 
 def test_keyframe_counter_resynchronises_when_the_detector_counted_differently() -> None:
     # The detector lost no frame but the tracker lost one: the detector's keyframe 10 is the tracker's frame 9.
-    tr = GroupTracker(TrackingConfig(keyframe_interval=10, buffer_size=30), fake_factory([]))
+    tr = GroupTracker(paper_config(keyframe_interval=10, buffer_size=30), fake_factory([]))
     grp = [g(0, 10, 10, 20, 40, (0,))]
     out = run_stream(tr, 12, {1: (0, grp)})
     assert [o.index for o in out] == list(range(10))  # frames 10, 11 held for the expected keyframe 10

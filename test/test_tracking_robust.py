@@ -22,6 +22,13 @@ from zone_group_ros.images import (
 from zone_group_ros.tracking.group_tracker import GroupSource, GroupTracker, TrackingConfig
 from zone_group_ros.types import Box, Group, Pedestrian
 
+
+def paper_config(**changes: object) -> TrackingConfig:
+    """The paper's tracker settings (csrt at full scale, serial, 30 buffered frames) with ``changes``: what these
+    tests were written against; TrackingConfig's own defaults are the tracker node's (flow, 0.5, ...)."""
+    return TrackingConfig(**{'backend': 'csrt', 'scale': 1.0, 'threads': 1, 'buffer_size': 30,  # type: ignore[arg-type]
+                             **changes})
+
 W, H = 320, 240
 
 
@@ -52,7 +59,7 @@ def movers(backend: str, scale: float) -> Mover:
 @pytest.mark.parametrize('box', [Box(319.5, 10, 40, 40), Box(400, 10, 40, 40), Box(-50, -50, 49.5, 30),
                                  Box(10, 239.2, 30, 30)])
 def test_a_keyframe_group_with_under_a_pixel_inside_is_skipped_not_a_cv2_error(backend: str, box: Box) -> None:
-    with GroupTracker(TrackingConfig(backend=backend, keyframe_interval=0, scale=0.5)) as tracker:
+    with GroupTracker(paper_config(backend=backend, keyframe_interval=0, scale=0.5)) as tracker:
         tracker.on_frame(1.0, textured())
         tracker.on_keyframe_groups(1.0, [Group(0, box, (0,), 0), Group(1, Box(50, 50, 60, 80), (1,), 0)])
         assert tracker.stats.groups_skipped == 1
@@ -63,7 +70,7 @@ def test_a_keyframe_group_with_under_a_pixel_inside_is_skipped_not_a_cv2_error(b
 
 @pytest.mark.parametrize('backend', ['csrt', 'kcf'])
 def test_a_1x1_image_while_tracked_loses_the_group_and_goes_on(backend: str) -> None:
-    with GroupTracker(TrackingConfig(backend=backend, keyframe_interval=0, scale=0.5)) as tracker:
+    with GroupTracker(paper_config(backend=backend, keyframe_interval=0, scale=0.5)) as tracker:
         tracker.on_frame(1.0, textured())
         tracker.on_keyframe_groups(1.0, [Group(0, Box(50, 50, 60, 80), (0,), 0)])
         out = tracker.on_frame(1.1, np.zeros((1, 1, 3), np.uint8))
@@ -73,7 +80,7 @@ def test_a_1x1_image_while_tracked_loses_the_group_and_goes_on(backend: str) -> 
 
 
 def test_a_nan_member_box_in_track_individuals_falls_back_to_the_group_box() -> None:
-    with GroupTracker(TrackingConfig(backend='kcf', keyframe_interval=0, track_individuals=True), movers) as tracker:
+    with GroupTracker(paper_config(backend='kcf', keyframe_interval=0, track_individuals=True), movers) as tracker:
         tracker.on_frame(1.0, textured())
         peds = [Pedestrian(0, Box(math.nan, 50, 20, 60)), Pedestrian(1, Box(80, 50, math.inf, 60))]
         tracker.on_keyframe_groups(1.0, [Group(0, Box(50, 50, 60, 80), (0, 1), 0)], pedestrians=peds)
@@ -85,13 +92,13 @@ def test_nan_and_inf_settings_are_refused() -> None:
     for field in ('scale', 'min_match_score', 'member_weight', 'velocity_smoothing'):
         for bad in (math.nan, math.inf, -math.inf):
             with pytest.raises(ConfigError, match=field):
-                TrackingConfig(**{field: bad}).validate()
+                paper_config(**{field: bad}).validate()
     with pytest.raises(ConfigError, match='catchup_frames'):
-        TrackingConfig(catchup_frames=-1).validate()
+        paper_config(catchup_frames=-1).validate()
 
 
 def test_a_jump_back_in_time_is_refused_until_reset_then_tracking_starts_afresh() -> None:
-    with GroupTracker(TrackingConfig(keyframe_interval=0), movers) as tracker:
+    with GroupTracker(paper_config(keyframe_interval=0), movers) as tracker:
         tracker.on_frame(2147483647.0, textured())
         with pytest.raises(TrackingError, match='not after'):
             tracker.on_frame(5.0, textured())
@@ -105,14 +112,14 @@ def test_a_jump_back_in_time_is_refused_until_reset_then_tracking_starts_afresh(
 
 
 def test_reset_releases_the_frames_held_for_a_keyframe() -> None:
-    with GroupTracker(TrackingConfig(keyframe_interval=5), movers) as tracker:
+    with GroupTracker(paper_config(keyframe_interval=5), movers) as tracker:
         for i in range(3):
             assert tracker.on_frame(10.0 + i, textured()) == []  # held for keyframe 0's groups
         assert [f.stamp for f in tracker.reset()] == [10.0, 11.0, 12.0]
 
 
 def test_coasted_frames_carry_the_last_boxes_without_an_image_and_count() -> None:
-    with GroupTracker(TrackingConfig(keyframe_interval=10), movers) as tracker:
+    with GroupTracker(paper_config(keyframe_interval=10), movers) as tracker:
         tracker.on_frame(0.0, textured())
         out = tracker.on_keyframe_groups(0.0, [Group(0, Box(50, 50, 60, 80), (0,), 0)])
         assert out[0].groups[0].source == GroupSource.DETECTED
@@ -128,7 +135,7 @@ def test_coasted_frames_carry_the_last_boxes_without_an_image_and_count() -> Non
 
 
 def test_a_keyframe_is_never_coasted_without_its_image() -> None:
-    with GroupTracker(TrackingConfig(keyframe_interval=2), movers) as tracker:
+    with GroupTracker(paper_config(keyframe_interval=2), movers) as tracker:
         assert tracker.next_is_keyframe
         with pytest.raises(TrackingError):
             tracker.on_frame(0.0, None, size=(W, H), coast=True)
@@ -142,7 +149,7 @@ def test_late_groups_re_track_at_most_catchup_frames_of_the_published_ones() -> 
             updates.append(1)
             return super().update(image)
 
-    cfg = TrackingConfig(keyframe_interval=0, catchup_frames=3, buffer_size=60)
+    cfg = paper_config(keyframe_interval=0, catchup_frames=3, buffer_size=60)
     with GroupTracker(cfg, lambda b, s: Counting()) as tracker:
         for i in range(41):
             assert len(tracker.on_frame(float(i), textured())) == 1  # published at once (no tracks yet)
@@ -153,7 +160,7 @@ def test_late_groups_re_track_at_most_catchup_frames_of_the_published_ones() -> 
 
 
 def test_images_decoded_at_the_tracking_scale_keep_box_coordinates() -> None:
-    with GroupTracker(TrackingConfig(keyframe_interval=0, scale=0.5), movers) as tracker:
+    with GroupTracker(paper_config(keyframe_interval=0, scale=0.5), movers) as tracker:
         tracker.on_frame(0.0, textured(W // 2, H // 2), size=(W, H))
         tracker.on_keyframe_groups(0.0, [Group(0, Box(50, 50, 60, 80), (0,), 0)])
         out = tracker.on_frame(0.1, textured(W // 2, H // 2), size=(W, H))[0]
