@@ -191,9 +191,12 @@ def test_raw_images_hog_keyframes_and_bad_images(processes: Processes, driver: D
         return future.result().results[0]
 
     bad = set_param('keyframe_interval', ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=0))
-    assert not bad.successful and bad.reason == 'keyframe_interval must be at least 1, got 0'
+    # the descriptor's integer_range refuses it first (rclpy's reason), before the node's own check
+    assert not bad.successful and bad.reason.startswith('Parameter keyframe_interval out of range. Min: 1,')
     startup = set_param('backend', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='ssdlite'))
-    assert not startup.successful and startup.reason == 'backend is read at start-up only'
+    assert not startup.successful and startup.reason == 'Trying to set a read-only parameter: backend.'
+    choice = set_param('layout', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='x'))
+    assert not choice.successful and 'read-only' in choice.reason
     ok = set_param('max_detections', ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=1))
     assert ok.successful
     pub.publish(raw_msg(n_frames, people_image()))  # frame 8: not a keyframe

@@ -172,10 +172,13 @@ def test_parameters_change_and_bad_values_are_refused(driver: Driver) -> None:
     assert [g.zone for g in out.groups] == [-1, -1, -1]
 
     (bad,) = driver.set_parameters(eps_ratio=-1.0)
-    assert not bad.successful and bad.reason == 'eps_ratio must be positive, got -1.0'  # type: ignore[attr-defined]
+    # the descriptor's floating_point_range [0, 1e6] refuses it first (rclpy's reason)
+    assert not bad.successful and bad.reason.startswith('Parameter eps_ratio out of range')  # type: ignore[attr-defined]
+    (open_end,) = driver.set_parameters(eps_ratio=0.0)  # inside rclpy's closed range, refused by the spec
+    assert open_end.reason == 'eps_ratio must be in (0, 1e6], got 0.0'  # type: ignore[attr-defined]
     (bad_method,) = driver.set_parameters(method='optics')
     assert not bad_method.successful  # type: ignore[attr-defined]
-    assert bad_method.reason.startswith("method 'optics' is not one of kmeans")  # type: ignore[attr-defined]
+    assert bad_method.reason.startswith("method must be one of kmeans, dbscan")  # type: ignore[attr-defined]
     (window,) = driver.set_parameters(kmeans_k_min=9)
     assert window.reason == 'kmeans_k_max (8) must not be below kmeans_k_min (9)'  # type: ignore[attr-defined]
 

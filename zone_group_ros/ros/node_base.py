@@ -159,6 +159,8 @@ def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
     descriptor = ParameterDescriptor(name=spec.name, description=spec.description, read_only=spec.read_only,
                                      dynamic_typing=spec.kind in ('double', 'double_array'),
                                      additional_constraints=_constraints(spec))
+    if not descriptor.dynamic_typing:
+        descriptor.type = _ROS_TYPES[str(spec.kind)].value  # set_descriptor keeps it: later sets are type-checked
     bounded = spec.minimum is not None or spec.maximum is not None
     if spec.kind == 'double' and bounded:
         low = -math.inf if spec.minimum is None else float(spec.minimum)
@@ -174,10 +176,10 @@ def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
 def declare_parameter_table(node: Node, table: ParamTable) -> dict[str, Any]:
     """Declare the table's parameters on the node and return the values it starts with, validated.
 
-    Each parameter is declared with a plain descriptor first, so that a ``-p`` / ``--params-file`` value out of
-    range is refused by :func:`~zone_group_ros.params.validate` with its message (``scale must be in (0, 1],
-    got 1.5``) instead of rclpy's exception; then its full descriptor (:func:`parameter_descriptor`: range,
-    read-only) is set.
+    Each parameter is declared with its descriptor (:func:`parameter_descriptor`); one with a range is declared
+    with a plain descriptor first and gets its range once its value validated, so that a ``-p`` /
+    ``--params-file`` value out of range is refused by :func:`~zone_group_ros.params.validate` with its message
+    (``scale must be in (0, 1], got 1.5``) instead of rclpy's InvalidParameterValueException.
 
     Raises
     ------
@@ -186,17 +188,21 @@ def declare_parameter_table(node: Node, table: ParamTable) -> dict[str, Any]:
         cross-field check of the table.
     """
     raw: dict[str, Any] = {}
+    ranged: list[tuple[str, ParameterDescriptor]] = []
     for spec in table.values():
-        plain = ParameterDescriptor(description=spec.description)
-        if spec.is_array and not spec.default:
-            node.declare_parameter(spec.name, _ROS_TYPES[str(spec.kind)], plain)
+        full = parameter_descriptor(spec)
+        if full.floating_point_range or full.integer_range:  # rclpy would raise on a value out of range
+            ranged.append((spec.name, full))
+            full = ParameterDescriptor(description=spec.description, dynamic_typing=full.dynamic_typing)
+        if spec.is_array and not spec.default:  # rclpy cannot infer the type of []: declared by type, unset
+            node.declare_parameter(spec.name, _ROS_TYPES[str(spec.kind)], full)
+            raw[spec.name] = node.get_parameter_or(spec.name, Parameter(spec.name, value=None)).value
         else:
-            plain.dynamic_typing = spec.kind in ('double', 'double_array')
-            node.declare_parameter(spec.name, spec.ros_default, plain)
-        raw[spec.name] = node.get_parameter(spec.name).value
+            node.declare_parameter(spec.name, spec.ros_default, full)
+            raw[spec.name] = node.get_parameter(spec.name).value
     values = validate(table, raw)
-    for spec in table.values():
-        node.set_descriptor(spec.name, parameter_descriptor(spec))
+    for name, descriptor in ranged:
+        node.set_descriptor(name, descriptor)
     return values
 
 
