@@ -21,9 +21,10 @@ rclpy = pytest.importorskip('rclpy')
 
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters  # noqa: E402
+from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 
 from zone_group_ros.bags.writer import BagWriter  # noqa: E402
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS  # noqa: E402
@@ -109,13 +110,26 @@ def call(client: Client, node: str, service: str, srv_type: Any, request: Any) -
         client.node.destroy_client(cli)
 
 
-def describe(client: Client, node: str) -> dict[str, tuple[Any, Any]]:
-    """name -> (descriptor, value) of every parameter the node declares, as a client sees them."""
-    names = list(call(client, node, 'list_parameters', ListParameters, ListParameters.Request()).result.names)
+def declared(client: Client, node: str, expected: ParamTable) -> list[str]:
+    """The names the node lists, once it lists every name of its spec (its parameter services come up before its
+    constructor has declared them all), and a moment later (the ranges are set once the values validated)."""
+    end = time.monotonic() + TIMEOUT
+    while True:
+        names = list(call(client, node, 'list_parameters', ListParameters, ListParameters.Request()).result.names)
+        if set(expected) <= set(names) or time.monotonic() > end:
+            time.sleep(1.0)
+            return list(call(client, node, 'list_parameters', ListParameters,
+                             ListParameters.Request()).result.names)
+        time.sleep(0.2)
+
+
+def describe(client: Client, node: str, expected: ParamTable) -> dict[str, Any]:
+    """name -> descriptor of every parameter the node declares, as a client sees it (``type`` is the value's,
+    also for the dynamically typed doubles)."""
+    names = declared(client, node, expected)
     descriptors = call(client, node, 'describe_parameters', DescribeParameters,
                        DescribeParameters.Request(names=names)).descriptors
-    values = call(client, node, 'get_parameters', GetParameters, GetParameters.Request(names=names)).values
-    return {d.name: (d, v) for d, v in zip(descriptors, values)}
+    return {d.name: d for d in descriptors}
 
 
 NODES = ['detector_node', 'grouping_node', 'tracker_node', 'markers_node', 'bag_player', 'bag_recorder']
@@ -123,16 +137,16 @@ NODES = ['detector_node', 'grouping_node', 'tracker_node', 'markers_node', 'bag_
 
 @pytest.mark.parametrize('node', NODES)
 def test_descriptors_carry_ranges_and_read_only(node: str, client: Client, nodes: dict[str, ParamTable]) -> None:
-    seen = describe(client, node)
     spec = nodes[node]
+    seen = describe(client, node, spec)
     assert set(seen) - ROS_OWN == set(spec), 'the node declares exactly its spec'
-    for name, (descriptor, value) in seen.items():
+    for name, descriptor in seen.items():
         if name in ROS_OWN:
             continue
         says_unbounded = UNBOUNDED in descriptor.description
-        if value.type == ParameterType.PARAMETER_DOUBLE:
+        if descriptor.type == ParameterType.PARAMETER_DOUBLE:
             assert descriptor.floating_point_range or says_unbounded, f'{node}: {name} has no range'
-        if value.type == ParameterType.PARAMETER_INTEGER:
+        if descriptor.type == ParameterType.PARAMETER_INTEGER:
             assert descriptor.integer_range or says_unbounded, f'{node}: {name} has no range'
         if READ_AT_STARTUP in descriptor.description:
             assert descriptor.read_only, f'{node}: {name} says {READ_AT_STARTUP!r} but is not read_only'
@@ -152,16 +166,21 @@ def _set(client: Client, node: str, name: str, value: ParameterValue) -> Any:
 
 @pytest.mark.parametrize('node', NODES)
 def test_read_only_parameters_are_refused_when_set(node: str, client: Client, nodes: dict[str, ParamTable]) -> None:
-    seen = describe(client, node)
-    read_only = [n for n in nodes[node] if nodes[node][n].read_only]
+    seen = describe(client, node, nodes[node])
+    read_only = [n for n, d in seen.items() if d.read_only and n not in ROS_OWN]
     assert read_only, f'{node} has parameters read at start-up'
-    name = read_only[0]
-    result = _set(client, node, name, seen[name][1])  # even its own value: read-only is read-only
-    assert not result.successful and 'read-only' in result.reason, result.reason
+    for name in read_only:
+        default = nodes[node][name].ros_default
+        if default == []:
+            continue  # an empty array says no type
+        result = _set(client, node, name, Parameter(name, value=default).get_parameter_value())
+        assert not result.successful and 'read-only' in result.reason, (name, result.reason)  # even its default
 
 
 def test_values_out_of_range_are_refused_over_dds(client: Client, nodes: dict[str, ParamTable]) -> None:
     """Both ends: rclpy's closed range refuses 1.5 for scale, the node's own check the open end 0."""
+    for node in ('tracker_node', 'grouping_node'):
+        declared(client, node, nodes[node])
     double = ParameterType.PARAMETER_DOUBLE
     over = _set(client, 'tracker_node', 'scale', ParameterValue(type=double, double_value=1.5))
     assert not over.successful
