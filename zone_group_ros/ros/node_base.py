@@ -7,9 +7,10 @@ request that ``spin_node`` sees; it then takes what has already arrived, lets th
 ``finish()``), waits until reliable subscribers acknowledged what was published, and only then returns. A
 second signal (a second after the first) stops at once.
 
-Nothing a callback meets kills the node: :func:`guarded` wraps each callback so that an unexpected exception is
-logged (throttled, with where it happened), counted in a :class:`CallbackErrors` that the node reports in
-``/diagnostics``, and the node goes on with the next message.
+Nothing a callback meets kills the node: :func:`guard` wraps each callback, timer and worker-thread step so that
+an unexpected exception is logged (throttled, with where it happened), counted in the node's one
+:class:`CallbackErrors` (:func:`callback_errors`, shared by everything attached to the node, e.g. its
+``ros/ground.py`` part) that the node reports in ``/diagnostics``, and the node goes on with the next message.
 
 Parameters: a double parameter also accepts an integer (``eps_ratio: 2`` in a YAML file, ``-p rate:=2``), and
 every double must be finite (NaN and inf are refused by name). A bad ``--params-file`` or ``-p`` value ends the
@@ -130,6 +131,26 @@ def guarded(node: Node, name: str, counter: CallbackErrors) -> Callable[[F], F]:
                 return None
         return call  # type: ignore[return-value]
     return wrap
+
+
+def callback_errors(node: Node) -> CallbackErrors:
+    """The node's one :class:`CallbackErrors`: its ``callback_errors`` attribute, made on first use, so that the
+    node and the parts attached to it (``ros/ground.py``) count in one place whichever asks first."""
+    errors = getattr(node, 'callback_errors', None)
+    if not isinstance(errors, CallbackErrors):
+        errors = CallbackErrors()
+        node.callback_errors = errors  # type: ignore[attr-defined]
+    return errors
+
+
+def guard(node: Node, name: str) -> Callable[[F], F]:
+    """:func:`guarded` counting in the node's own :func:`callback_errors`: the one way every callback, timer and
+    worker step of the package's nodes is wrapped. Usage::
+
+        self.create_subscription(T, topic, guard(self, 'pedestrians')(self._on_msg), 10)
+        self.create_timer(1.0, guard(self, 'diagnostics')(self._report))
+    """
+    return guarded(node, name, callback_errors(node))
 
 
 def _is_double(default: Any) -> bool:
