@@ -11,6 +11,9 @@ queue) and the overload policy possible (docs/tracker.md, "Overload"): with a la
 frames held for a keyframe's groups wait at most half of it, and a frame that already waited more than half of
 it is coasted (published at once with the last known boxes, source COASTED, not decoded) or, with
 ``overload_policy: drop``, skipped and counted. Every image gets exactly one message or is counted as skipped.
+The queue and those decisions are ROS-free, in ``zone_group_ros.tracking.overload``; this node asks and acts.
+Every callback, timer and the worker's handling of one event are guarded (``node_base.guarded``): an unexpected
+exception is logged and counted in ``/diagnostics`` (``callback_errors``), and the node goes on.
 """
 
 from __future__ import annotations
@@ -42,7 +45,10 @@ from zone_group_ros.ros.conversions import (
     tracked_frame_to_msg,
 )
 from zone_group_ros.ros.node_base import (
+    CallbackErrors,
+    callback_errors,
     declare_parameter_table,
+    guard,
     run_node,
     subscribe_images,
     validate_camera_values,
@@ -50,6 +56,7 @@ from zone_group_ros.ros.node_base import (
 )
 from zone_group_ros.tracking.draw import draw_groups
 from zone_group_ros.tracking.group_tracker import GroupTracker, TrackedFrame, TrackingConfig
+from zone_group_ros.tracking.overload import Action, ArrivalQueue, LatencyBudget, OverloadConfig
 from zone_group_ros.types import Group, Pedestrian
 
 # name -> (default, description); the tracking ones map one to one onto TrackingConfig fields.
@@ -118,8 +125,7 @@ _STARTUP_ONLY = ('input_type', 'image_topic', 'qos_reliability', 'qos_depth', 'k
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
 _WARN_PERIOD = 5.0  # seconds between repeats of one warning
 _LATENCIES_KEPT = 300  # output latencies kept for the /diagnostics percentiles
-_COST_SMOOTHING = 0.3  # weight of the newest sample in the expected cost of a tracked frame
-_COST_DECAY = 0.93  # the expected cost shrinks by this per shed frame: a slow tracker is retried every ~10-30
+_Event = tuple[str, Any]  # (kind: image, groups, pedestrians, reconfigure or finish; payload), queued by callbacks
 
 
 def tracking_config(values: dict[str, Any]) -> TrackingConfig:
@@ -153,17 +159,36 @@ def validate_values(values: dict[str, Any]) -> None:
     tracking_config(values)
 
 
+def overload_config(values: dict[str, Any]) -> OverloadConfig:
+    """The latency budget's settings from parameter values (names as in PARAMETERS)."""
+    return OverloadConfig(max_latency=float(values['max_latency']), overload_policy=values['overload_policy'],
+                          max_queue=int(values['max_queue']),
+                          keyframe_wait_timeout=float(values['keyframe_wait_timeout']),
+                          catchup_frames=int(values['catchup_frames']))
+
+
 class _Counters:
     """What the node did with its input (the /diagnostics values)."""
 
-    def __init__(self) -> None:
+    def __init__(self, errors: CallbackErrors, queue: ArrivalQueue[_Event]) -> None:
         self.received = 0  # images the callback got
         self.published = 0  # /pedestrian_groups messages
-        self.skipped_overload = 0  # shed by overload_policy drop or max_queue
+        self.shed = 0  # dropped by overload_policy drop
         self.dropped_images = 0  # undecodable or refused images
         self.time_resets = 0
-        self.callback_errors = 0  # unexpected exceptions caught
         self.ignored_groups = 0  # keyframe GroupArrays refused
+        self._errors = errors
+        self._queue = queue
+
+    @property
+    def skipped_overload(self) -> int:
+        """Images shed: by overload_policy drop, or the oldest when more than max_queue were queued."""
+        return self.shed + self._queue.dropped
+
+    @property
+    def callback_errors(self) -> int:
+        """Unexpected exceptions the guards caught (every callback, timer and worker step)."""
+        return self._errors.total
 
 
 class TrackerNode(Node):
@@ -178,27 +203,25 @@ class TrackerNode(Node):
         self._tracker = GroupTracker(tracking_config(self._values))
         self._pedestrians: OrderedDict[float, list[Pedestrian]] = OrderedDict()
         self._groups_waiting: OrderedDict[float, tuple[list[Group], str]] = OrderedDict()
-        self._pending_since: tuple[int, float] | None = None
-        self.counts = _Counters()
+        self._queue: ArrivalQueue[_Event] = ArrivalQueue()  # callbacks -> worker (tracking/overload.py)
+        self._budget = LatencyBudget(overload_config(self._values))  # the worker's overload decisions
+        self.counts = _Counters(callback_errors(self), self._queue)
         self._latencies: deque[float] = deque(maxlen=_LATENCIES_KEPT)
         self._lag = 0.0
-        self._cost = 0.0  # seconds a decoded + tracked frame takes, exponentially smoothed (see _handle_image)
-        self._events: deque[tuple[str, Any, float]] = deque()
-        self._cv = threading.Condition()
-        self._busy = False
-        self._stop = False
 
         v = self._values
-        self._image_topic, self._image_sub = subscribe_images(self, v, self._on_image)
-        self.create_subscription(GroupArray, v['keyframe_groups_topic'], self._on_keyframe_groups, 10)
-        self.create_subscription(PedestrianArray, v['pedestrians_topic'], self._on_pedestrians, 10)
+        self._image_topic, self._image_sub = subscribe_images(self, v, guard(self, 'image')(self._on_image))
+        self.create_subscription(GroupArray, v['keyframe_groups_topic'],
+                                 guard(self, 'keyframe_groups')(self._on_keyframe_groups), 10)
+        self.create_subscription(PedestrianArray, v['pedestrians_topic'],
+                                 guard(self, 'pedestrians')(self._on_pedestrians), 10)
         self._pub = self.create_publisher(GroupArray, v['output_topic'], int(v['output_qos_depth']))
         self._debug_pub = self.create_publisher(Image, f"{v['output_topic'].rstrip('/')}/debug_image",
                                                 qos_profile_sensor_data)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._started = time.monotonic()
-        self.create_timer(1.0, self._check_input)
-        self.create_timer(float(v['diagnostics_period']), self._report)
+        self.create_timer(1.0, guard(self, 'check_input')(self._check_input))
+        self.create_timer(float(v['diagnostics_period']), self._report)  # guarded inside (finish() calls it too)
         self._worker = threading.Thread(target=self._work, name='tracker-worker', daemon=True)
         self._worker.start()
         self.get_logger().info(
@@ -214,9 +237,7 @@ class TrackerNode(Node):
     # ------------------------------------------------------------------ ROS callbacks: queue only
 
     def _put(self, kind: str, payload: Any) -> None:
-        with self._cv:
-            self._events.append((kind, payload, time.monotonic()))
-            self._cv.notify()
+        self._queue.put((kind, payload), time.monotonic())
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         self._put('reconfigure', tracking_config(self._values))
@@ -229,17 +250,9 @@ class TrackerNode(Node):
                                       throttle_duration_sec=10.0)
 
     def _on_image(self, msg: Image | CompressedImage) -> None:
-        with self._cv:
-            self.counts.received += 1
-            self._events.append(('image', msg, time.monotonic()))
-            images = sum(1 for e in self._events if e[0] == 'image')
-            if images > int(self._values['max_queue']):  # drop the oldest image: the newest matter more
-                for i, e in enumerate(self._events):
-                    if e[0] == 'image':
-                        del self._events[i]
-                        self.counts.skipped_overload += 1
-                        break
-            self._cv.notify()
+        self.counts.received += 1
+        # over max_queue images, the queue drops the oldest (counted in skipped_overload): the newest matter more
+        self._queue.put(('image', msg), time.monotonic(), image=True, max_queue=int(self._values['max_queue']))
 
     def _on_pedestrians(self, msg: PedestrianArray) -> None:
         if self._values['track_individuals']:
@@ -251,26 +264,21 @@ class TrackerNode(Node):
     # ------------------------------------------------------------------ the worker thread
 
     def _work(self) -> None:
-        while True:
-            with self._cv:
-                if not self._events and not self._stop:
-                    self._cv.wait(timeout=0.01)
-                if self._stop and not self._events:
-                    return
-                event = self._events.popleft() if self._events else None
-                self._busy = event is not None
+        """The worker thread: one queued event at a time, then the hold-back check; a step that raises is counted
+        (``callback_errors.worker``) and logged by the guard, and the worker goes on with the next."""
+        step = guard(self, 'worker')(self._step)
+        while not self._queue.stopped:
+            item = self._queue.take(timeout=0.01)
             try:
-                if event is not None:
-                    self._handle(*event)
-                self._check_wait()
-            except Exception as exc:  # noqa: BLE001 - the rule: no callback kills the node; counted, logged
-                self.counts.callback_errors += 1
-                self.get_logger().error(f'unexpected error ({self.counts.callback_errors} so far), going on: '
-                                        f'{type(exc).__name__}: {exc}', throttle_duration_sec=_WARN_PERIOD)
+                step(item.payload if item is not None else None, item.arrived if item is not None else 0.0)
             finally:
-                with self._cv:
-                    self._busy = False
-                    self._cv.notify_all()
+                self._queue.done()
+
+    def _step(self, event: _Event | None, arrived: float) -> None:
+        self._budget.config = overload_config(self._values)  # parameters may have changed
+        if event is not None:
+            self._handle(*event, arrived)
+        self._check_wait()
 
     def _handle(self, kind: str, payload: Any, arrived: float) -> None:
         if kind == 'image':
@@ -304,22 +312,18 @@ class TrackerNode(Node):
             self._publish(self._tracker.reset())
             self._pedestrians.clear()
             self._groups_waiting.clear()
-        budget = float(v['max_latency'])
-        # Late: waited over half the budget, or would end over it (lag + the expected cost of tracking it). While
-        # frames are coasted the expected cost decays, so a tracker slower than the budget still gets a tracked
-        # frame now and then instead of none.
-        over = budget > 0 and (self._lag > 0.5 * budget or self._lag + self._cost > budget)
-        if over:
-            self._cost *= _COST_DECAY
-        keyframe = self._tracker.next_is_keyframe  # decoded even when late: later groups start on it
-        if over and not keyframe and v['overload_policy'] == 'drop':
-            self.counts.skipped_overload += 1
+        # the latency budget (tracking/overload.py): track, coast or drop; a late keyframe is still decoded
+        decision = self._budget.decide(self._lag, keyframe=self._tracker.next_is_keyframe)
+        if decision.action is Action.DROP:
+            self.counts.shed += 1
             return
-        size = _message_size(msg) if over and not keyframe else None
-        coast = size is not None or (over and keyframe and v['overload_policy'] == 'coast')
+        size = None if decision.decode else _message_size(msg)
+        if size is None:
+            decision = self._budget.without_size(decision)
+        coast = decision.action is Action.COAST
         began = time.monotonic()
         try:
-            if size is not None:
+            if not decision.decode:
                 image = None
             elif isinstance(msg, CompressedImage) and v['decode_reduced'] and not v['publish_debug_image']:
                 image, size = decode_compressed_reduced(msg.data, msg.format, reduction_for_scale(float(v['scale'])))
@@ -333,7 +337,7 @@ class TrackerNode(Node):
             self._drop(exc)
             return
         if not coast:  # the work one input frame costs (decode + tracking what it released)
-            self._cost = (1 - _COST_SMOOTHING) * self._cost + _COST_SMOOTHING * (time.monotonic() - began)
+            self._budget.tracked(time.monotonic() - began)
         self._publish(out)
 
     def _handle_pedestrians(self, msg: PedestrianArray) -> None:
@@ -371,42 +375,24 @@ class TrackerNode(Node):
         return st.frames_in - st.frames_out
 
     def _catchup_allowed(self) -> int | None:
-        """How many published frames late keyframe groups may re-track within the latency budget: what half the
-        budget, less the oldest queued image's wait, pays for at the expected cost per frame (at least 1, the
-        newest: the trackers then jump there from the keyframe); None (catchup_frames) without a budget."""
-        budget = float(self._values['max_latency'])
-        if budget <= 0:
-            return None
-        with self._cv:
-            oldest = next((e[2] for e in self._events if e[0] == 'image'), None)
-        spare = 0.5 * budget - (time.monotonic() - oldest if oldest is not None else 0.0)
-        limit = int(self._values['catchup_frames']) or 1_000_000
-        return max(1, min(limit, int(spare / max(self._cost, 1e-3))))
+        """How many published frames late keyframe groups may re-track (LatencyBudget.catchup_allowed)."""
+        now = time.monotonic()
+        _, oldest = self._queue.images()
+        return self._budget.catchup_allowed(now - oldest if oldest is not None else 0.0)
 
     def _check_wait(self) -> None:
-        """Stop waiting for a keyframe's groups after half the latency budget or keyframe_wait_timeout."""
-        pending = self._tracker.pending_index
-        if pending is None:
-            self._pending_since = None
+        """Stop waiting for a keyframe's groups after half the latency budget or keyframe_wait_timeout
+        (LatencyBudget.check_hold)."""
+        pending, tag = self._tracker.pending_index, self._tracker.pending_tag
+        release = self._budget.check_hold(pending, tag[2] if pending is not None and tag is not None else None,
+                                          self._tracker_held(), time.monotonic())
+        if release is None:
             return
-        now = time.monotonic()
-        budget = float(self._values['max_latency'])
-        tag = self._tracker.pending_tag
-        if budget > 0 and tag is not None and now - tag[2] >= 0.5 * budget:
-            late = (now - tag[2] + self._cost * self._tracker_held() > budget
-                    and self._values['overload_policy'] == 'coast')
-            self._publish(self._tracker.release_pending(coast=late))
-            return
-        if self._pending_since is None or self._pending_since[0] != pending:
-            self._pending_since = (pending, now)
-            return
-        timeout = float(self._values['keyframe_wait_timeout'])
-        if timeout > 0 and now - self._pending_since[1] >= timeout:
+        if release.reason == 'timeout':
             self.get_logger().warning(
-                f'no groups for keyframe {pending} after {timeout} s: tracking its frames with the previous groups',
-                throttle_duration_sec=_WARN_PERIOD)
-            self._pending_since = None
-            self._publish(self._tracker.release_pending())
+                f'no groups for keyframe {pending} after {self._budget.config.keyframe_wait_timeout} s: tracking '
+                f'its frames with the previous groups', throttle_duration_sec=_WARN_PERIOD)
+        self._publish(self._tracker.release_pending(coast=release.coast))
 
     # ------------------------------------------------------------------ output
 
@@ -426,18 +412,12 @@ class TrackerNode(Node):
                 self._debug_pub.publish(image_to_msg(annotated, header))
 
     def _report(self) -> None:
-        try:
-            self._publish_diagnostics()
-        except Exception as exc:  # noqa: BLE001 - the rule: no callback kills the node
-            self.counts.callback_errors += 1
-            self.get_logger().error(f'diagnostics failed ({type(exc).__name__}: {exc}), going on',
-                                    throttle_duration_sec=_WARN_PERIOD)
+        """Publish /diagnostics (the timer's and finish()'s call; guarded: counted as callback_errors.diagnostics)."""
+        guard(self, 'diagnostics')(self._publish_diagnostics)()
 
     def _publish_diagnostics(self) -> None:
         c, st = self.counts, self._tracker.stats
-        with self._cv:
-            queued = sum(1 for e in self._events if e[0] == 'image')
-            oldest = next((e[2] for e in self._events if e[0] == 'image'), None)
+        queued, oldest = self._queue.images()
         lag = time.monotonic() - oldest if oldest is not None else self._lag
         held = st.frames_in - st.frames_out
         kept = list(self._latencies)  # one C-level copy (the worker appends meanwhile)
@@ -454,7 +434,7 @@ class TrackerNode(Node):
             'keyframes_applied': str(st.keyframes_applied), 'keyframes_given_up': str(st.keyframes_given_up),
             'stale_results': str(st.stale_results), 'ignored_keyframe_groups': str(c.ignored_groups),
             'groups_outside_image': str(st.groups_skipped), 'tracker_failures': str(st.tracker_failures),
-            'time_resets': str(c.time_resets), 'callback_errors': str(c.callback_errors),
+            'time_resets': str(c.time_resets), **callback_errors(self).values(),
         }
         problems = [f'{k} {values[k]}' for k in ('skipped_frames', 'callback_errors', 'time_resets') if values[k] != '0']
         budget = float(self._values['max_latency'])
@@ -469,14 +449,7 @@ class TrackerNode(Node):
 
     def wait_idle(self, timeout: float = 10.0) -> bool:
         """Wait until the worker has handled everything queued; False on timeout (tests, shutdown)."""
-        end = time.monotonic() + timeout
-        with self._cv:
-            while self._events or self._busy:
-                left = end - time.monotonic()
-                if left <= 0:
-                    return False
-                self._cv.wait(timeout=min(left, 0.05))
-        return True
+        return self._queue.wait_idle(timeout)
 
     def finish(self, timeout: float = 30.0) -> None:
         """At shutdown (``run_node``): the worker works off its queue, then the frames still held for a keyframe's
@@ -489,9 +462,7 @@ class TrackerNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the worker and the tracker threads, then the node."""
-        with self._cv:
-            self._stop = True
-            self._cv.notify_all()
+        self._queue.stop()
         self._worker.join(timeout=10.0)
         self._tracker.close()
         super().destroy_node()
