@@ -8,12 +8,14 @@ the header's ``frame_id`` (or the CameraInfo's, or ``camera`` when both are empt
 base_footprint-style frame of that name below the camera (x forward, y left, z up).
 
 A bad CameraInfo (K and P zero, NaN, wrong sizes) or none at all gives a throttled warning and ground points with
-``valid`` false; nothing raises out of here.
+``valid`` false; nothing raises out of here: the CameraInfo callback and the ground computations are guarded
+(``node_base.guard``), so that an unexpected exception is logged and counted in the node's ``/diagnostics``
+(``callback_errors.camera_info``, ``callback_errors.ground_positions``) and the message goes out without ground
+positions. When to re-calibrate is :class:`~zone_group_ros.geometry.online.OnlineCalibration`'s (ROS-free).
 """
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -24,7 +26,7 @@ from sensor_msgs.msg import CameraInfo
 from zone_group_msgs.msg import GroundPoint, GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ZoneGroupError
-from zone_group_ros.geometry.calibrate import calibrate_person_height, self_calibrate
+from zone_group_ros.geometry.calibrate import Calibration
 from zone_group_ros.geometry.camera import CameraModel, mounting_from_degrees
 from zone_group_ros.geometry.ground import (
     CueModel,
@@ -35,12 +37,11 @@ from zone_group_ros.geometry.ground import (
     group_ground,
     locate_boxes,
 )
+from zone_group_ros.geometry.online import OnlineCalibration
 from zone_group_ros.geometry.parameters import PARAMETERS, validate_values
+from zone_group_ros.ros.node_base import guard
 
 _WARN = 5.0
-_HISTORY = 3000      # pedestrian boxes kept for the calibrations
-_REFRESH = 20        # messages between calibrations
-_MIN_AUTO_BOXES = 50
 
 
 def _point(valid: bool, pos: NDArray[np.float64], s_range: float, s_lat: float,
@@ -70,25 +71,34 @@ class GroundFiller:
         self._problem: str | None = f"no CameraInfo received on {values['camera_info_topic']} yet"
         self.bad_camera_infos = 0
         self.invalid_messages = 0
-        self._boxes: deque[tuple[float, float, float, float]] = deque(maxlen=_HISTORY)
-        self._since_calibration = 0
-        self._person_height: float | None = None
-        self.calibration: Any = None
+        self._online = OnlineCalibration()  # the boxes kept and when to re-calibrate (geometry/online.py)
         self._velocity = GroundVelocity()
-        node.create_subscription(CameraInfo, str(values['camera_info_topic']), self._on_camera_info,
-                                 qos_profile_sensor_data)
+        node.create_subscription(CameraInfo, str(values['camera_info_topic']),
+                                 guard(node, 'camera_info')(self._on_camera_info), qos_profile_sensor_data)
+        # the ground computations a node's callbacks call: an unexpected error is counted, the message goes on
+        self._locate = guard(node, 'ground_positions')(self._locate_pedestrians)
+        self._groups_from_members = guard(node, 'ground_positions')(self._fill_groups_from_members)
+        self._groups_from_boxes = guard(node, 'ground_positions')(self._fill_groups_from_boxes)
+
+    @property
+    def calibration(self) -> Calibration | None:
+        """The latest self-calibration (``auto_calibrate``), or None."""
+        return self._online.calibration
 
     # ------------------------------------------------------------------ camera
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
             intrinsics = CameraModel.from_camera_info(msg)
-        except Exception as exc:  # noqa: BLE001 - a callback must not raise: an odd CameraInfo is a bad one
+        except Exception as exc:
+            # an odd CameraInfo is a bad one; an unexpected error also goes on to the guard (counted, logged)
             self.bad_camera_infos += 1
             self._info, self._camera = None, None
             self._problem = f"bad CameraInfo on {self._values['camera_info_topic']}: {exc}"
             self._node.get_logger().warning(f'{self._problem}; ground positions are marked invalid '
                                             f'({self.bad_camera_infos} bad so far)', throttle_duration_sec=_WARN)
+            if not isinstance(exc, ZoneGroupError):
+                raise
             return
         self._info, self._camera, self._problem = msg, intrinsics, None
 
@@ -118,33 +128,21 @@ class GroundFiller:
         return header_frame or info_frame or 'camera'
 
     def _cues(self) -> CueModel:
-        height = self._person_height or float(self._values['person_height'])
+        height = self._online.person_height or float(self._values['person_height'])
         return CueModel(person_height=height, sigma_ground_deg=float(self._values['ground_sigma_deg']),
                         use_height=bool(self._values['height_cue']))
 
     def _learn(self, boxes: NDArray[np.float64], camera: CameraModel) -> None:
-        """Keep the boxes; every _REFRESH messages re-measure the person height (known mounting) or
-        self-calibrate (auto_calibrate)."""
-        self._boxes.extend(map(tuple, boxes))
-        self._since_calibration += 1
-        if self._since_calibration < _REFRESH and (self.calibration is not None or not self._values['auto_calibrate']):
-            return
-        if self._since_calibration < _REFRESH and len(self._boxes) < _MIN_AUTO_BOXES:
-            return
-        self._since_calibration = 0
-        history = np.array(self._boxes, dtype=np.float64).reshape(-1, 4)
-        prior = CueModel(person_height=float(self._values['person_height']))
+        """Keep the boxes; OnlineCalibration says when to re-measure the person height (known mounting) or
+        self-calibrate (auto_calibrate); a calibration that fails is logged and tried again later."""
         try:
-            if self._values['auto_calibrate']:
-                if len(history) >= _MIN_AUTO_BOXES:
-                    self.calibration = self_calibrate(history, camera, prior)
-                    self._node.get_logger().info(f'self-calibration: {self.calibration.describe()}',
-                                                 throttle_duration_sec=60.0)
-            else:
-                scale = calibrate_person_height(history, camera, prior)
-                self._person_height = scale.height if scale.boxes else None
+            made = self._online.learn(boxes, camera, float(self._values['person_height']),
+                                      auto=bool(self._values['auto_calibrate']))
         except ZoneGroupError as exc:
             self._node.get_logger().warning(f'calibration skipped: {exc}', throttle_duration_sec=_WARN)
+            return
+        if made is not None:
+            self._node.get_logger().info(f'self-calibration: {made.describe()}', throttle_duration_sec=60.0)
 
     # ------------------------------------------------------------------ messages
 
@@ -155,17 +153,18 @@ class GroundFiller:
         return camera.to_base_footprint(points), (None if vectors is None else camera.vectors_to_base_footprint(vectors))
 
     def locate_pedestrians(self, boxes_xywh: NDArray[np.float64], learn: bool = True) -> GroundEstimate | None:
-        """Ground positions of pedestrian boxes in the camera frame (None without a camera)."""
+        """Ground positions of pedestrian boxes in the camera frame (None without a camera, or when they failed:
+        counted as ``callback_errors.ground_positions``)."""
+        result: GroundEstimate | None = self._locate(boxes_xywh, learn)
+        return result
+
+    def _locate_pedestrians(self, boxes_xywh: NDArray[np.float64], learn: bool) -> GroundEstimate | None:
         camera = self.camera()
         if camera is None:
             return None
-        try:
-            if learn and len(boxes_xywh):
-                self._learn(boxes_xywh, camera)
-            return locate_boxes(camera, boxes_xywh, self._cues())
-        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
-            self._node.get_logger().warning(f'ground positions failed: {exc}', throttle_duration_sec=_WARN)
-            return None
+        if learn and len(boxes_xywh):
+            self._learn(boxes_xywh, camera)
+        return locate_boxes(camera, boxes_xywh, self._cues())
 
     def fill_pedestrians(self, msg: PedestrianArray, estimate: GroundEstimate | None) -> None:
         """Set each pedestrian's ground point (message order = estimate order) and the ground_frame_id."""
@@ -181,32 +180,35 @@ class GroundFiller:
 
     def fill_groups_from_members(self, out: GroupArray, member_ids: list[int],
                                  estimate: GroundEstimate | None) -> None:
-        """Groups' ground points and extents from their members' (``member_ids[i]`` is row i of ``estimate``)."""
+        """Groups' ground points and extents from their members' (``member_ids[i]`` is row i of ``estimate``);
+        a failure is counted as ``callback_errors.ground_positions``."""
+        self._groups_from_members(out, member_ids, estimate)
+
+    def _fill_groups_from_members(self, out: GroupArray, member_ids: list[int],
+                                  estimate: GroundEstimate | None) -> None:
         camera = self.camera() if estimate is not None else None
         if estimate is None or camera is None:
             return
-        try:
-            row = {pid: i for i, pid in enumerate(member_ids)}
-            labels = np.full(len(estimate), -1, dtype=np.int64)
-            for g_index, g in enumerate(out.groups):
-                for m in g.member_ids:
-                    if int(m) in row:
-                        labels[row[int(m)]] = g_index
-            self._set_groups(out, camera, group_ground(estimate, labels, len(out.groups)), velocity=False)
-        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
-            self._node.get_logger().warning(f'group ground positions failed: {exc}', throttle_duration_sec=_WARN)
+        row = {pid: i for i, pid in enumerate(member_ids)}
+        labels = np.full(len(estimate), -1, dtype=np.int64)
+        for g_index, g in enumerate(out.groups):
+            for m in g.member_ids:
+                if int(m) in row:
+                    labels[row[int(m)]] = g_index
+        self._set_groups(out, camera, group_ground(estimate, labels, len(out.groups)), velocity=False)
 
     def fill_groups_from_boxes(self, out: GroupArray, stamp: float) -> None:
-        """Groups' ground points from their (tracked) boxes' foot lines, and their ground velocity (m/s)."""
-        try:
-            camera = self.camera()
-            if camera is None:
-                return
-            boxes = np.array([[g.box.x, g.box.y, g.box.width, g.box.height] for g in out.groups],
-                             dtype=np.float64).reshape(-1, 4)
-            self._set_groups(out, camera, box_ground(camera, boxes), velocity=True, stamp=stamp)
-        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
-            self._node.get_logger().warning(f'group ground positions failed: {exc}', throttle_duration_sec=_WARN)
+        """Groups' ground points from their (tracked) boxes' foot lines, and their ground velocity (m/s); a
+        failure is counted as ``callback_errors.ground_positions``."""
+        self._groups_from_boxes(out, stamp)
+
+    def _fill_groups_from_boxes(self, out: GroupArray, stamp: float) -> None:
+        camera = self.camera()
+        if camera is None:
+            return
+        boxes = np.array([[g.box.x, g.box.y, g.box.width, g.box.height] for g in out.groups],
+                         dtype=np.float64).reshape(-1, 4)
+        self._set_groups(out, camera, box_ground(camera, boxes), velocity=True, stamp=stamp)
 
     def _set_groups(self, out: GroupArray, camera: CameraModel, gg: GroupGround, velocity: bool,
                     stamp: float = 0.0) -> None:
