@@ -7,7 +7,7 @@ tracker node counts frames the same way). Each keyframe's pedestrians are publis
 callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
 (counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames.
 Anything else a callback or the detection worker meets is logged (throttled), counted as ``callback_errors``
-in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guarded`), and the node goes on.
+in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guard`), and the node goes on.
 
 Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn``, ``onnx`` (``zone_group_ros.detection``),
 and two that republish recorded pedestrians instead of detecting: ``ground_truth`` (the ``ground_truth_topic``
@@ -44,10 +44,10 @@ from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ConfigError, ImageDecodeError, ZoneGroupError
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 from zone_group_ros.ros.node_base import (
-    CallbackErrors,
     check_seconds,
     declare_parameter_table,
-    guarded,
+    callback_errors,
+    guard,
     run_node,
     subscribe_images,
     validate_camera_values,
@@ -241,11 +241,11 @@ class DetectorNode(Node):
         self._started = time.monotonic()
         self._publisher_seen = False
         self._incompatible = 0
-        self.callback_errors = CallbackErrors()
-        guard = (lambda name: guarded(self, name, self.callback_errors))
+        self.callback_errors = callback_errors(self)  # every callback, timer and the worker count here
 
-        self._image_topic, self._image_sub = subscribe_images(self, v, guard('image')(self._on_image),
-                                                              guard('incompatible_qos')(self._on_incompatible_qos))
+        on_incompatible = guard(self, 'incompatible_qos')(self._on_incompatible_qos)
+        self._image_topic, self._image_sub = subscribe_images(self, v, guard(self, 'image')(self._on_image),
+                                                              on_incompatible)
         self._pub = self.create_publisher(PedestrianArray, v['output_topic'], 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 
@@ -256,12 +256,12 @@ class DetectorNode(Node):
             self._matcher = StampMatcher(float(v['ground_truth_wait']))
             gt_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
             self.create_subscription(PedestrianArray, self._recorded_topic,
-                                     guard('ground_truth')(self._on_ground_truth), gt_qos)
-            self.create_timer(0.05, guard('expire_ground_truth')(self._expire_ground_truth))
+                                     guard(self, 'ground_truth')(self._on_ground_truth), gt_qos)
+            self.create_timer(0.05, guard(self, 'expire_ground_truth')(self._expire_ground_truth))
         else:
             self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
             self._worker.start()
-        self.create_timer(float(v['diagnostics_period']), guard('diagnostics')(self._report))
+        self.create_timer(float(v['diagnostics_period']), guard(self, 'diagnostics')(self._report))
         source = (f'{self._backend} pedestrians from {self._recorded_topic}' if self._recorded_topic
                   else f'backend {self._backend}')
         self.get_logger().info(f"detecting with {source} on {self._image_topic} ({v['qos_reliability']}), "
@@ -339,7 +339,7 @@ class DetectorNode(Node):
         or publishing fails is counted and logged, and the thread goes on with the next (a dead worker would
         silently stop all detection)."""
         assert self._detector is not None
-        detect_one = guarded(self, 'detection', self.callback_errors)(self._detect_one)
+        detect_one = guard(self, 'detection')(self._detect_one)
         while True:
             keyframe = self._queue.get()
             if keyframe is None:

@@ -10,7 +10,7 @@ array, never silence. The tracker node subscribes this topic and publishes ``/pe
 Malformed pedestrians (NaN or infinite coordinates, non-positive sizes) are dropped from their message with a
 throttled warning and counted; the rest of the message is grouped. A message that cannot be grouped (image size
 needed but unknown) is answered with an empty array and a throttled warning, and counted. Anything else a
-callback meets is caught by :func:`~zone_group_ros.ros.node_base.guarded` (logged, counted as
+callback meets is caught by :func:`~zone_group_ros.ros.node_base.guard` (logged, counted as
 ``callback_errors`` in ``/diagnostics``); the node goes on with the next message.
 
 Method ``temporal`` (:mod:`zone_group_ros.grouping.temporal`) keeps state across messages: pedestrian tracks and
@@ -47,7 +47,7 @@ from zone_group_ros.grouping.groups import ALL_METHODS, METHODS, TEMPORAL, Group
 from zone_group_ros.grouping.temporal import TemporalGrouper
 from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg, stamp_to_sec, tracked_pedestrians_to_msg
-from zone_group_ros.ros.node_base import CallbackErrors, check_seconds, declare_parameter_table, guarded, run_node
+from zone_group_ros.ros.node_base import callback_errors, check_seconds, declare_parameter_table, guard, run_node
 
 #: Description of each grouping parameter (the defaults come from GroupingParams).
 GROUPING_DESCRIPTIONS: dict[str, str] = {
@@ -131,7 +131,7 @@ class GroupingNode(Node):
         self._latency_last_ms = 0.0
         self._latency_total_ms = 0.0
         self._problems_since_report = 0
-        self.callback_errors = CallbackErrors()
+        self.callback_errors = callback_errors(self)  # shared with ros/ground.py's guards
         self.resets = 0
         self._temporal = TemporalGrouper(self._params)
         self._fresh = True   # nothing since the last reset
@@ -141,10 +141,10 @@ class GroupingNode(Node):
         self._pub = self.create_publisher(GroupArray, str(node_values['output_topic']), depth)
         self._ped_pub = self.create_publisher(PedestrianArray, str(node_values['pedestrians_output_topic']), depth)
         self.create_subscription(PedestrianArray, self._input_topic,
-                                 guarded(self, 'pedestrians', self.callback_errors)(self._on_pedestrians), depth)
+                                 guard(self, 'pedestrians')(self._on_pedestrians), depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(float(node_values['diagnostics_period']),
-                          guarded(self, 'diagnostics', self.callback_errors)(self._report))
+                          guard(self, 'diagnostics')(self._report))
         self.get_logger().info(f"grouping {self._input_topic} with {self._params.method}, publishing "
                                f"{node_values['output_topic']}")
 

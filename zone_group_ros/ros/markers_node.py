@@ -14,6 +14,10 @@ Subscribes ``input_topic`` (default ``/pedestrian_groups``, GroupArray) and publ
 
 Ground positions in the camera's optical frame (y down) are drawn with the cylinder's axis along -y; in a
 base_footprint-style frame (z up) along z.
+
+``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn, markers published, and the callback
+errors: the callback is guarded (``node_base.guard``), so that a message that cannot be drawn is logged, counted
+(``callback_errors.groups``) and the node goes on with the next.
 """
 
 from __future__ import annotations
@@ -22,14 +26,15 @@ import colorsys
 from typing import Any
 
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from rclpy.node import Node
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import ImageMarker, Marker, MarkerArray
 from zone_group_msgs.msg import GroupArray
 
 from zone_group_ros.errors import ConfigError
-from zone_group_ros.ros.node_base import declare_parameter_table, run_node, watch_parameters
+from zone_group_ros.ros.node_base import callback_errors, declare_parameter_table, guard, run_node, watch_parameters
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     'input_topic': ('/pedestrian_groups', 'groups to draw (zone_group_msgs/GroupArray); read at start-up'),
@@ -41,6 +46,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 _STARTUP_ONLY = ('input_topic', 'markers_topic', 'image_markers_topic')
 NS_GROUPS, NS_IDS, NS_BOXES = 'groups', 'group_ids', 'group_boxes'
+#: seconds between /diagnostics messages
+DIAGNOSTICS_PERIOD = 1.0
 
 
 def validate_values(values: dict[str, Any]) -> None:
@@ -130,21 +137,35 @@ class MarkersNode(Node):
         v = self._values
         self._shown: set[int] = set()
         self.messages_in = 0
+        self.messages_drawn = 0
+        self.callback_errors = callback_errors(self)
         self._markers_pub = self.create_publisher(MarkerArray, v['markers_topic'], 10)
         self._image_pub = self.create_publisher(ImageMarker, v['image_markers_topic'], 100)
-        self.create_subscription(GroupArray, v['input_topic'], self._on_groups, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(GroupArray, v['input_topic'], guard(self, 'groups')(self._on_groups), 10)
+        self.create_timer(DIAGNOSTICS_PERIOD, guard(self, 'diagnostics')(self._report))
         self.get_logger().info(f"drawing {v['input_topic']} on {v['markers_topic']} and {v['image_markers_topic']}")
 
     def _on_groups(self, msg: GroupArray) -> None:
         self.messages_in += 1
-        try:
-            markers, self._shown = group_markers(msg, self._shown, float(self._values['cylinder_height']))
-            if markers.markers:
-                self._markers_pub.publish(markers)
-            for overlay in box_overlays(msg, float(self._values['line_width'])):
-                self._image_pub.publish(overlay)
-        except Exception as exc:  # noqa: BLE001 - a callback must not raise; say what went wrong
-            self.get_logger().warning(f'could not draw a GroupArray: {exc}', throttle_duration_sec=5.0)
+        markers, self._shown = group_markers(msg, self._shown, float(self._values['cylinder_height']))
+        if markers.markers:
+            self._markers_pub.publish(markers)
+        for overlay in box_overlays(msg, float(self._values['line_width'])):
+            self._image_pub.publish(overlay)
+        self.messages_drawn += 1
+
+    def _report(self) -> None:
+        values = {'input_topic': str(self._values['input_topic']), 'messages_in': str(self.messages_in),
+                  'messages_drawn': str(self.messages_drawn), **self.callback_errors.values()}
+        new_errors = self.callback_errors.new_since_last_report()
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if new_errors else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: markers', hardware_id=str(self._values['input_topic']),
+            message=f'{new_errors} message(s) could not be drawn (see the log)' if new_errors else 'ok',
+            values=[KeyValue(key=k, value=val) for k, val in values.items()])
+        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=[status]))
 
 
 def main(args: list[str] | None = None) -> None:

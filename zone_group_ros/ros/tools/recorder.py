@@ -70,7 +70,7 @@ def _make_node_class() -> type:
     from zone_group_ros.bags.writer import BagWriter  # noqa: PLC0415
     from zone_group_ros.errors import ZoneGroupError  # noqa: PLC0415
     from zone_group_ros.ros.msg_dict import message_class  # noqa: PLC0415
-    from zone_group_ros.ros.node_base import CallbackErrors, declare_parameter_table, guarded  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import callback_errors, declare_parameter_table, guard  # noqa: PLC0415
     from zone_group_ros.ros.tools.bag_qos import adapt_request_to_offers, describe, to_bag_qos  # noqa: PLC0415
 
     class RecorderNode(Node):  # type: ignore[misc]
@@ -94,12 +94,12 @@ def _make_node_class() -> type:
             self._closed = False
             self.done: Future = Future()
             # a callback never lets an exception escape (a failed write, an odd graph): logged and counted
-            self.callback_errors = CallbackErrors()
+            self.callback_errors = callback_errors(self)
             self._discover()
-            self.create_timer(float(v['discovery_period']), guarded(self, 'discover', self.callback_errors)(self._discover))
-            self.create_timer(float(v['flush_period']), guarded(self, 'flush', self.callback_errors)(self._flush))
+            self.create_timer(float(v['discovery_period']), guard(self, 'discover')(self._discover))
+            self.create_timer(float(v['flush_period']), guard(self, 'flush')(self._flush))
             if v['duration'] > 0:
-                self.create_timer(float(v['duration']), self._finish)
+                self.create_timer(float(v['duration']), guard(self, 'finish')(self._finish))
             self.get_logger().info(f"recording to {v['out']}: "
                                    + (', '.join(v['topics']) if v['topics'] else 'all topics'))
 
@@ -147,7 +147,7 @@ def _make_node_class() -> type:
         def _callback(self, topic: str) -> Any:
             def on_message(data: bytes, info: dict[str, Any]) -> None:  # two arguments: rclpy passes MessageInfo
                 self._on_message(topic, data, info)
-            return guarded(self, f'message {topic}', self.callback_errors)(on_message)
+            return guard(self, f'message {topic}')(on_message)
 
         def _on_message(self, topic: str, data: bytes, info: dict[str, Any] | None = None) -> None:
             if self._closed:

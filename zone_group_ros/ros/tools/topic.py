@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
         message_class,
         message_to_dict,
     )
+    from zone_group_ros.ros.node_base import callback_errors, guard
 
     cls = message_class(args.type) if args.topic_command != 'list' else None
     best_effort = getattr(args, 'qos', '') == 'best_effort'
@@ -89,14 +90,18 @@ def run(args: argparse.Namespace) -> int:
                 received += 1
                 print(json.dumps(message_to_dict(msg)), flush=True)
 
-            node.create_subscription(cls, args.topic, on_msg, qos)
+            # guarded: a message that cannot be printed is logged and counted, the echo goes on (exit status 1)
+            node.create_subscription(cls, args.topic, guard(node, 'echo')(on_msg), qos)
             deadline = time.monotonic() + args.timeout if args.timeout > 0 else None
             while rclpy.ok() and (args.count <= 0 or received < args.count):
                 rclpy.spin_once(node, timeout_sec=0.1)
                 if deadline is not None and time.monotonic() > deadline:
                     print(f'topic echo: timed out after {args.timeout} s with {received} message(s)', file=sys.stderr)
                     return 1
-            return 0
+            failed = callback_errors(node).total
+            if failed:
+                print(f'topic echo: {failed} message(s) could not be printed (see the log)', file=sys.stderr)
+            return 1 if failed else 0
 
         import yaml
 
