@@ -155,8 +155,7 @@ class GroundFiller:
     def locate_pedestrians(self, boxes_xywh: NDArray[np.float64], learn: bool = True) -> GroundEstimate | None:
         """Ground positions of pedestrian boxes in the camera frame (None without a camera, or when they failed:
         counted as ``callback_errors.ground_positions``)."""
-        result: GroundEstimate | None = self._locate(boxes_xywh, learn)
-        return result
+        return self._locate(boxes_xywh, learn)
 
     def _locate_pedestrians(self, boxes_xywh: NDArray[np.float64], learn: bool) -> GroundEstimate | None:
         camera = self.camera()
