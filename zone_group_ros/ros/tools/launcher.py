@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.ros.params_file import has_section_for
 from zone_group_ros.errors import ZoneGroupError
+from zone_group_ros.ros.params_file import has_section_for
 
 NODES = ('detector_node', 'grouping_node', 'tracker_node', 'markers_node')
 RECORD_TOPICS = ('/pedestrian_groups', '/keyframe_groups', '/pedestrians')
@@ -163,8 +163,8 @@ class Pipeline:
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; returns 0 when everything ran and stopped cleanly."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import CompressedImage, Image
     from zone_group_msgs.msg import GroupArray, PedestrianArray
