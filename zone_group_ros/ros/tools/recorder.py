@@ -60,18 +60,23 @@ def validate_values(values: dict[str, Any]) -> None:
 
 
 def _make_node_class() -> type:
-    """Build the node class (deferred so that ``zone-group --help`` does not import rclpy)."""
-    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: PLC0415
-    from rclpy.node import Node  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
-    from rclpy.qos import ReliabilityPolicy  # noqa: PLC0415
-    from rclpy.task import Future  # noqa: PLC0415
+    """Build the node class (deferred so that ``zone-group --help`` does not import rclpy).
 
-    from zone_group_ros.bags.writer import BagWriter  # noqa: PLC0415
-    from zone_group_ros.errors import ZoneGroupError  # noqa: PLC0415
-    from zone_group_ros.ros.msg_dict import message_class  # noqa: PLC0415
-    from zone_group_ros.ros.node_base import CallbackErrors, declare_parameter_table, guarded  # noqa: PLC0415
-    from zone_group_ros.ros.tools.bag_qos import adapt_request_to_offers, describe, to_bag_qos  # noqa: PLC0415
+    Long because: the function is the ``RecorderNode`` class, whose base class needs rclpy imported first; its
+    methods are short. (Moving the class into a module of its own that ``run`` and ``main`` import lazily would
+    end this; deferred while issue 17's branches edit its parameter and callback code.)
+    """
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import ReliabilityPolicy
+    from rclpy.task import Future
+
+    from zone_group_ros.bags.writer import BagWriter
+    from zone_group_ros.errors import ZoneGroupError
+    from zone_group_ros.ros.msg_dict import message_class
+    from zone_group_ros.ros.node_base import CallbackErrors, declare_parameter_table, guarded
+    from zone_group_ros.ros.tools.bag_qos import adapt_request_to_offers, describe, to_bag_qos
 
     class RecorderNode(Node):  # type: ignore[misc]
         """Records topics into an MCAP bag; :attr:`done` completes after ``duration``."""
@@ -195,7 +200,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _overrides(args: argparse.Namespace) -> list[Any]:
-    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from rclpy.parameter import Parameter
 
     out = [Parameter('out', value=str(args.out)), Parameter('all_topics', value=bool(args.all)),
            Parameter('duration', value=float(args.duration)), Parameter('qos_depth', value=int(args.qos_depth)),
@@ -207,10 +212,10 @@ def _overrides(args: argparse.Namespace) -> list[Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Record until ``--duration`` or SIGINT/SIGTERM; the bag is closed cleanly either way."""
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
 
-    from zone_group_ros.ros.node_base import init_ros, spin_node  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import init_ros, spin_node
 
     stop = init_ros()
     node = None
@@ -230,10 +235,10 @@ def run(args: argparse.Namespace) -> int:
 
 def main(args: list[str] | None = None) -> None:
     """Run the recorder node (parameters from ``--ros-args``) until shut down or ``duration``."""
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
 
-    from zone_group_ros.ros.node_base import init_ros, spin_node  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import init_ros, spin_node
 
     stop = init_ros(args)
     node = _make_node_class()()
