@@ -142,9 +142,43 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
     BagError
         If ``out`` exists or cannot be written.
     """
+    numbers, missing = _frames_to_convert(seq, frames, include_frames_without_images, progress)
+    store = make_typestore()
+    T = store.types
+    calib = read_kitti_calib(seq.calib_path) if seq.calib_path is not None else None
+    stats = ConvertStats(bag=Path(out), skipped_missing=tuple(missing) if not include_frames_without_images else ())
+    t0 = time.perf_counter()
+    with BagWriter(Path(out), atomic=True, typestore=store) as bag:
+        _add_topics(bag, raw_images, labels is not None, detections is not None)
+        iterator = numbers
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(numbers, desc=f'convert {seq.name}', unit='frame', file=sys.stderr,
+                       disable=len(numbers) < 50)
+            iterator = bar
+        for n in iterator:
+            sec, nsec = _stamp(seq.stamp(n) + stamp_offset)
+            header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                                              frame_id=frame_id)
+            stats.unmatched_labels += _write_frame(bag, T, seq, n, header, sec * 1_000_000_000 + nsec, calib=calib,
+                                                   raw_images=raw_images, labels=labels, detections=detections)
+            stats.frames += 1
+        if bar is not None:
+            bar.close()
+        stats.messages = dict(bag.counts)
+        stats.bytes_written = bag.bytes_written
+    stats.seconds = time.perf_counter() - t0
+    return stats
+
+
+def _frames_to_convert(seq: ImageSequence, frames: str | None, include_frames_without_images: bool,
+                       progress: bool) -> tuple[list[int], list[int]]:
+    """The frame numbers to write and those of the range that have no image (see :func:`convert_sequence`)."""
     first, last = parse_frame_range(frames)
     numbers = [n for n in seq.frame_numbers if (first is None or n >= first) and (last is None or n <= last)]
-    if first is not None and first < seq.first_frame or last is not None and last > seq.first_frame + seq.length - 1:
+    if (first is not None and first < seq.first_frame) or (last is not None and last > seq.first_frame + seq.length - 1):
         raise DatasetError(f'frame range {frames!r} is outside the sequence '
                            f'({seq.first_frame}:{seq.first_frame + seq.length - 1})')
     missing = [n for n in numbers if n not in seq.images]
@@ -159,62 +193,46 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
     if missing and progress:
         print(f'warning: {seq.name}: {len(missing)} frames have no image: {frame_ranges(missing)}'
               + ('' if include_frames_without_images else ' (skipped)'), file=sys.stderr)
+    return numbers, missing
 
-    store = make_typestore()
-    T = store.types
-    calib = read_kitti_calib(seq.calib_path) if seq.calib_path is not None else None
-    stats = ConvertStats(bag=Path(out), skipped_missing=tuple(missing) if not include_frames_without_images else ())
-    t0 = time.perf_counter()
-    with BagWriter(Path(out), atomic=True, typestore=store) as bag:
-        bag.add_topic(TOPIC_COMPRESSED, 'sensor_msgs/msg/CompressedImage')
+
+def _add_topics(bag: BagWriter, raw_images: bool, labels: bool, detections: bool) -> None:
+    """The bag's topics, in the order the module docstring lists them."""
+    bag.add_topic(TOPIC_COMPRESSED, 'sensor_msgs/msg/CompressedImage')
+    if raw_images:
+        bag.add_topic(TOPIC_RAW, 'sensor_msgs/msg/Image')
+    bag.add_topic(TOPIC_CAMERA_INFO, 'sensor_msgs/msg/CameraInfo')
+    bag.add_topic(TOPIC_GT_PEDESTRIANS, 'zone_group_msgs/msg/PedestrianArray')
+    if labels:
+        bag.add_topic(TOPIC_GT_GROUPS, 'zone_group_msgs/msg/GroupArray')
+    if detections:
+        bag.add_topic(TOPIC_PUBLIC_DETECTIONS, 'zone_group_msgs/msg/PedestrianArray')
+
+
+def _write_frame(bag: BagWriter, T: dict, seq: ImageSequence, n: int, header: object, stamp_ns: int, *,  # type: ignore[type-arg]
+                 calib: object, raw_images: bool, labels: Mapping[int, Mapping[int, int]] | None,
+                 detections: Mapping[int, Frame] | None) -> int:
+    """Write every message of frame ``n``; returns the number of group labels that matched no pedestrian."""
+    unmatched = 0
+    path = seq.images.get(n)
+    if path is not None:
+        data = path.read_bytes()
+        fmt = 'png' if path.suffix.lower() == '.png' else 'jpeg'
+        check_image(data, path, fmt)
+        bag.write_message(TOPIC_COMPRESSED, stamp_ns, T['sensor_msgs/msg/CompressedImage'](
+            header=header, format=fmt, data=np.frombuffer(data, dtype=np.uint8)))
         if raw_images:
-            bag.add_topic(TOPIC_RAW, 'sensor_msgs/msg/Image')
-        bag.add_topic(TOPIC_CAMERA_INFO, 'sensor_msgs/msg/CameraInfo')
-        bag.add_topic(TOPIC_GT_PEDESTRIANS, 'zone_group_msgs/msg/PedestrianArray')
-        if labels is not None:
-            bag.add_topic(TOPIC_GT_GROUPS, 'zone_group_msgs/msg/GroupArray')
-        if detections is not None:
-            bag.add_topic(TOPIC_PUBLIC_DETECTIONS, 'zone_group_msgs/msg/PedestrianArray')
-
-        iterator = numbers
-        bar = None
-        if progress:
-            from tqdm import tqdm  # noqa: PLC0415
-
-            bar = tqdm(numbers, desc=f'convert {seq.name}', unit='frame', file=sys.stderr,
-                       disable=len(numbers) < 50)
-            iterator = bar
-        for n in iterator:
-            sec, nsec = _stamp(seq.stamp(n) + stamp_offset)
-            stamp_ns = sec * 1_000_000_000 + nsec
-            header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
-                                              frame_id=frame_id)
-            path = seq.images.get(n)
-            if path is not None:
-                data = path.read_bytes()
-                fmt = 'png' if path.suffix.lower() == '.png' else 'jpeg'
-                check_image(data, path, fmt)
-                bag.write_message(TOPIC_COMPRESSED, stamp_ns, T['sensor_msgs/msg/CompressedImage'](
-                    header=header, format=fmt, data=np.frombuffer(data, dtype=np.uint8)))
-                if raw_images:
-                    bag.write_message(TOPIC_RAW, stamp_ns, _raw_image(T, header, data, path))
-            bag.write_message(TOPIC_CAMERA_INFO, stamp_ns, _camera_info(T, header, seq.width, seq.height, calib))
-            frame = seq.boxes.get(n) or Frame(index=n, image_width=seq.width, image_height=seq.height)
-            bag.write_message(TOPIC_GT_PEDESTRIANS, stamp_ns, _pedestrians(T, header, frame, seq))
-            if labels is not None:
-                msg, unmatched = _groups(T, header, frame, labels.get(n, {}), seq)
-                stats.unmatched_labels += unmatched
-                bag.write_message(TOPIC_GT_GROUPS, stamp_ns, msg)
-            if detections is not None:
-                bag.write_message(TOPIC_PUBLIC_DETECTIONS, stamp_ns,
-                                  _pedestrians(T, header, _as_detections(n, detections.get(n), seq), seq))
-            stats.frames += 1
-        if bar is not None:
-            bar.close()
-        stats.messages = dict(bag.counts)
-        stats.bytes_written = bag.bytes_written
-    stats.seconds = time.perf_counter() - t0
-    return stats
+            bag.write_message(TOPIC_RAW, stamp_ns, _raw_image(T, header, data, path))
+    bag.write_message(TOPIC_CAMERA_INFO, stamp_ns, _camera_info(T, header, seq.width, seq.height, calib))
+    frame = seq.boxes.get(n) or Frame(index=n, image_width=seq.width, image_height=seq.height)
+    bag.write_message(TOPIC_GT_PEDESTRIANS, stamp_ns, _pedestrians(T, header, frame, seq))
+    if labels is not None:
+        msg, unmatched = _groups(T, header, frame, labels.get(n, {}), seq)
+        bag.write_message(TOPIC_GT_GROUPS, stamp_ns, msg)
+    if detections is not None:
+        bag.write_message(TOPIC_PUBLIC_DETECTIONS, stamp_ns,
+                          _pedestrians(T, header, _as_detections(n, detections.get(n), seq), seq))
+    return unmatched
 
 
 def check_image(data: bytes, path: Path, fmt: str) -> None:
@@ -230,7 +248,7 @@ def check_image(data: bytes, path: Path, fmt: str) -> None:
     DatasetError
         If the image is empty, truncated or not decodable.
     """
-    import cv2  # noqa: PLC0415
+    import cv2
 
     if not data:
         raise DatasetError(f'{path}: empty image file')
@@ -241,12 +259,12 @@ def check_image(data: bytes, path: Path, fmt: str) -> None:
     if img is None or img.size == 0:
         raise DatasetError(f'{path}: not a readable image')
     end = data.rstrip(b'\0')
-    if fmt == 'jpeg' and not end.endswith(b'\xff\xd9') or fmt == 'png' and not end.endswith(b'IEND\xaeB`\x82'):
+    if (fmt == 'jpeg' and not end.endswith(b'\xff\xd9')) or (fmt == 'png' and not end.endswith(b'IEND\xaeB`\x82')):
         raise DatasetError(f'{path}: truncated {fmt.upper()} (no end marker): the file is incomplete')
 
 
 def _raw_image(T: dict, header: object, data: bytes, path: Path) -> object:  # type: ignore[type-arg]
-    import cv2  # noqa: PLC0415
+    import cv2
 
     img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
     if img is None:

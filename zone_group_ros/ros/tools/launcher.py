@@ -20,12 +20,13 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.ros.params_file import has_section_for
 from zone_group_ros.errors import ZoneGroupError
+from zone_group_ros.ros.params_file import has_section_for
 
 NODES = ('detector_node', 'grouping_node', 'tracker_node', 'markers_node')
 RECORD_TOPICS = ('/pedestrian_groups', '/keyframe_groups', '/pedestrians')
@@ -160,147 +161,129 @@ class Pipeline:
                 proc.wait()
 
 
+class _Monitor:
+    """The launcher's observer node: times every stage's messages by header stamp into :class:`PipelineStats`."""
+
+    def __init__(self, args: argparse.Namespace, pipe: Pipeline, stats: PipelineStats) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+        from zone_group_msgs.msg import GroupArray, PedestrianArray
+
+        self.pipe = pipe
+        self.stats = stats
+        self.cpu_start: dict[str, tuple[float, float]] = {}  # node -> (CPU s, monotonic s) at the first image
+        self.node = monitor = rclpy.create_node('zone_group_launch_monitor')
+        reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
+        # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
+        sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
+        monitor.create_subscription(image_type, args.image_topic, self.on_image, sensor)
+        # The player sends each frame's CameraInfo with the image's stamp: a few hundred bytes that a busy monitor
+        # does not fall behind on as it does on 1080p images, so the earlier arrival of the two times the frame.
+        info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
+        monitor.create_subscription(CameraInfo, info_topic, self.on_image, sensor)
+        monitor.create_subscription(PedestrianArray, '/pedestrians',
+                                    lambda m: stats.pedestrians.setdefault(_stamp_ns(m), time.monotonic()), reliable)
+        monitor.create_subscription(GroupArray, '/keyframe_groups',
+                                    lambda m: stats.keyframe_groups.setdefault(_stamp_ns(m), time.monotonic()),
+                                    reliable)
+        monitor.create_subscription(GroupArray, '/pedestrian_groups', self.on_groups, reliable)
+        monitor.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 50)
+
+    def on_image(self, msg: Any) -> None:
+        now = time.monotonic()
+        stamp = _stamp_ns(msg)
+        self.stats.image[stamp] = min(self.stats.image.get(stamp, now), now)
+        if self.stats.first_image is None:
+            self.stats.first_image = now
+            self.cpu_start.update(self.cpu_snapshot())
+
+    def on_groups(self, msg: Any) -> None:
+        now = time.monotonic()
+        self.stats.groups.setdefault(_stamp_ns(msg), now)
+        self.stats.groups_count += 1
+        self.stats.last_groups = now
+
+    def on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            self.stats.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def cpu_snapshot(self) -> dict[str, tuple[float, float]]:
+        """CPU seconds and monotonic time now, per node process."""
+        now = time.monotonic()
+        return {n: (c, now) for n in NODES if n in self.pipe.procs
+                for c in [cpu_seconds(self.pipe.procs[n].pid)] if c is not None}
+
+    def record_cpu(self) -> None:
+        """Each node's CPU use over first image -> last /pedestrian_groups (the nodes idle after it)."""
+        for name, (c1, _) in self.cpu_snapshot().items():
+            if name in self.cpu_start:
+                c0, t0 = self.cpu_start[name]
+                t1 = self.stats.last_groups or time.monotonic()
+                self.stats.cpu[name] = {'cpu_s': round(c1 - c0, 2),
+                                        'cpu_percent': round(100.0 * (c1 - c0) / max(t1 - t0, 1e-6), 1)}
+
+    def spin_for(self, seconds: float) -> None:
+        import rclpy
+
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def check_alive(self) -> None:
+        """Raise LaunchError naming every process that died, with the tail of its log."""
+        dead = self.pipe.dead()
+        if dead:
+            raise LaunchError('; '.join(f'{n} exited with code {self.pipe.procs[n].returncode}:\n{self.pipe.tail(n)}'
+                                        for n in dead))
+
+    def wait_for(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
+        """Spin until ``cond()``; LaunchError after ``timeout`` seconds or when a process dies."""
+        deadline = time.monotonic() + timeout
+        while not cond():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise LaunchError(f'{what} within {timeout} s')
+            self.spin_for(0.2)
+
+    def spin_while(self, cond: Callable[[], bool], bar: Any, deadline: float = float('inf')) -> None:
+        """Spin while ``cond()`` and before ``deadline`` (monotonic s), moving the progress bar along."""
+        while cond() and time.monotonic() < deadline:
+            self.spin_for(0.2)
+            if bar is not None:
+                bar.update(self.stats.groups_count - bar.n)
+            self.check_alive()
+
+
+def _stamp_ns(msg: Any) -> int:
+    """A message's header stamp in nanoseconds."""
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; returns 0 when everything ran and stopped cleanly."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import CompressedImage, Image
-    from zone_group_msgs.msg import GroupArray, PedestrianArray
 
-    if args.config is not None and not args.config.is_file():
-        raise LaunchError(f'config file not found: {args.config}')
-    if args.bag is not None and not args.bag.exists():
-        raise LaunchError(f'bag not found: {args.bag}')
-    expected = args.expected_frames
-    if args.bag is not None and expected <= 0:
-        expected = _count_images(args.bag, args.image_topic)
-
+    expected = _check_inputs(args)
     pipe = Pipeline(args)
-    ros_args = ['--ros-args', '--params-file', str(args.config)] if args.config else []
     stats = PipelineStats()
     rclpy.init()
-    monitor = rclpy.create_node('zone_group_launch_monitor')
-
-    def stamp_ns(msg: Any) -> int:
-        return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-
-    def on_image(msg: Any) -> None:
-        now = time.monotonic()
-        stamp = stamp_ns(msg)
-        stats.image[stamp] = min(stats.image.get(stamp, now), now)
-        if stats.first_image is None:
-            stats.first_image = now
-            cpu_start.update(cpu_snapshot())
-
-    def on_groups(msg: Any) -> None:
-        now = time.monotonic()
-        stats.groups.setdefault(stamp_ns(msg), now)
-        stats.groups_count += 1
-        stats.last_groups = now
-
-    cpu_start: dict[str, tuple[float, float]] = {}  # node -> (CPU s, monotonic s) at the first image
-
-    def cpu_snapshot() -> dict[str, tuple[float, float]]:
-        now = time.monotonic()
-        return {n: (c, now) for n in NODES if n in pipe.procs
-                for c in [cpu_seconds(pipe.procs[n].pid)] if c is not None}
-
-    reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-    image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
-    # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
-    sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
-    monitor.create_subscription(image_type, args.image_topic, on_image, sensor)
-    # The player sends each frame's CameraInfo with the image's stamp: a few hundred bytes that a busy monitor does
-    # not fall behind on as it does on 1080p images, so the earlier arrival of the two times the frame.
-    from sensor_msgs.msg import CameraInfo
-
-    info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
-    monitor.create_subscription(CameraInfo, info_topic, on_image, sensor)
-    monitor.create_subscription(PedestrianArray, '/pedestrians',
-                                lambda m: stats.pedestrians.setdefault(stamp_ns(m), time.monotonic()), reliable)
-    monitor.create_subscription(GroupArray, '/keyframe_groups',
-                                lambda m: stats.keyframe_groups.setdefault(stamp_ns(m), time.monotonic()), reliable)
-    monitor.create_subscription(GroupArray, '/pedestrian_groups', on_groups, reliable)
-
-    def on_diagnostics(msg: Any) -> None:
-        for status in msg.status:
-            stats.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
-
-    monitor.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
-
-    def spin_for(seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            rclpy.spin_once(monitor, timeout_sec=0.05)
-
-    def check_alive() -> None:
-        dead = pipe.dead()
-        if dead:
-            raise LaunchError('; '.join(f'{n} exited with code {pipe.procs[n].returncode}:\n{pipe.tail(n)}'
-                                        for n in dead))
-
+    monitor = _Monitor(args, pipe, stats)
     bar = None
     code = 0
     try:
-        for node in NODES:
-            # a node gets the file only when the file has a section for it (the nodes refuse a
-            # parameter file that would apply nothing to them: ros/params_file.py)
-            node_args = ros_args if args.config is None or has_section_for(args.config, f'/{node}') else []
-            pipe.start(node, _venv_command(node) + node_args)
-        _wait_for(monitor, spin_for, check_alive, lambda: _nodes_up(monitor, NODES), args.startup_timeout,
-                  f'nodes {", ".join(NODES)} did not all come up')
-        print(f'launch: {", ".join(NODES)} up (logs: {pipe.log_dir})', file=sys.stderr)
-        if args.record is not None:
-            # The monitor and the markers node subscribe /pedestrian_groups too: wait for the recorder's own.
-            pipe.start('recorder', _venv_command('zone-group') + ['record', '--out', str(args.record), '--topics',
-                                                                   *RECORD_TOPICS])
-            _wait_for(monitor, spin_for, check_alive,
-                      lambda: any(i.node_name == 'bag_recorder'
-                                  for i in monitor.get_subscriptions_info_by_topic('/pedestrian_groups')),
-                      args.startup_timeout,
-                      'the recorder did not subscribe')
+        _start_nodes(args, pipe, monitor)
         if args.bag is None:
             print('launch: running; Ctrl-C stops', file=sys.stderr)
-            while True:
-                spin_for(0.5)
-                check_alive()
+            monitor.spin_while(lambda: True, None)
         if not args.no_progress:
             from tqdm import tqdm
 
             bar = tqdm(total=expected or None, desc='frames', unit='frame', file=sys.stderr)
-        # The player waits until the detector, the tracker and this monitor subscribe to the images, so that no
-        # frame is published before the pipeline can receive it, then a second more: DDS discovery is not
-        # symmetric, and a best-effort reader that the writer has matched may not have matched the writer yet.
-        pipe.start('player', _venv_command('zone-group') + ['play', str(args.bag), '--rate', str(args.rate),
-                                                             '--wait-subscribers', '3', '--wait-topics',
-                                                             args.image_topic, '--wait-timeout', '60',
-                                                             '--delay', '1.0'])
-        while pipe.procs['player'].poll() is None:
-            spin_for(0.2)
-            if bar is not None:
-                bar.update(stats.groups_count - bar.n)
-            check_alive()
-        if pipe.procs['player'].returncode != 0:
-            raise LaunchError(f'player exited with code {pipe.procs["player"].returncode}:\n{pipe.tail("player")}')
-        pipe.stopping.add('player')
-        # Drain: wait for one /pedestrian_groups per image, or until the pipeline has gone quiet.
-        deadline = time.monotonic() + args.drain_timeout
-        while time.monotonic() < deadline:
-            spin_for(0.2)
-            if bar is not None:
-                bar.update(stats.groups_count - bar.n)
-            check_alive()
-            target = expected or len(stats.image)
-            if target and stats.groups_count >= target:
-                break
-        for name, (c1, _) in cpu_snapshot().items():
-            if name in cpu_start:  # over first image -> last /pedestrian_groups (the nodes idle after it)
-                c0, t0 = cpu_start[name]
-                t1 = stats.last_groups or time.monotonic()
-                stats.cpu[name] = {'cpu_s': round(c1 - c0, 2), 'cpu_percent': round(100.0 * (c1 - c0) / max(t1 - t0, 1e-6), 1)}
-        spin_for(1.2)  # the recorder gets the last messages too (and the monitor the last /diagnostics)
+        _play_and_drain(args, pipe, monitor, expected, bar)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     except LaunchError as exc:
@@ -310,41 +293,94 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(stats.groups_count - bar.n)
             bar.close()
-        pipe.stop(['player'])
-        pipe.stop(list(NODES))
-        pipe.stop(['recorder'], grace=20.0)
-        died = [n for n in pipe.dead() if n != 'player']
-        if died and code == 0:
-            print(f'zone-group launch: error: {", ".join(died)} died', file=sys.stderr)
-            code = 1
-        if code == 0 and expected and stats.groups_count < expected:
-            # Reported, not fatal: a live-camera user may run best-effort QoS on purpose.
-            print(f'zone-group launch: warning: {expected - stats.groups_count} of {expected} images got no '
-                  f'/pedestrian_groups message within --drain-timeout; with best-effort image QoS a loaded '
-                  f'machine drops frames (the shipped configs use reliable); see the node logs in {pipe.log_dir}',
-                  file=sys.stderr)
-        if args.stats is not None:
-            args.stats.parent.mkdir(parents=True, exist_ok=True)
-            args.stats.write_text(json.dumps({'expected_frames': expected, **stats.summary()}, indent=2))
-        monitor.destroy_node()
+        code = _stop_all(args, pipe, stats, expected, code)
+        monitor.node.destroy_node()
         rclpy.try_shutdown()
     print(json.dumps({k: v for k, v in stats.summary().items() if k not in ('tracker_series', 'diagnostics')}),
           file=sys.stderr)
     return code
 
 
+def _check_inputs(args: argparse.Namespace) -> int:
+    """Refuse a missing config or bag; returns the number of frames expected (0: unknown)."""
+    if args.config is not None and not args.config.is_file():
+        raise LaunchError(f'config file not found: {args.config}')
+    if args.bag is not None and not args.bag.exists():
+        raise LaunchError(f'bag not found: {args.bag}')
+    expected: int = args.expected_frames
+    if args.bag is not None and expected <= 0:
+        expected = _count_images(args.bag, args.image_topic)
+    return expected
+
+
+def _start_nodes(args: argparse.Namespace, pipe: Pipeline, monitor: _Monitor) -> None:
+    """Start the node processes (and the recorder) and wait until they are on the graph."""
+    ros_args = ['--ros-args', '--params-file', str(args.config)] if args.config else []
+    for node in NODES:
+        # a node gets the file only when the file has a section for it (the nodes refuse a
+        # parameter file that would apply nothing to them: ros/params_file.py)
+        node_args = ros_args if args.config is None or has_section_for(args.config, f'/{node}') else []
+        pipe.start(node, _venv_command(node) + node_args)
+    monitor.wait_for(lambda: _nodes_up(monitor.node, NODES), args.startup_timeout,
+                     f'nodes {", ".join(NODES)} did not all come up')
+    print(f'launch: {", ".join(NODES)} up (logs: {pipe.log_dir})', file=sys.stderr)
+    if args.record is not None:
+        # The monitor and the markers node subscribe /pedestrian_groups too: wait for the recorder's own.
+        pipe.start('recorder', [*_venv_command('zone-group'), 'record', '--out', str(args.record), '--topics',
+                                *RECORD_TOPICS])
+        monitor.wait_for(lambda: any(i.node_name == 'bag_recorder'
+                                     for i in monitor.node.get_subscriptions_info_by_topic('/pedestrian_groups')),
+                         args.startup_timeout, 'the recorder did not subscribe')
+
+
+def _play_and_drain(args: argparse.Namespace, pipe: Pipeline, monitor: _Monitor, expected: int, bar: Any) -> None:
+    """Play the bag, then wait until every image has its /pedestrian_groups (or ``--drain-timeout``)."""
+    stats = monitor.stats
+    # The player waits until the detector, the tracker and this monitor subscribe to the images, so that no
+    # frame is published before the pipeline can receive it, then a second more: DDS discovery is not
+    # symmetric, and a best-effort reader that the writer has matched may not have matched the writer yet.
+    pipe.start('player', [*_venv_command('zone-group'), 'play', str(args.bag), '--rate', str(args.rate),
+                          '--wait-subscribers', '3', '--wait-topics', args.image_topic, '--wait-timeout', '60',
+                          '--delay', '1.0'])
+    player = pipe.procs['player']
+    monitor.spin_while(lambda: player.poll() is None, bar)
+    if player.returncode != 0:
+        raise LaunchError(f'player exited with code {player.returncode}:\n{pipe.tail("player")}')
+    pipe.stopping.add('player')
+    # Drain: wait for one /pedestrian_groups per image, or until the pipeline has gone quiet.
+    def drained() -> bool:
+        target = expected or len(stats.image)
+        return bool(target) and stats.groups_count >= target
+
+    monitor.spin_while(lambda: not drained(), bar, time.monotonic() + args.drain_timeout)
+    monitor.record_cpu()
+    monitor.spin_for(1.2)  # the recorder gets the last messages too (and the monitor the last /diagnostics)
+
+
+def _stop_all(args: argparse.Namespace, pipe: Pipeline, stats: PipelineStats, expected: int, code: int) -> int:
+    """Stop every process, report what died or what is missing, write ``--stats``; returns the exit code."""
+    pipe.stop(['player'])
+    pipe.stop(list(NODES))
+    pipe.stop(['recorder'], grace=20.0)
+    died = [n for n in pipe.dead() if n != 'player']
+    if died and code == 0:
+        print(f'zone-group launch: error: {", ".join(died)} died', file=sys.stderr)
+        code = 1
+    if code == 0 and expected and stats.groups_count < expected:
+        # Reported, not fatal: a live-camera user may run best-effort QoS on purpose.
+        print(f'zone-group launch: warning: {expected - stats.groups_count} of {expected} images got no '
+              f'/pedestrian_groups message within --drain-timeout; with best-effort image QoS a loaded '
+              f'machine drops frames (the shipped configs use reliable); see the node logs in {pipe.log_dir}',
+              file=sys.stderr)
+    if args.stats is not None:
+        args.stats.parent.mkdir(parents=True, exist_ok=True)
+        args.stats.write_text(json.dumps({'expected_frames': expected, **stats.summary()}, indent=2))
+    return code
+
+
 def _nodes_up(node: Any, names: tuple[str, ...]) -> bool:
     present = {n for n, _ in node.get_node_names_and_namespaces()}
     return all(n in present for n in names)
-
-
-def _wait_for(node: Any, spin_for: Any, check_alive: Any, cond: Any, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        check_alive()
-        if time.monotonic() > deadline:
-            raise LaunchError(f'{what} within {timeout} s')
-        spin_for(0.2)
 
 
 def _count_images(bag: Path, topic: str) -> int:
