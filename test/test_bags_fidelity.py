@@ -260,7 +260,7 @@ def test_full_msg_grammar(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
         assert reader.topics['/wide'].digest == ''
         assert reader.topics['/outer'].digest.startswith('RIHS01_')
         assert reader.deserialize(next(reader.messages())).bounded[0].s == 'ab'  # type: ignore[attr-defined]
-    with pytest.raises(BagError, match='definition of fake_msgs/msg/Wide|field w is a wstring'):
+    with pytest.raises(BagError, match=r'definition of fake_msgs/msg/Wide|field w is a wstring'):
         ensure_types(make_typestore(), ['fake_msgs/msg/Wide'])
 
 

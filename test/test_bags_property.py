@@ -199,7 +199,7 @@ def test_msg_parser_never_crashes(lines: list[str], inner: list[str], junk: str)
                 ensure_types(store, ['fuzz_msgs/msg/Outer'])
                 assert 'fuzz_msgs/msg/Outer' in store.fielddefs
                 digest = type_hash('fuzz_msgs/msg/Outer', store)
-                assert digest == '' or digest.startswith('RIHS01_') and len(digest) == 7 + 64
+                assert digest == '' or (digest.startswith('RIHS01_') and len(digest) == 7 + 64)
             except BagError:
                 pass
             try:

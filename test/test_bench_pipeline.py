@@ -56,7 +56,7 @@ def test_detector_settings_come_from_the_pipeline_configs() -> None:
     assert bench.detector_kwargs('mot17.yaml', 'ssdlite')['tiling'] is True
     assert bench.detector_kwargs('mot17.yaml', 'hog') == {}  # the config is for another backend: defaults
     # a missing config is an error, not a silent fall-back to other settings
-    with pytest.raises(ConfigError, match='config/no-such.yaml not found'):
+    with pytest.raises(ConfigError, match=r'config/no-such.yaml not found'):
         bench.detector_kwargs('no-such.yaml', 'hog')
 
 

@@ -74,7 +74,7 @@ def test_read_seqinfo_not_a_number(tmp_path: Path) -> None:
 
 
 def test_read_seqinfo_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(DatasetError, match='seqinfo.ini not found'):
+    with pytest.raises(DatasetError, match=r'seqinfo.ini not found'):
         read_seqinfo(tmp_path)
 
 

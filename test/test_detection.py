@@ -365,7 +365,7 @@ def test_fasterrcnn_loads_a_state_dict_and_runs_on_a_frame(tmp_path: Path) -> No
     assert [p.id for p in peds] == list(range(len(peds)))
     assert len(peds) <= 100
     for p in peds:
-        assert 0.0 <= p.box.x and p.box.x2 <= 544.0 and 0.0 <= p.box.y and p.box.y2 <= 306.0
+        assert p.box.x >= 0.0 and p.box.x2 <= 544.0 and p.box.y >= 0.0 and p.box.y2 <= 306.0
         assert p.box.w > 0 and p.box.h > 0 and 0.0 <= p.score <= 1.0
     assert [p.score for p in peds] == sorted((p.score for p in peds), reverse=True)
     assert fasterrcnn.FasterRCNNDetector.name == 'fasterrcnn'

@@ -155,7 +155,7 @@ def test_raw_images_hog_keyframes_and_bad_images(processes: Processes, driver: D
         if i == 4:
             pub.publish(bad_encoding)
         if i % 3 == 0:
-            assert driver.spin_until(lambda: len(driver.pedestrians) == i // 3 + 1, 90.0), \
+            assert driver.spin_until(lambda i=i: len(driver.pedestrians) == i // 3 + 1, 90.0), \
                 f'no pedestrians for keyframe {i}'
         else:
             driver.spin_until(lambda: False, 0.05)
@@ -222,7 +222,7 @@ def test_compressed_images_ssdlite_and_undecodable_jpeg(processes: Processes, dr
             pub.publish(broken)
         pub.publish(compressed_msg(i, people_image()))
         if i % 2 == 0:
-            assert driver.spin_until(lambda: len(driver.pedestrians) == i // 2 + 1, 60.0), \
+            assert driver.spin_until(lambda i=i: len(driver.pedestrians) == i // 2 + 1, 60.0), \
                 f'no pedestrians for keyframe {i}'
         else:
             driver.spin_until(lambda: False, 0.1)

@@ -16,7 +16,7 @@ HALF, TWO_THIRDS, ONE = END_TO_END_THRESHOLDS
 
 
 def test_thresholds_are_half_two_thirds_exact() -> None:
-    assert END_TO_END_THRESHOLDS == (Fraction(1, 2), Fraction(2, 3), Fraction(1))
+    assert (Fraction(1, 2), Fraction(2, 3), Fraction(1)) == END_TO_END_THRESHOLDS
 
 
 def test_half_criterion_matches_one_to_one() -> None:

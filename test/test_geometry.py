@@ -102,7 +102,7 @@ def test_height_cue_helps_on_uneven_ground() -> None:
     None,
 ])
 def test_bad_camera_info_is_a_clear_error(bad: object) -> None:
-    with pytest.raises(GeometryError, match='CameraInfo|intrinsics'):
+    with pytest.raises(GeometryError, match=r'CameraInfo|intrinsics'):
         CameraModel.from_camera_info(bad)
 
 

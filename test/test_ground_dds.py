@@ -98,7 +98,7 @@ def grouping_exchange(domain: int, processes: Processes, k: list[float] | None, 
         node.create_subscription(GroupArray, '/keyframe_groups', got.append, 10)
         LOCATED.clear()
         DIAGNOSTICS.clear()
-        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+        from diagnostic_msgs.msg import DiagnosticArray
 
         def on_diag(m: DiagnosticArray) -> None:
             for st in m.status:
@@ -114,7 +114,7 @@ def grouping_exchange(domain: int, processes: Processes, k: list[float] | None, 
                 info_pub.publish(camera_info(k))
                 spin_until(ex, lambda: False, 0.2)
             ped_pub.publish(people_msg(i))
-            spin_until(ex, lambda: len(got) >= i and len(LOCATED) >= i, 10.0)
+            spin_until(ex, lambda i=i: len(got) >= i and len(LOCATED) >= i, 10.0)
             if k is None or (got and got[-1].groups and got[-1].groups[0].ground.valid) or (i > 5 and got):
                 break
         assert got, 'no GroupArray came back'
@@ -212,7 +212,7 @@ def test_tracker_node_ground_points_and_velocity(processes: Processes) -> None:
     proc = processes.start([str(VENV_BIN / 'tracker_node'), '--ros-args', '-p', 'qos_reliability:=reliable',
                             '-p', 'keyframe_interval:=0', '-p', 'tracker:=kcf', '-p', 'camera_height:=1.5',
                             '-p', 'ground_frame_id:=base_footprint'], ros_env(domain))
-    from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
     rng = np.random.default_rng(0)
@@ -246,7 +246,7 @@ def test_tracker_node_ground_points_and_velocity(processes: Processes) -> None:
         spin_until(ex, lambda: False, 0.5)
         for i in range(6):
             img_pub.publish(image(i))
-            spin_until(ex, lambda: len(got) > i, 20.0)
+            spin_until(ex, lambda i=i: len(got) > i, 20.0)
     assert proc.poll() is None
     assert len(got) >= 5
     assert all(m.ground_frame_id == 'base_footprint' for m in got)

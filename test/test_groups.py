@@ -144,7 +144,7 @@ def test_params_from_mapping_types_and_unknown_names() -> None:
     assert params.fixed_zone_dividers == (0.5, 0.75)
     with pytest.raises(ConfigError, match=r'unknown grouping parameter\(s\): eps, k_max'):
         GroupingParams.from_mapping({'eps': 1.0, 'k_max': 3})
-    with pytest.raises(ConfigError, match="grid_rows must be an integer, got 2.5"):
+    with pytest.raises(ConfigError, match=r"grid_rows must be an integer, got 2.5"):
         GroupingParams.from_mapping({'grid_rows': 2.5})
     with pytest.raises(ConfigError, match="require_consider must be a boolean, got 'yes'"):
         GroupingParams.from_mapping({'require_consider': 'yes'})

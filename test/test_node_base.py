@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from zone_group_ros.ros.node_base import ShutdownRequest  # noqa: E402
+from zone_group_ros.ros.node_base import ShutdownRequest
 
 
 @pytest.fixture

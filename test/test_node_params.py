@@ -256,7 +256,7 @@ def test_params_files_and_values_helpers() -> None:
         coerce_parameter('d', [0.5, float('nan')], [0.6])
     check_seconds({'t': 0.0}, 't', zero_ok=True)
     for values in ({'t': 0.0}, {'t': float('nan')}, {'t': MAX_SECONDS * 2}):
-        with pytest.raises(ConfigError, match='^t must be > 0 seconds and at most'):
+        with pytest.raises(ConfigError, match=r'^t must be > 0 seconds and at most'):
             check_seconds(values, 't')
 
 

@@ -10,18 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import Processes
-from test_detector_node import RELIABLE, W, H, Driver, driver, raw_msg, start_node, stamp, stop  # noqa: F401 - driver is a fixture
+from sensor_msgs.msg import Image
+from test_detector_node import RELIABLE, Driver, H, W, driver, raw_msg, stamp, start_node, stop  # noqa: F401 - driver: a fixture
 from yolo_onnx_models import box_finder_model, constant_model
-
-from sensor_msgs.msg import Image  # noqa: E402  (rclpy is there: test_detector_node imported it)
-from zone_group_msgs.msg import ImageBox, PedestrianArray  # noqa: E402
-from zone_group_msgs.msg import Pedestrian as PedestrianMsg  # noqa: E402
+from zone_group_msgs.msg import ImageBox, PedestrianArray
+from zone_group_msgs.msg import Pedestrian as PedestrianMsg
 
 DOMAIN = 221  # this file uses 221-229
 
 
 @pytest.mark.parametrize('driver', [DOMAIN], indirect=True)
-def test_onnx_backend_publishes_the_models_boxes_in_image_pixels(processes: Processes, driver: Driver,
+def test_onnx_backend_publishes_the_models_boxes_in_image_pixels(processes: Processes, driver: Driver,  # noqa: F811 - fixture
                                                                   tmp_path: Path) -> None:
     model = box_finder_model(tmp_path / 'finder.onnx', 'yolov8', size=None, num_classes=1)  # dynamic H, W
     proc = start_node(processes, DOMAIN, 'backend:=onnx', f'weights_path:={model}', 'input_size:=320',
@@ -34,7 +33,7 @@ def test_onnx_backend_publishes_the_models_boxes_in_image_pixels(processes: Proc
         img = np.zeros((H, W, 3), np.uint8)
         img[y1:y2, x1:x2] = (0, 0, 255)
         pub.publish(raw_msg(i, img))
-        assert driver.spin_until(lambda: len(driver.pedestrians) == i + 1, 60.0), f'no pedestrians for image {i}'
+        assert driver.spin_until(lambda i=i: len(driver.pedestrians) == i + 1, 60.0), f'no pedestrians for image {i}'
     assert [stamp(m) for m in driver.pedestrians] == [stamp(raw_msg(i, np.zeros((1, 1, 3)))) for i in range(2)]
     gain = 320 / W  # 480x270 into 320x320: one model pixel is 1.5 image pixels
     for msg, (x1, y1, x2, y2) in zip(driver.pedestrians, rects):
@@ -72,7 +71,7 @@ def test_onnx_start_up_errors_exit_with_the_reason(processes: Processes, tmp_pat
 
 
 @pytest.mark.parametrize('driver', [DOMAIN + 2], indirect=True)
-def test_recorded_backend_republishes_any_pedestrian_topic(processes: Processes, driver: Driver) -> None:
+def test_recorded_backend_republishes_any_pedestrian_topic(processes: Processes, driver: Driver) -> None:  # noqa: F811 - fixture
     proc = start_node(processes, DOMAIN + 2, 'backend:=recorded', 'keyframe_interval:=1',
                       'qos_reliability:=reliable', 'ground_truth_wait:=3.0', 'score_threshold:=0.5')
     image_pub = driver.node.create_publisher(Image, '/camera/image_raw', RELIABLE)

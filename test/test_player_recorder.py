@@ -391,8 +391,8 @@ def test_record_all_with_bounded_sequences_strings_and_chars(tmp_path: Path, pro
     .msg naming a missing type)
     is skipped with a warning, and the recording goes on."""
     rclpy = pytest.importorskip('rclpy')
-    from shape_msgs.msg import SolidPrimitive
     from nav_msgs.msg import Goals
+    from shape_msgs.msg import SolidPrimitive
     from std_msgs.msg import Char
     from type_description_interfaces.msg import IndividualTypeDescription
 
@@ -427,7 +427,7 @@ def test_record_all_with_bounded_sequences_strings_and_chars(tmp_path: Path, pro
     assert 'skipping /goals: message type nope_msgs/msg/Missing is not known' in err, err[-3000:]
     with BagReader(tmp_path / 'rec') as reader:
         assert '/goals' not in reader.topics
-        for topic, (cls, _) in types.items():
+        for topic, (_cls, _) in types.items():
             if topic == '/goals':
                 continue
             info = reader.topics[topic]

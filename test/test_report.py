@@ -43,5 +43,5 @@ def test_shipped_configs_are_found_and_a_missing_one_is_named() -> None:
     from zone_group_ros.errors import ConfigError
 
     assert find_config('synthetic.yaml').read_text().startswith('#')
-    with pytest.raises(ConfigError, match='config/nope.yaml not found in '):
+    with pytest.raises(ConfigError, match=r'config/nope.yaml not found in '):
         find_config('nope.yaml')

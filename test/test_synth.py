@@ -119,7 +119,7 @@ def test_group_members_share_the_velocity(long_scene) -> None:
         for p in people:
             positions[p.id][index] = (p.x, p.z, p.group_id)
     by_group: dict[tuple[int, int], list[tuple[float, float]]] = defaultdict(list)
-    for pid, track in positions.items():
+    for track in positions.values():
         for index in track:
             if index + 1 in track:
                 x0, z0, g = track[index]
@@ -185,7 +185,7 @@ def test_gt_equals_the_scene_and_lies_inside_the_image(small_seq: Path) -> None:
     rows = [(p.box, p.visibility, p.score, p.class_name) for f in gt.values() for p in f.pedestrians]
     assert len(rows) > 200
     for box, vis, score, cls in rows:
-        assert 0.0 <= box.x and box.x2 <= 640.0 + 1e-6 and 0.0 <= box.y and box.y2 <= 360.0 + 1e-6
+        assert box.x >= 0.0 and box.x2 <= 640.0 + 1e-6 and box.y >= 0.0 and box.y2 <= 360.0 + 1e-6
         assert box.w >= 1.0 and box.h >= 1.0
         assert 0.0 <= vis <= 1.0
         assert (score, cls) == (1.0, '1')

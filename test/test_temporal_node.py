@@ -67,7 +67,7 @@ def test_track_ids_velocities_and_persistent_group_ids(driver: tuple[Driver, dic
     pair_ids, loner_ids = set(), set()
     for i in range(1, 9):
         out = drv.exchange(scene(i, flip=i % 2 == 0))
-        drv.spin_until(lambda: out.header.stamp.sec in tracked, 'the tracked pedestrians')
+        drv.spin_until(lambda out=out: out.header.stamp.sec in tracked, 'the tracked pedestrians')
         peds = tracked.pop(out.header.stamp.sec)
         assert out.method == 'temporal' and out.persistent_ids is True
         by_x = sorted(peds.pedestrians, key=lambda p: p.box.x)

@@ -288,7 +288,7 @@ def test_the_tracker_reports_counts_and_lag_on_diagnostics(processes: Processes)
         assert values['time_resets'] == '1' and values['callback_errors'] == '0'
         assert float(values['lag_ms']) >= 0.0 and float(values['latency_ms_p95']) >= 0.0
         assert len(received) == 6
-        status = [s for s in diags[-1].status if s.name == 'tracker_node: tracking'][0]
+        status = next(s for s in diags[-1].status if s.name == 'tracker_node: tracking')
         assert status.level == DiagnosticStatus.WARN and 'skipped_frames 1' in status.message  # with the reason
     finally:
         ex.shutdown()

@@ -289,7 +289,7 @@ def test_bad_input_errors() -> None:
     with pytest.raises(TrackingError, match=r'expected an \(H, W, 3\) uint8 image, got shape \(4, 4\) dtype uint8'):
         tr.on_frame(1.0, np.zeros((4, 4), np.uint8))
     tr.on_frame(1.0, blank())
-    with pytest.raises(TrackingError, match='frame stamp 1.000000000 is not after the previous frame stamp 1.000000000'):
+    with pytest.raises(TrackingError, match=r'frame stamp 1.000000000 is not after the previous frame stamp 1.000000000'):
         tr.on_frame(1.0, blank())
     with pytest.raises(TrackingError, match=r'group 3 has an invalid box \(x=0, y=0, w=0, h=5\)'):
         tr.on_keyframe_groups(1.0, [Group(3, Box(0, 0, 0, 5), (1,))])

@@ -195,7 +195,7 @@ class BagReader:
         try:
             reader = Reader(path)
             reader.open()
-        except Exception as exc:  # noqa: BLE001  (rosbags lets struct/yaml/sqlite errors through on damage)
+        except Exception as exc:  # rosbags lets struct/yaml/sqlite errors through on damage
             mcaps = self._listed_mcap_files(path) if path.is_dir() else []
             if mcaps:
                 self.warnings.append(f'{path / "metadata.yaml"} is not usable ({_reason(exc)}); '
@@ -254,8 +254,8 @@ class BagReader:
     @staticmethod
     def _mcap_ros_distro(files: list[Path]) -> str:
         """``ros_distro`` from the ``rosbag2`` metadata record of the first MCAP file, or ``''``."""
-        from mcap.reader import make_reader  # noqa: PLC0415
-        from ruamel.yaml import YAML  # noqa: PLC0415
+        from mcap.reader import make_reader
+        from ruamel.yaml import YAML
 
         try:
             with files[0].open('rb') as fh:
@@ -269,7 +269,7 @@ class BagReader:
 
     @staticmethod
     def _metadata(path: Path) -> dict[str, Any]:
-        from ruamel.yaml import YAML  # noqa: PLC0415  (rosbags' own YAML dependency)
+        from ruamel.yaml import YAML  # rosbags' own YAML dependency
 
         try:
             data = YAML(typ='safe').load((path / 'metadata.yaml').read_text(encoding='utf-8'))
@@ -344,7 +344,7 @@ class BagReader:
         self.warnings.extend(self._damage)
 
     def _scan(self, file: Path, collect: bool = False) -> Iterator[tuple[str, str, int, bytes, str]]:
-        from mcap.reader import NonSeekingReader  # noqa: PLC0415
+        from mcap.reader import NonSeekingReader
 
         with file.open('rb') as fh:
             reader = NonSeekingReader(fh, validate_crcs=True)
@@ -367,7 +367,7 @@ class BagReader:
                 if collect and channel.topic not in self.topics:
                     qos: list[Qos] = []
                     try:
-                        from rosbags.rosbag2.metadata import parse_qos  # noqa: PLC0415
+                        from rosbags.rosbag2.metadata import parse_qos
 
                         qos = normalize_qos(parse_qos(channel.metadata.get('offered_qos_profiles', '')))
                     except Exception:  # noqa: BLE001  (QoS is informational here)
@@ -411,7 +411,7 @@ class BagReader:
                 yield BagMessage(conn.topic, conn.msgtype, stamp, bytes(data))
         except BagError:
             raise
-        except Exception as exc:  # noqa: BLE001  (rosbags lets sqlite3/struct/zstd errors through)
+        except Exception as exc:  # rosbags lets sqlite3/struct/zstd errors through
             what = 'a chunk fails its CRC check: the file is damaged' if any(
                 w in str(exc).lower() for w in ('crc', 'checksum')) else \
                 _reason(exc)
@@ -423,7 +423,7 @@ class BagReader:
         types = {t.name: t.msgtype for t in self.topics.values()}
         decompress = None
         if getattr(self._reader, 'compression_mode', None) == 'message':
-            from rosbags.rosbag2.reader import zstd  # noqa: PLC0415
+            from rosbags.rosbag2.reader import zstd
 
             decompress = zstd.decompress
         for storage in storages:
@@ -457,6 +457,6 @@ class BagReader:
         ensure_types(store, [message.msgtype])  # raises BagError on an unknown or unparsable type
         try:
             return store.deserialize_cdr(message.data, message.msgtype)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise BagError(f'{self.path}: cannot decode a {message.msgtype} message on {message.topic}: '
                            f'{exc}') from exc

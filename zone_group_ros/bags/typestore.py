@@ -215,7 +215,7 @@ def _parse(text: str, msgtype: str) -> dict:  # type: ignore[type-arg]
     """
     try:
         typs = get_types_from_msg(text, msgtype)
-    except Exception as exc:  # noqa: BLE001  (rosbags raises TypesysError and parser errors)
+    except Exception as exc:  # rosbags raises TypesysError and parser errors
         raise BagError(f'cannot parse the definition of {msgtype}: {exc}') from exc
     for name, (_consts, fields) in typs.items():
         for fname, desc in fields:
@@ -246,7 +246,7 @@ def ensure_types(store: Typestore, msgtypes: Iterable[str]) -> None:
     if typs:
         try:
             store.register({k: v for k, v in typs.items() if k not in store.fielddefs})
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise BagError(f'cannot register {", ".join(sorted(typs))}: {exc}') from exc
 
 

@@ -24,6 +24,7 @@ Two modes:
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import shutil
@@ -184,7 +185,7 @@ class BagWriter:
                 'offered_qos_profiles': qos_text, 'topic_type_hash': rihs01 or ''})
         except ZoneGroupError:
             raise
-        except Exception as exc:  # noqa: BLE001  (a definition that cannot be encoded must not kill a recorder)
+        except Exception as exc:  # a definition that cannot be encoded must not kill a recorder
             raise BagError(f'{self.path}: cannot add topic {topic} [{msgtype}]: {exc}') from exc
         self._topics[topic] = _Topic(topic, msgtype, channel, rihs01 or '', qos_text)
         self.counts[topic] = 0
@@ -199,10 +200,9 @@ class BagWriter:
             text, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
         if not rihs01:
             if msgtype not in self.typestore.fielddefs:
-                try:
+                # e.g. wstring fields: rosbags cannot hash them; installed_type_hash still may
+                with contextlib.suppress(BagError):
                     ensure_types(self.typestore, [msgtype])
-                except BagError:
-                    pass  # e.g. wstring fields: rosbags cannot hash them; installed_type_hash still may
             rihs01 = type_hash(msgtype, self.typestore)
         return text, rihs01
 
@@ -309,10 +309,8 @@ class BagWriter:
         self._mcap = None
         stream, self._stream = self._stream, None
         if stream is not None:
-            try:
+            with contextlib.suppress(Exception):  # abort must not hide the original error
                 stream.close()
-            except Exception:  # noqa: BLE001  (abort must not hide the original error)
-                pass
         self._cleanup_tmp()
 
     def _cleanup_tmp(self) -> None:

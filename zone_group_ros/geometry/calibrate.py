@@ -69,7 +69,7 @@ class Calibration:
 
 def _line_fit(foot: NDArray[np.float64], height: NDArray[np.float64],
               seed: int) -> tuple[float, float, NDArray[np.bool_]]:
-    from sklearn.linear_model import LinearRegression, RANSACRegressor  # noqa: PLC0415
+    from sklearn.linear_model import LinearRegression, RANSACRegressor
 
     mad = float(np.median(np.abs(height - np.median(height))))
     ransac = RANSACRegressor(LinearRegression(), min_samples=2, residual_threshold=max(1.0, 0.5 * mad),
@@ -91,7 +91,7 @@ def self_calibrate(boxes_xywh: ArrayLike, camera: CameraModel, cues: CueModel | 
         With fewer than :data:`MIN_BOXES` finite boxes, foot rows spanning less than 5 % of the image, or a fit
         that makes no sense (box height not growing with the foot row, horizon below the boxes).
     """
-    from scipy.optimize import least_squares  # noqa: PLC0415
+    from scipy.optimize import least_squares
 
     cues = cues or CueModel()
     b = np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)
@@ -163,7 +163,7 @@ def calibrate_person_height(boxes_xywh: ArrayLike, camera: CameraModel, cues: Cu
     1.4826 x MAD. Detectors and annotators draw boxes of their own tightness (KITTI 0016's boxes imply 1.99 m
     people, 0013's 1.71 m), so a fixed prior would bias the far ranges. With fewer than ``min_boxes`` near boxes
     the prior (``cues.person_height``) is returned with ``boxes`` 0."""
-    from zone_group_ros.geometry.ground import locate_boxes  # noqa: PLC0415
+    from zone_group_ros.geometry.ground import locate_boxes
 
     cues = cues or CueModel()
     b = np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)

@@ -160,7 +160,7 @@ class CameraModel:
         GeometryError
             When the file cannot be read or has no usable matrix.
         """
-        import yaml  # noqa: PLC0415
+        import yaml
 
         try:
             data = yaml.safe_load(Path(path).read_text(encoding='utf-8'))

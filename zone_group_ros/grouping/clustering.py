@@ -152,7 +152,7 @@ def kmeans_elbow(points: ArrayLike, k_min: int = 4, k_max: int = 8) -> Labels:
     pts = _points(points)
     if pts.shape[0] == 0:
         return np.zeros(0, dtype=np.int64)
-    ks, sse, labels = kmeans_sse_curve(pts, k_min, k_max)
+    _ks, sse, labels = kmeans_sse_curve(pts, k_min, k_max)
     return relabel_first_appearance(labels[elbow_index(sse)])
 
 

@@ -34,13 +34,13 @@ from rclpy.task import Future
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ConfigError, ZoneGroupError
 from zone_group_ros.ros.msg_dict import message_class
-from zone_group_ros.ros.tools.bag_qos import adapt_offer_to_recorded_offers, describe
 from zone_group_ros.ros.node_base import (
     check_seconds,
     declare_parameter_table,
     run_node,
     watch_parameters,
 )
+from zone_group_ros.ros.tools.bag_qos import adapt_offer_to_recorded_offers, describe
 
 # name -> (default, description). 'topics' is a string array declared separately (empty default).
 PARAMETERS: dict[str, tuple[Any, str]] = {
@@ -138,12 +138,12 @@ class BagPlayerNode(Node):
             raise BagError(f"{self._values['bag']}: the bag has no message to play")
         self._clock_pub = None
         if self._values['clock']:
-            from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+            from rosgraph_msgs.msg import Clock
 
             self._clock_pub = self.create_publisher(Clock, '/clock', 10)
             self._clock_cls = Clock
         self.stats = PlayStats()
-        self.topic_counts: dict[str, int] = {t: 0 for t in self._topic_pubs}
+        self.topic_counts: dict[str, int] = dict.fromkeys(self._topic_pubs, 0)
         self.done: Future = Future()
         self._stop = threading.Event()
         self._rate_changed = threading.Event()

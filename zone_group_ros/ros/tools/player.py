@@ -27,12 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Play the bag; print what was played."""
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.parameter import Parameter
 
-    from zone_group_ros.ros.node_base import init_ros, spin_node  # noqa: PLC0415
-    from zone_group_ros.ros.tools.bag_player_node import BagPlayerNode  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import init_ros, spin_node
+    from zone_group_ros.ros.tools.bag_player_node import BagPlayerNode
 
     overrides = [
         Parameter('bag', value=str(args.bag)), Parameter('rate', value=float(args.rate)),
