@@ -24,7 +24,7 @@ def main() -> int:
     """Measure and print; returns the exit code."""
     root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / '..' / 'shared' / 'data' / 'mot17'
     hog = cv2.HOGDescriptor()
-    hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+    hog.setSVMDetector(cv2.HOGDescriptor.getDefaultPeopleDetector())
     rows = []
     for seq in SEQUENCES:
         seq_dir = root / seq
@@ -32,6 +32,9 @@ def main() -> int:
         images = sorted((seq_dir / 'img1').glob('*.jpg'))
         for path in images[::max(1, len(images) // 4)][:4]:
             image = cv2.imread(str(path))
+            if image is None:
+                print(f'cannot read {path}', file=sys.stderr)
+                return 1
             s = 960 / image.shape[1]
             small = cv2.resize(image, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
             rects, _ = hog.detectMultiScale(small, winStride=(8, 8), padding=(8, 8), scale=1.05)

@@ -110,7 +110,7 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
                             conversion)  # type: ignore[return-value]
     if conversion is None:
         return np.array(pixels, dtype=np.uint8, order='C', copy=True)
-    return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)
+    return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)  # type: ignore[return-value]
 
 
 def jpeg_size(data: ImageBytes) -> tuple[int, int] | None:
@@ -119,7 +119,7 @@ def jpeg_size(data: ImageBytes) -> tuple[int, int] | None:
     Hand-written on purpose: OpenCV reads the size only by decoding, and no installed library reads a JPEG
     header from memory without decoding it; the marker walk is a few lines (ITU T.81, B.1.1).
     """
-    buf = memoryview(_as_uint8(data))
+    buf = _as_uint8(data).data  # a memoryview of the bytes
     n = len(buf)
     if n < 4 or buf[0] != 0xFF or buf[1] != 0xD8:
         return None
@@ -207,7 +207,7 @@ def _decode(data: ImageBytes, format: str, flag: int, size: tuple[int, int] | No
     flat = _as_uint8(data)
     if flat.size == 0:
         raise ImageDecodeError('compressed image data is empty')
-    size = size if size is not None else jpeg_size(flat)
+    size = size if size is not None else jpeg_size(flat.data)
     if size is not None and (size[0] < 1 or size[1] < 1 or size[0] * size[1] > MAX_PIXELS):
         raise ImageDecodeError(f'compressed image declares {size[0]}x{size[1]} pixels (at most {MAX_PIXELS} '
                                f'and at least 1x1 are decoded)')
@@ -222,7 +222,7 @@ def _decode(data: ImageBytes, format: str, flag: int, size: tuple[int, int] | No
         bgr = cv2.cvtColor(bgr, cv2.COLOR_GRAY2BGR)
     if format.replace(' ', '').endswith('compressedrgb8'):
         bgr = cv2.cvtColor(bgr, cv2.COLOR_RGB2BGR, dst=bgr)
-    return bgr
+    return bgr  # type: ignore[return-value]
 
 
 def encode_compressed(bgr: NDArray[np.uint8], format: str = 'jpeg', quality: int = 90) -> bytes:  # noqa: A002

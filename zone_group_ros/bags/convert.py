@@ -27,6 +27,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -209,7 +210,7 @@ def _add_topics(bag: BagWriter, raw_images: bool, labels: bool, detections: bool
         bag.add_topic(TOPIC_PUBLIC_DETECTIONS, 'zone_group_msgs/msg/PedestrianArray')
 
 
-def _write_frame(bag: BagWriter, T: dict, seq: ImageSequence, n: int, header: object, stamp_ns: int, *,  # type: ignore[type-arg]
+def _write_frame(bag: BagWriter, T: dict[str, Any], seq: ImageSequence, n: int, header: object, stamp_ns: int, *,
                  calib: object, raw_images: bool, labels: Mapping[int, Mapping[int, int]] | None,
                  detections: Mapping[int, Frame] | None) -> int:
     """Write every message of frame ``n``; returns the number of group labels that matched no pedestrian."""
@@ -263,7 +264,7 @@ def check_image(data: bytes, path: Path, fmt: str) -> None:
         raise DatasetError(f'{path}: truncated {fmt.upper()} (no end marker): the file is incomplete')
 
 
-def _raw_image(T: dict, header: object, data: bytes, path: Path) -> object:  # type: ignore[type-arg]
+def _raw_image(T: dict[str, Any], header: object, data: bytes, path: Path) -> object:
     import cv2
 
     img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
@@ -274,7 +275,7 @@ def _raw_image(T: dict, header: object, data: bytes, path: Path) -> object:  # t
                                       step=w * 3, data=np.ascontiguousarray(img).reshape(-1))
 
 
-def _camera_info(T: dict, header: object, width: int, height: int, calib: object) -> object:  # type: ignore[type-arg]
+def _camera_info(T: dict[str, Any], header: object, width: int, height: int, calib: object) -> object:
     k = np.zeros(9, dtype=np.float64)
     p = np.zeros(12, dtype=np.float64)
     r = np.eye(3, dtype=np.float64).reshape(-1)
@@ -292,12 +293,12 @@ def _camera_info(T: dict, header: object, width: int, height: int, calib: object
                                            binning_y=0, roi=roi)
 
 
-def _image_box(T: dict, box: Box) -> object:  # type: ignore[type-arg]
+def _image_box(T: dict[str, Any], box: Box) -> object:
     return T['zone_group_msgs/msg/ImageBox'](x=float(box.x), y=float(box.y), width=float(box.w),
                                              height=float(box.h))
 
 
-def _no_ground(T: dict) -> object:  # type: ignore[type-arg]
+def _no_ground(T: dict[str, Any]) -> object:
     """An invalid GroundPoint: the converter writes image boxes only (positions come from the nodes)."""
     zero = T['geometry_msgs/msg/Point'](x=0.0, y=0.0, z=0.0)
     return T['zone_group_msgs/msg/GroundPoint'](valid=False, position=zero, sigma_range=0.0, sigma_lateral=0.0,
@@ -305,7 +306,7 @@ def _no_ground(T: dict) -> object:  # type: ignore[type-arg]
                                                 velocity=T['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0))
 
 
-def _pedestrians(T: dict, header: object, frame: Frame, seq: ImageSequence) -> object:  # type: ignore[type-arg]
+def _pedestrians(T: dict[str, Any], header: object, frame: Frame, seq: ImageSequence) -> object:
     peds = [T['zone_group_msgs/msg/Pedestrian'](id=int(p.id), box=_image_box(T, p.box), score=float(p.score),
                                                 class_name=str(p.class_name), visibility=float(p.visibility),
                                                 track_id=-1, velocity_x=0.0, velocity_y=0.0, ground=_no_ground(T))
@@ -322,7 +323,7 @@ def _as_detections(n: int, frame: Frame | None, seq: ImageSequence) -> Frame:
                  pedestrians=[replace(p, id=k, class_name='person', visibility=-1.0) for k, p in enumerate(rows)])
 
 
-def _groups(T: dict, header: object, frame: Frame, frame_labels: Mapping[int, int],  # type: ignore[type-arg]
+def _groups(T: dict[str, Any], header: object, frame: Frame, frame_labels: Mapping[int, int],
             seq: ImageSequence) -> tuple[object, int]:
     """GroupArray of one frame: one group per label value, box = union of its members' gt boxes."""
     boxes: dict[int, Box] = {}

@@ -18,8 +18,10 @@ import sys
 from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from rosbags.interfaces import Nodetype
+from rosbags.interfaces.typing import Typesdict
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -188,8 +190,10 @@ def type_hash(msgtype: str, store: Typestore | None = None) -> str:
         if typ not in store.fielddefs:
             return ''
         consts, fields = store.fielddefs[typ]
-        new_fields = []
-        for fname, desc in fields:
+        new_fields: list[tuple[str, Any]] = []
+        for fname, field_desc in fields:
+            # (rosbags types a field descriptor as a union that mypy cannot narrow by its node kind)
+            desc: Any = field_desc
             node, rest = desc
             inner = rest[0] if node in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
             if inner[0] == Nodetype.NAME:
@@ -200,14 +204,14 @@ def type_hash(msgtype: str, store: Typestore | None = None) -> str:
                 fixed = (Nodetype.BASE, ('uint8', 0))
                 desc = (node, (fixed, rest[1])) if node in (Nodetype.ARRAY, Nodetype.SEQUENCE) else fixed
             new_fields.append((fname, desc))
-        scratch.fielddefs[typ] = (consts, new_fields)  # type: ignore[assignment]
+        scratch.fielddefs[typ] = (consts, new_fields)
     try:
         return scratch.hash_rihs01(msgtype)
     except Exception:  # noqa: BLE001  (a field kind rosbags cannot hash: no hash rather than a wrong one)
         return ''
 
 
-def _parse(text: str, msgtype: str) -> dict:  # type: ignore[type-arg]
+def _parse(text: str, msgtype: str) -> Typesdict:
     """rosbags' ``.msg`` parser, with its errors as :class:`BagError`; ``wstring`` fields are refused.
 
     rosbags cannot (de)serialize ``wstring`` and reads it as a message type named ``wstring``: such a

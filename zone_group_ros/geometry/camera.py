@@ -103,7 +103,7 @@ class CameraModel:
     @property
     def rotation(self) -> NDArray[np.float64]:
         """The mounting's level-to-camera rotation (computed once)."""
-        return self._rotation  # type: ignore[attr-defined,no-any-return]
+        return self._rotation  # type: ignore[attr-defined]
 
     # ------------------------------------------------------------------ construction
 
@@ -128,7 +128,7 @@ class CameraModel:
                 raise GeometryError(f'CameraInfo P has non-finite values: {p_arr.reshape(-1).tolist()}')
             kk = p_arr[:, :3]
             _check_upper(kk, 'P')
-            offset = np.linalg.solve(kk, p_arr[:, 3])
+            offset = np.asarray(np.linalg.solve(kk, p_arr[:, 3]), dtype=np.float64)
             return cls(float(kk[0, 0]), float(kk[1, 1]), float(kk[0, 2]), float(kk[1, 2]), mounting, offset,
                        int(width), int(height))
         if k_arr is None:

@@ -23,7 +23,7 @@ def message_class(type_name: str) -> type:
     pkg, kind, name = parts
     try:
         module = importlib.import_module(f'{pkg}.{kind}')
-        return getattr(module, name)  # type: ignore[no-any-return]
+        return getattr(module, name)
     except (ImportError, AttributeError) as exc:
         raise ZoneGroupError(f'unknown message type {type_name!r}: {exc}') from exc
 

@@ -209,18 +209,23 @@ class FlowTracker:
         if self._box is None or self._prev is None:
             return None
         if (int(image.shape[0]), int(image.shape[1])) != self._shape:
-            return self._lose(f'image size changed to {image.shape[1]}x{image.shape[0]}')
+            self._lose(f'image size changed to {image.shape[1]}x{image.shape[0]}')
+            return None
         try:
             box = self._track(image, self._box, self._prev)
         except cv2.error as exc:  # degenerate crops OpenCV refuses: count as a loss, never raise
-            return self._lose(f'OpenCV refused the crop: {str(exc).strip().splitlines()[-1]}')
+            self._lose(f'OpenCV refused the crop: {str(exc).strip().splitlines()[-1]}')
+            return None
         if box is None:
-            return self._lose(self.failure)
+            self._lose(self.failure)
+            return None
         if not self._inside(box):
-            return self._lose('box left the image')
+            self._lose('box left the image')
+            return None
         crop = self._crop(image, box)
         if crop is None:
-            return self._lose('box left the image')
+            self._lose('box left the image')
+            return None
         self._box, self._prev = box, crop
         return box
 
@@ -281,7 +286,8 @@ class FlowTracker:
         f = prev.factor
         h, w = prev.gray.shape[:2]
         if min(h, w) < p.win_size:
-            return self._fail('crop smaller than the window')
+            self._fail('crop smaller than the window')
+            return None
         cur = self._gray(image, prev.x0, prev.y0, prev.x1, prev.y1, f, size=(w, h))
         # the box in crop pixels, and a mask of it for the corner search
         bx0, by0 = (box.x - prev.x0) * f, (box.y - prev.y0) * f
@@ -289,22 +295,26 @@ class FlowTracker:
         ix0, iy0 = max(0, int(math.floor(bx0))), max(0, int(math.floor(by0)))
         ix1, iy1 = min(w, int(math.ceil(bx1))), min(h, int(math.ceil(by1)))
         if ix1 - ix0 < 3 or iy1 - iy0 < 3:
-            return self._fail('box under 3 crop pixels')
+            self._fail('box under 3 crop pixels')
+            return None
         side = max(bx1 - bx0, by1 - by0)
         spacing = max(2.0, side / math.sqrt(4.0 * p.max_points))
         # one corner search over the box and, for the background motion, a band of two windows around it
         band = 2 * p.win_size if p.background_tolerance > 0 else 0
         mask = np.zeros((h, w), np.uint8)
         mask[max(0, iy0 - band):iy1 + band, max(0, ix0 - band):ix1 + band] = 255
-        corners = cv2.goodFeaturesToTrack(prev.gray, p.max_points + (p.max_points // 2 if band else 0), 0.01,
-                                          spacing, mask=mask, blockSize=3)
+        # (None when the image has no corner at all, whatever the OpenCV stubs say)
+        corners: NDArray[np.float32] | None = cv2.goodFeaturesToTrack(
+            prev.gray, p.max_points + (p.max_points // 2 if band else 0), 0.01, spacing, mask=mask, blockSize=3)
         if corners is None:
-            return self._fail('too few corners')
+            self._fail('too few corners')
+            return None
         c = corners.reshape(-1, 2)
         in_box = (c[:, 0] >= ix0) & (c[:, 0] < ix1) & (c[:, 1] >= iy0) & (c[:, 1] < iy1)
         n_in = int(in_box.sum())
         if n_in < p.min_points:
-            return self._fail('too few corners')
+            self._fail('too few corners')
+            return None
         n_in = min(n_in, p.max_points)
         allp = np.ascontiguousarray(np.concatenate([c[in_box][:n_in], c[~in_box]]).reshape(-1, 1, 2))
         levels = self._levels(prev.gray)
@@ -323,7 +333,8 @@ class FlowTracker:
         reliable = ok & inside & (fb <= p.max_fb_error) & (res <= p.max_residual)
         n_ok, n_reliable = int((ok & inside).sum()), int(reliable.sum())
         if n_reliable < p.min_points or n_reliable < p.min_reliable * n_ok:
-            return self._fail(f'{n_reliable} of {n_ok} points passed the forward-backward and residual checks')
+            self._fail(f'{n_reliable} of {n_ok} points passed the forward-backward and residual checks')
+            return None
         # MedianFlow's filter: the better half by forward-backward error and by the photometric residual
         sel = reliable & (fb <= np.median(fb[reliable])) & (res <= np.median(res[reliable]))
         if sel.sum() < 3:
@@ -339,14 +350,16 @@ class FlowTracker:
         shift = np.median(dq, axis=0)
         spread = float(np.median(np.linalg.norm(dq - shift, axis=1)))
         if spread > p.max_spread * side:
-            return self._fail(f'displacements spread {spread:.2f}')
+            self._fail(f'displacements spread {spread:.2f}')
+            return None
         i, j = np.triu_indices(len(q0), k=1)
         d0 = np.linalg.norm(q0[i] - q0[j], axis=1)
         d1 = np.linalg.norm(q1[i] - q1[j], axis=1)
         good = d0 > 1e-3
         scale = float(np.median(d1[good] / d0[good])) if good.any() else 1.0
         if not math.isfinite(scale):
-            return self._fail('scale not finite')
+            self._fail('scale not finite')
+            return None
         scale = min(max(scale, 1.0 / p.max_scale_change), p.max_scale_change)
         self.points_used = int(sel.sum())
         dx, dy = float(shift[0]) / f, float(shift[1]) / f

@@ -42,6 +42,7 @@ class OpenCVTracker:
     """
 
     def __init__(self, backend: str = 'csrt', scale: float = 1.0) -> None:
+        self._tracker: cv2.Tracker
         if backend == 'csrt':
             params = cv2.TrackerCSRT.Params()
             params.template_size = max(48, int(round(params.template_size * scale)))

@@ -266,7 +266,7 @@ class BagPlayerNode(Node):
     def finish(self) -> None:
         """At shutdown (``run_node``): a playback failure is raised, not lost in the playback thread."""
         if self.done.done() and self.done.exception() is not None:
-            raise self.done.exception()  # type: ignore[misc]
+            raise self.done.exception()
 
     def destroy_node(self) -> None:
         """Stop playback, close the bag, destroy the node."""

@@ -185,10 +185,9 @@ class _Monitor:
         info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
         monitor.create_subscription(CameraInfo, info_topic, self.on_image, sensor)
         monitor.create_subscription(PedestrianArray, '/pedestrians',
-                                    lambda m: stats.pedestrians.setdefault(_stamp_ns(m), time.monotonic()), reliable)
+                                    lambda m: _first_arrival(stats.pedestrians, m), reliable)
         monitor.create_subscription(GroupArray, '/keyframe_groups',
-                                    lambda m: stats.keyframe_groups.setdefault(_stamp_ns(m), time.monotonic()),
-                                    reliable)
+                                    lambda m: _first_arrival(stats.keyframe_groups, m), reliable)
         monitor.create_subscription(GroupArray, '/pedestrian_groups', self.on_groups, reliable)
         monitor.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 50)
 
@@ -260,6 +259,11 @@ class _Monitor:
 def _stamp_ns(msg: Any) -> int:
     """A message's header stamp in nanoseconds."""
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _first_arrival(arrivals: dict[int, float], msg: Any) -> None:
+    """Note when the first message with this header stamp arrived (monotonic seconds)."""
+    arrivals.setdefault(_stamp_ns(msg), time.monotonic())
 
 
 def run(args: argparse.Namespace) -> int:

@@ -78,7 +78,7 @@ def _make_node_class() -> type:
     from zone_group_ros.ros.node_base import CallbackErrors, declare_parameter_table, guarded
     from zone_group_ros.ros.tools.bag_qos import adapt_request_to_offers, describe, to_bag_qos
 
-    class RecorderNode(Node):  # type: ignore[misc]
+    class RecorderNode(Node):
         """Records topics into an MCAP bag; :attr:`done` completes after ``duration``."""
 
         def __init__(self, **kwargs: Any) -> None:

@@ -9,6 +9,10 @@ import argparse
 import json
 import sys
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # rclpy only when a topic command runs (`zone-group --help` does not load it)
+    from rclpy.node import Node
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,13 +45,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help='publisher reliability, depth 100 (default reliable)')
 
 
-def _list_topics(node: object, args: argparse.Namespace) -> int:
+def _list_topics(node: Node, args: argparse.Namespace) -> int:
     import rclpy
 
     start = time.monotonic()
     while True:
         rclpy.spin_once(node, timeout_sec=0.1)
-        topics = dict(node.get_topic_names_and_types())  # type: ignore[attr-defined]
+        topics = dict(node.get_topic_names_and_types())
         waited = time.monotonic() - start
         if waited >= args.wait and all(t in topics for t in args.expect):
             break
@@ -105,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
             with open(text[1:], encoding='utf-8') as fh:
                 text = fh.read()
         data = yaml.safe_load(text) or {}
+        assert cls is not None  # (only `list` has no type)
         msg = dict_to_message(cls, data)
         publisher = node.create_publisher(cls, args.topic, qos)
         deadline = time.monotonic() + args.wait_timeout
