@@ -24,7 +24,7 @@ def main() -> int:
     """Measure and print; returns the exit code."""
     root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / '..' / 'shared' / 'data' / 'mot17'
     hog = cv2.HOGDescriptor()
-    hog.setSVMDetector(cv2.HOGDescriptor.getDefaultPeopleDetector())
+    hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), dtype=np.float32))
     rows = []
     for seq in SEQUENCES:
         seq_dir = root / seq

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -151,7 +151,7 @@ def convert_sequence(seq: ImageSequence, out: Path, *, labels: Mapping[int, Mapp
     t0 = time.perf_counter()
     with BagWriter(Path(out), atomic=True, typestore=store) as bag:
         _add_topics(bag, raw_images, labels is not None, detections is not None)
-        iterator = numbers
+        iterator: Iterable[int] = numbers
         bar = None
         if progress:
             from tqdm import tqdm

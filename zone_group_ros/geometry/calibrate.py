@@ -130,7 +130,8 @@ def self_calibrate(boxes_xywh: ArrayLike, camera: CameraModel, cues: CueModel | 
     dof = max(1, res.size - 2)
     s2 = float(np.sum(res ** 2) / dof)
     try:
-        cov = np.linalg.inv(fit.jac.T @ fit.jac) * s2
+        jac = np.asarray(fit.jac, dtype=np.float64)  # dense (the default jac='2-point'), whatever the stubs allow
+        cov = np.linalg.inv(jac.T @ jac) * s2
     except np.linalg.LinAlgError:
         raise GeometryError('self-calibration failed: the boxes do not determine height and pitch') from None
     height_sd = math.hypot(math.sqrt(max(cov[0, 0], 0.0)), height * cues.sigma_person / cues.person_height)

@@ -24,6 +24,7 @@ way; mode ``associate`` (the default) ignores input ids, as for a detector's out
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -160,11 +161,12 @@ class Associator:
         n = len(pedestrians)
         feet = np.array([p.box.foot for p in pedestrians], dtype=np.float64).reshape(n, 2)
         heights = np.array([p.box.h for p in pedestrians], dtype=np.float64)
+        matched: Mapping[int, Track | None]
         if self.params.mode == 'given':
             ids = [int(p.id) for p in pedestrians]
             if len(set(ids)) != n:
                 raise ValueError('track_ids given: an id appears twice in one frame')
-            matched: dict[int, Track | None] = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
+            matched = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
         else:
             matched = self._assign(feet, heights, time_s)
         track_ids = np.empty(n, dtype=np.int64)

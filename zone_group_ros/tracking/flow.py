@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -258,14 +259,14 @@ class FlowTracker:
 
     def _gray(self, image: NDArray[np.uint8], x0: int, y0: int, x1: int, y1: int, factor: float,
               size: tuple[int, int] | None = None) -> NDArray[np.uint8]:
-        part = image[y0:y1, x0:x1]
+        part: NDArray[Any] = image[y0:y1, x0:x1]  # (OpenCV's stubs type every result as any number array)
         if part.ndim == 3:
             part = cv2.cvtColor(part, cv2.COLOR_BGR2GRAY) if part.shape[2] == 3 else part[:, :, 0]
         if factor != 1.0:
             if size is None:
                 size = (max(1, int(round((x1 - x0) * factor))), max(1, int(round((y1 - y0) * factor))))
             part = cv2.resize(part, size, interpolation=cv2.INTER_AREA if factor < 1.0 else cv2.INTER_LINEAR)
-        return np.ascontiguousarray(part)  # type: ignore[return-value]
+        return np.ascontiguousarray(part)
 
     def _crop(self, image: NDArray[np.uint8], box: Box) -> _Crop | None:
         x0, y0, x1, y1, factor = self._region(box)
@@ -304,7 +305,7 @@ class FlowTracker:
         mask = np.zeros((h, w), np.uint8)
         mask[max(0, iy0 - band):iy1 + band, max(0, ix0 - band):ix1 + band] = 255
         # (None when the image has no corner at all, whatever the OpenCV stubs say)
-        corners: NDArray[np.float32] | None = cv2.goodFeaturesToTrack(
+        corners: NDArray[Any] | None = cv2.goodFeaturesToTrack(
             prev.gray, p.max_points + (p.max_points // 2 if band else 0), 0.01, spacing, mask=mask, blockSize=3)
         if corners is None:
             self._fail('too few corners')

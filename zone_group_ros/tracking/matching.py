@@ -66,6 +66,6 @@ def match_groups(groups: Sequence[Group], tracked: Sequence[Group], member_weigh
         return {}
     scores = match_scores(groups, tracked, member_weight)
     rows, cols = linear_sum_assignment(scores, maximize=True)
-    return {int(r): tracked[c].id for r, c in zip(rows, cols, strict=True)
+    return {int(r): tracked[int(c)].id for r, c in zip(rows, cols, strict=True)
             if scores[r, c] >= min_score and scores[r, c] > 0.0}
 
