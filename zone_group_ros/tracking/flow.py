@@ -282,14 +282,15 @@ class FlowTracker:
             levels += 1
         return levels
 
-    def _track(self, image: NDArray[np.uint8], box: Box, prev: _Crop) -> Box | None:
+    def _corners(self, box: Box, prev: _Crop) -> tuple[NDArray[Any], int, float, int] | None:
+        """The points to follow in ``prev``: corners in the box first, then those of the background band.
+
+        Returns ``(points (N, 1, 2), how many are in the box, the box's side in crop pixels, the band's width)``,
+        or None (and :attr:`failure` says why) when the box holds too few corners.
+        """
         p = self.params
         f = prev.factor
         h, w = prev.gray.shape[:2]
-        if min(h, w) < p.win_size:
-            self._fail('crop smaller than the window')
-            return None
-        cur = self._gray(image, prev.x0, prev.y0, prev.x1, prev.y1, f, size=(w, h))
         # the box in crop pixels, and a mask of it for the corner search
         bx0, by0 = (box.x - prev.x0) * f, (box.y - prev.y0) * f
         bx1, by1 = (box.x2 - prev.x0) * f, (box.y2 - prev.y0) * f
@@ -318,6 +319,20 @@ class FlowTracker:
             return None
         n_in = min(n_in, p.max_points)
         allp = np.ascontiguousarray(np.concatenate([c[in_box][:n_in], c[~in_box]]).reshape(-1, 1, 2))
+        return allp, n_in, side, band
+
+    def _track(self, image: NDArray[np.uint8], box: Box, prev: _Crop) -> Box | None:
+        p = self.params
+        f = prev.factor
+        h, w = prev.gray.shape[:2]
+        if min(h, w) < p.win_size:
+            self._fail('crop smaller than the window')
+            return None
+        cur = self._gray(image, prev.x0, prev.y0, prev.x1, prev.y1, f, size=(w, h))
+        found = self._corners(box, prev)
+        if found is None:
+            return None
+        allp, n_in, side, band = found
         levels = self._levels(prev.gray)
         win = (p.win_size, p.win_size)
         fwd, st1, err = cv2.calcOpticalFlowPyrLK(prev.gray, cur, allp, None, winSize=win, maxLevel=levels,
