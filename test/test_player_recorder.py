@@ -430,7 +430,7 @@ def test_record_all_with_bounded_sequences_strings_and_chars(tmp_path: Path, pro
     assert 'skipping /goals: message type nope_msgs/msg/Missing is not known' in err, err[-3000:]
     with BagReader(tmp_path / 'rec') as reader:
         assert '/goals' not in reader.topics
-        for topic, (cls, _) in types.items():
+        for topic, (_cls, _) in types.items():
             if topic == '/goals':
                 continue
             info = reader.topics[topic]

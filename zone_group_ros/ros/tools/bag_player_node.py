@@ -124,12 +124,12 @@ class BagPlayerNode(Node):
             raise BagError(f"{self._values['bag']}: the bag has no message to play")
         self._clock_pub = None
         if self._values['clock']:
-            from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+            from rosgraph_msgs.msg import Clock
 
             self._clock_pub = self.create_publisher(Clock, '/clock', 10)
             self._clock_cls = Clock
         self.stats = PlayStats()
-        self.topic_counts: dict[str, int] = {t: 0 for t in self._topic_pubs}
+        self.topic_counts: dict[str, int] = dict.fromkeys(self._topic_pubs, 0)
         self.done: Future = Future()
         self._stop = threading.Event()
         self._rate_changed = threading.Event()
@@ -252,7 +252,7 @@ class BagPlayerNode(Node):
     def finish(self) -> None:
         """At shutdown (``run_node``): a playback failure is raised, not lost in the playback thread."""
         if self.done.done() and self.done.exception() is not None:
-            raise self.done.exception()  # type: ignore[misc]
+            raise self.done.exception()
 
     def destroy_node(self) -> None:
         """Stop playback, close the bag, destroy the node."""
