@@ -140,7 +140,7 @@ def violations(imports: Iterable[tuple[str, str, int]]) -> list[str]:
 def test_every_package_has_a_layer() -> None:
     packages = {p.name for p in ROOT.iterdir() if (p / '__init__.py').is_file()}
     assert packages <= set(LAYERS) - {'base'}, f'give these a layer in LAYERS: {sorted(packages - set(LAYERS))}'
-    assert CORE == {name for name, rank in LAYERS.items() if rank == LAYERS['grouping']}
+    assert {name for name, rank in LAYERS.items() if rank == LAYERS['grouping']} == CORE
 
 
 def test_no_module_imports_a_layer_above_its_own() -> None:

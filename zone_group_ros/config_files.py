@@ -27,7 +27,7 @@ def find_config(name: str) -> Path:
         from ament_index_python.packages import get_package_share_directory
 
         installed = Path(get_package_share_directory('zone_group_ros')) / 'config' / name
-    except Exception as exc:  # noqa: BLE001 - PackageNotFoundError, or no AMENT_PREFIX_PATH at all
+    except Exception as exc:
         raise ConfigError(f'config/{name} not found in {SOURCE_CONFIG} nor in an ament install ({exc})') from exc
     if not installed.is_file():
         raise ConfigError(f'config/{name} not found in {SOURCE_CONFIG} nor in {installed.parent}')
@@ -48,7 +48,7 @@ def write_params(base: Path, out: Path, overrides: Mapping[str, Mapping[str, Any
     Path
         ``out``.
     """
-    import yaml  # noqa: PLC0415 - only the commands that write parameter files need it
+    import yaml
 
     data = yaml.safe_load(base.read_text()) or {}
     for node, values in overrides.items():

@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _play(bag: Path, rate: float, env: dict[str, str], topics: list[str], tmp: Path, name: str,
           subscriber: bool) -> tuple[float, int, float]:
     """Play ``bag`` at ``rate``; returns (seconds, messages, MB) as the player reports them."""
-    from zone_group_ros.bags.reader import BagReader  # noqa: PLC0415
+    from zone_group_ros.bags.reader import BagReader
 
     rec = None
     if subscriber:
@@ -69,12 +69,12 @@ def _play(bag: Path, rate: float, env: dict[str, str], topics: list[str], tmp: P
 
 def run(args: argparse.Namespace) -> int:
     """Generate, convert, play; print the figures."""
-    from zone_group_ros.bags.convert import TOPIC_COMPRESSED, convert_sequence  # noqa: PLC0415
-    from zone_group_ros.bags.reader import BagReader  # noqa: PLC0415
-    from zone_group_ros.datasets.groups_csv import read_group_labels  # noqa: PLC0415
-    from zone_group_ros.datasets.mot import open_mot_sequence  # noqa: PLC0415
-    from zone_group_ros.datasets.synth import generate_sequence  # noqa: PLC0415
-    from zone_group_ros.datasets.synth_scene import SynthConfig  # noqa: PLC0415
+    from zone_group_ros.bags.convert import TOPIC_COMPRESSED, convert_sequence
+    from zone_group_ros.bags.reader import BagReader
+    from zone_group_ros.datasets.groups_csv import read_group_labels
+    from zone_group_ros.datasets.mot import open_mot_sequence
+    from zone_group_ros.datasets.synth import generate_sequence
+    from zone_group_ros.datasets.synth_scene import SynthConfig
 
     width, height = (int(v) for v in args.size.lower().split('x'))
     tmp = Path(tempfile.mkdtemp(prefix='zone-group-bench-bags-')) if args.keep is None else args.keep

@@ -38,7 +38,7 @@ TRACKER_STATUS = 'tracker_node: tracking'
 
 
 def _tracker_defaults() -> dict:
-    from zone_group_ros.ros.tracker_node import PARAMETERS  # noqa: PLC0415 - rclpy only when the bench runs
+    from zone_group_ros.ros.tracker_node import PARAMETERS
     return PARAMETERS
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -117,7 +117,7 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
     overrides = _override(args.set)
-    TRACKER_DEFAULTS = _tracker_defaults()  # noqa: N806
+    TRACKER_DEFAULTS = _tracker_defaults()
     overrides.setdefault('tracker_node', {})['tracker'] = tracker
     # A camera's pipeline: the tracker node's own overload defaults (the replay config holds keyframes back).
     for name in ('max_latency', 'overload_policy'):

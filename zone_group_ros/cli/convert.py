@@ -45,10 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Convert; print a summary line."""
-    from zone_group_ros.bags.convert import convert_sequence  # noqa: PLC0415
-    from zone_group_ros.datasets.groups_csv import read_group_labels  # noqa: PLC0415
-    from zone_group_ros.datasets.kitti import open_kitti_sequence  # noqa: PLC0415
-    from zone_group_ros.datasets.mot import open_mot_sequence  # noqa: PLC0415
+    from zone_group_ros.bags.convert import convert_sequence
+    from zone_group_ros.datasets.groups_csv import read_group_labels
+    from zone_group_ros.datasets.kitti import open_kitti_sequence
+    from zone_group_ros.datasets.mot import open_mot_sequence
 
     labels_path: Path | None
     detections = None

@@ -43,16 +43,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Generate the sequence; print what was written, the time taken and, if asked, HOG's recall."""
-    import cv2  # noqa: PLC0415
-    from tqdm import tqdm  # noqa: PLC0415
+    import cv2
+    from tqdm import tqdm
 
-    from zone_group_ros.datasets.mot import read_mot_boxes  # noqa: PLC0415
-    from zone_group_ros.datasets.synth import (  # noqa: PLC0415
+    from zone_group_ros.datasets.mot import read_mot_boxes
+    from zone_group_ros.datasets.synth import (
         generate_sequence,
         hog_people,
         recall_at_iou,
     )
-    from zone_group_ros.datasets.synth_scene import SynthConfig  # noqa: PLC0415
+    from zone_group_ros.datasets.synth_scene import SynthConfig
 
     if args.hog_check < 0:
         raise ConfigError(f'--hog-check must be >= 0, got {args.hog_check}')

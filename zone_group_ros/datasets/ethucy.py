@@ -314,7 +314,7 @@ def fit_homography_from_splines(obsmat: Obsmat, splines: Sequence[NDArray[np.flo
     DatasetError
         If fewer than 8 tracks can be matched.
     """
-    import cv2  # noqa: PLC0415
+    import cv2
 
     to_pixel = np.array([[1.0, 0.0, width / 2.0], [0.0, -1.0, height / 2.0], [0.0, 0.0, 1.0]])
     spans = np.array([[s[0, 2], s[-1, 2]] for s in splines])
@@ -394,7 +394,7 @@ def synthesise_boxes(world_to_image: NDArray[np.float64], xy: NDArray[np.float64
 # --- conversion -------------------------------------------------------------------------------------------------
 
 def _image_size(path: Path) -> tuple[int, int]:
-    import cv2  # noqa: PLC0415
+    import cv2
 
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
@@ -545,8 +545,8 @@ def write_mot_sequence(conv: SceneConversion, out_dir: Path, reference: Path | N
     (``seqinfo.ini`` says so in ``imgNote``); use it as a background, never as input to a detector. ``seqinfo.ini`` records the source frame mapping
     (``sourceFirstFrame``, ``sourceFrameStep``) and where the homography came from.
     """
-    from zone_group_ros.datasets.groups_csv import write_group_labels  # noqa: PLC0415
-    from zone_group_ros.datasets.mot import write_mot_boxes  # noqa: PLC0415
+    from zone_group_ros.datasets.groups_csv import write_group_labels
+    from zone_group_ros.datasets.mot import write_mot_boxes
 
     out_dir = Path(out_dir)
     (out_dir / 'gt').mkdir(parents=True, exist_ok=True)

@@ -157,7 +157,7 @@ def open_kitti_sequence(images_dir: Path | None, labels_file: Path | None,
                 images[int(p.stem)] = p
     width = height = 0
     if images:
-        import cv2  # noqa: PLC0415  (only needed for the image size)
+        import cv2
         first = images[min(images)]
         img = cv2.imread(str(first), cv2.IMREAD_UNCHANGED)
         if img is None:

@@ -237,7 +237,7 @@ def _split_chains(graph: csr_matrix, comp: NDArray[np.int32], min_link_fraction:
     Two sub-groups merge only when at least ``min_link_fraction`` of the pairs between them are linked, so a
     chain A-B-C-D of neighbours in a crowd does not become one group.
     """
-    from sklearn.cluster import AgglomerativeClustering  # noqa: PLC0415
+    from sklearn.cluster import AgglomerativeClustering
 
     out = comp.astype(np.int64)
     next_label = int(out.max()) + 1 if out.size else 0
@@ -276,8 +276,8 @@ def propose_group_labels(frames: Mapping[int, Frame], frame_rate: float, params:
     ConfigError
         If ``frame_rate`` or a parameter is out of range.
     """
-    from scipy.sparse import coo_matrix  # noqa: PLC0415
-    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
     params.validate()
     if measures is None:
@@ -319,7 +319,7 @@ def mean_ari(proposed: Mapping[int, Mapping[int, int]], truth: Mapping[int, Mapp
     Only people present in both are compared; frames with fewer than ``min_people`` of them are skipped.
     Returns ``(mean ARI, frames scored)``; ``(nan, 0)`` when no frame qualifies.
     """
-    from sklearn.metrics import adjusted_rand_score  # noqa: PLC0415
+    from sklearn.metrics import adjusted_rand_score
 
     scores: list[float] = []
     for n, true_frame in truth.items():

@@ -80,7 +80,7 @@ def parse_device(device: str) -> tuple[str, int]:
         For anything else.
     """
     kind, _, index = str(device).partition(':')
-    if kind == 'cpu' and not index or kind in _PROVIDERS and (not index or index.isdigit()):
+    if (kind == 'cpu' and not index) or (kind in _PROVIDERS and (not index or index.isdigit())):
         return kind, int(index or 0)
     raise ConfigError(f"device must be cpu, cuda, cuda:<index>, tensorrt or tensorrt:<index>, got '{device}'")
 
@@ -267,7 +267,7 @@ class OnnxYoloDetector(Configurable):
         if inp.type not in ('tensor(float)', 'tensor(float16)'):
             raise DetectorError(f'{self.model_path}: input {inp.name} is {inp.type}; expected float32 or float16 '
                                 f'(an exported YOLO model takes 1x3xHxW floats in 0-1)')
-        if len(shape) != 4 or shape[1] != 3 or isinstance(shape[0], int) and shape[0] != 1:
+        if len(shape) != 4 or shape[1] != 3 or (isinstance(shape[0], int) and shape[0] != 1):
             raise DetectorError(f'{self.model_path}: input {inp.name} has shape {shape}; expected [1, 3, H, W]')
         dtype = np.float16 if inp.type == 'tensor(float16)' else np.float32
         fixed_h, fixed_w = (d if isinstance(d, int) and d > 0 else None for d in shape[2:])

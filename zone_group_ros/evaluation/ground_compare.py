@@ -55,7 +55,7 @@ def compare(name: str, frames: Mapping[int, Frame], truth: Mapping[int, Mapping[
 
 def camera_locator(camera: object, cues: object = None) -> Locator:
     """Positions (x, z) from boxes through a :class:`~zone_group_ros.geometry.camera.CameraModel`; NaN = none."""
-    from zone_group_ros.geometry.ground import locate_boxes  # noqa: PLC0415
+    from zone_group_ros.geometry.ground import locate_boxes
 
     def locate(frame: Frame) -> NDArray[np.float64]:
         est = locate_boxes(camera, frame.boxes_xywh(), cues)  # type: ignore[arg-type]
@@ -81,11 +81,11 @@ def homography_locator(world_to_image: NDArray[np.float64]) -> Locator:
 
 def run_all(data: Path, synth_dir: Path | None, kitti_labels: Path | None, cfg: Path) -> list[Comparison]:
     """Every comparison whose data is at hand (synthetic sequence folder, KITTI labels csv, ETH/UCY folder)."""
-    from zone_group_ros.datasets import ethucy, groups_csv, kitti, mot  # noqa: PLC0415
-    from zone_group_ros.evaluation.locate import KITTI_PERSON_HEIGHT  # noqa: PLC0415
-    from zone_group_ros.geometry.calibrate import calibrate_person_height  # noqa: PLC0415
-    from zone_group_ros.geometry.camera import CameraModel, Mounting, camera_from_kitti  # noqa: PLC0415
-    from zone_group_ros.geometry.ground import CueModel  # noqa: PLC0415
+    from zone_group_ros.datasets import ethucy, groups_csv, kitti, mot
+    from zone_group_ros.evaluation.locate import KITTI_PERSON_HEIGHT
+    from zone_group_ros.geometry.calibrate import calibrate_person_height
+    from zone_group_ros.geometry.camera import CameraModel, Mounting, camera_from_kitti
+    from zone_group_ros.geometry.ground import CueModel
 
     out: list[Comparison] = []
     if synth_dir is not None and (synth_dir / 'calib.txt').is_file():

@@ -136,7 +136,7 @@ def evaluate_kitti(labels_file: Path, calib_p2: NDArray[np.float64], mode: str =
 
 def kitti_table(kitti_dir: Path, sequences: Sequence[str] = ('0013', '0016')) -> list[LocateScore]:
     """Every mode on every sequence whose labels and calib are under ``kitti_dir`` (``training/...``)."""
-    from zone_group_ros.datasets.kitti import read_kitti_calib  # noqa: PLC0415
+    from zone_group_ros.datasets.kitti import read_kitti_calib
 
     out = []
     for seq in sequences:

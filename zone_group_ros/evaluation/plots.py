@@ -9,9 +9,9 @@ from typing import Any
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from zone_group_ros.grouping.groups import GroupingResult  # noqa: E402
+from zone_group_ros.grouping.groups import GroupingResult
 
 
 def method_bars(path: Path, rows: Sequence[Mapping[str, Any]], title: str) -> None:

@@ -292,7 +292,7 @@ def evaluate_to_folder(dataset: str, seq: Path, labels: Path | None, out: Path, 
     ConfigError
         An unknown method, or no labels file.
     """
-    from zone_group_ros.datasets.groups_csv import read_group_labels  # noqa: PLC0415
+    from zone_group_ros.datasets.groups_csv import read_group_labels
 
     unknown = [m for m in methods if m not in BOX_METHODS]
     if unknown:

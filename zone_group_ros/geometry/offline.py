@@ -62,7 +62,7 @@ def locate_frames(frames: Mapping[int, Frame], camera: CameraModel, cues: CueMod
 
 def write_positions(path: object, located: LocatedBoxes) -> None:
     """Write ``frame,id,x,z`` (metres, 3 decimals)."""
-    from pathlib import Path  # noqa: PLC0415
+    from pathlib import Path
 
     out = Path(str(path))
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -231,7 +231,7 @@ class GroupingParams:
             values = {}  # an empty 'ros__parameters:' section
         if not isinstance(values, dict):
             raise ConfigError(f'parameter file {path}: /{node_name} has no ros__parameters mapping')
-        from zone_group_ros.geometry.parameters import GROUND_PARAMETERS  # noqa: PLC0415
+        from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
 
         values = {k: v for k, v in values.items() if k not in GROUND_PARAMETERS}  # the node's camera parameters
         try:

@@ -226,7 +226,7 @@ def attach(node: Node) -> GroundFiller:
     """Declare :data:`~zone_group_ros.geometry.parameters.GROUND_PARAMETERS` on ``node`` (validated at start-up:
     a bad value raises ConfigError, refused with the reason at run time; ``camera_info_topic`` is read-only) and
     return its GroundFiller."""
-    from zone_group_ros.ros.node_base import declare_parameter_table, watch_parameters  # noqa: PLC0415
+    from zone_group_ros.ros.node_base import declare_parameter_table, watch_parameters
 
     values = declare_parameter_table(node, GROUND_PARAMETERS)  # validated
     watch_parameters(node, values, GROUND_PARAMETERS)
