@@ -167,6 +167,31 @@ def test_the_camera_info_callback_counts_in_the_nodes_diagnostics(bench: Any, mo
     assert b.values(name)['bad_camera_infos'] == '1'  # and the CameraInfo counts as a bad one
 
 
+def test_failing_ground_positions_are_counted_and_the_message_still_goes_out(bench: Any,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """ros/ground.py's ground computations: a bug there costs the ground points of that message, not the message."""
+    import zone_group_ros.ros.ground as ground
+    import zone_group_ros.ros.grouping_node as module
+
+    def broken(*args: Any, **kwargs: Any) -> Any:
+        raise RuntimeError('planted bug')
+
+    monkeypatch.setattr(ground, 'locate_boxes', broken)
+    b = bench(module.GroupingNode)
+    out: list[GroupArray] = []
+    b.own.create_subscription(GroupArray, '/keyframe_groups', out.append, 10)
+    info = CameraInfo(header=header(1), width=1920, height=1080,
+                      k=[1000.0, 0.0, 960.0, 0.0, 1000.0, 540.0, 0.0, 0.0, 1.0])
+    b.send(CameraInfo, '/camera/camera_info', [info], qos=10)
+    name = 'grouping_node: grouping'
+    assert b.spin_until(lambda: bool(b.values(name))), 'no /diagnostics'
+    b.send(PedestrianArray, '/pedestrians', [people(14)], qos=10)
+    assert b.spin_until(lambda: b.values(name).get('callback_errors.ground_positions') == '1'), b.values(name)
+    assert b.spin_until(lambda: [m.header.stamp.sec for m in out] == [14])
+    assert len(out[0].groups) == 2 and not any(g.ground.valid for g in out[0].groups)
+    assert b.values(name)['bad_camera_infos'] == '0'
+
+
 @pytest.mark.parametrize('bench', [['backend:=ground_truth', 'keyframe_interval:=1']], indirect=True)
 def test_detector_node_counts_a_failing_image_in_its_diagnostics(bench: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     import zone_group_ros.ros.detector_node as module
