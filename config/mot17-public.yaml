@@ -1,6 +1,6 @@
 # MOT17 replayed on the MOTChallenge public detections (det/det.txt: the FRCNN, SDP or DPM boxes every tracker of
 # the benchmark's public track starts from), the standard protocol of that benchmark. Identical to mot17.yaml
-# except the detector (test/test_public_detections.py checks that). Convert with the detections, then launch:
+# except the detector (test/ros/test_public_detections.py checks that). Convert with the detections, then launch:
 #   zone-group convert mot17 MOT17-09-FRCNN --detections det/det.txt --out mot17-09.bag
 #   zone-group launch --config config/mot17-public.yaml --bag mot17-09.bag
 /grouping_node:

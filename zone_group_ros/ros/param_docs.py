@@ -1,6 +1,6 @@
 """Render docs/parameters.md from the nodes' own parameter specs, so the documentation cannot drift.
 
-``python -m zone_group_ros.ros.param_docs > docs/parameters.md``; ``test/test_param_docs.py`` fails when the file is
+``python -m zone_group_ros.ros.param_docs > docs/parameters.md``; ``test/ros/test_param_docs.py`` fails when the file is
 out of date.
 """
 

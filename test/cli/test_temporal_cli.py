@@ -71,7 +71,7 @@ def test_real_eth_ucy_zara01_temporal_meets_the_target(tmp_path: Path, capsys: p
     scene = shared_data('eth-ucy-groups', 'UCY', 'zara01')
     seq = tmp_path / 'zara01'
     assert cli.main(['ethucy', str(scene), '--out', str(seq)]) == 0
-    config = Path(__file__).resolve().parents[1] / 'config' / 'ethucy.yaml'
+    config = Path(__file__).resolve().parents[2] / 'config' / 'ethucy.yaml'
     scores = {}
     for method in ('z-dbscan', 'temporal'):
         out = tmp_path / f'{method}.csv'

@@ -25,7 +25,7 @@ from zone_group_ros.datasets.mot import open_mot_sequence
 from zone_group_ros.errors import BagError, DatasetError
 from zone_group_ros.types import Box, Frame, Pedestrian
 
-DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data'
+DATA = Path(__file__).parents[2] / '..' / 'shared' / 'data'
 MOT17_02 = DATA / 'mot17' / 'MOT17-02-FRCNN'
 KITTI = DATA / 'kitti-tracking' / 'training'
 

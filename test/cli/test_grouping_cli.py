@@ -265,7 +265,7 @@ def test_real_mot17_02_ground_truth(method: str, tmp_path: Path, capsys: pytest.
     boxes = gt if method in MOT17_GROUPS else _subset(gt, tmp_path, 60)  # K-Means: 60 frames keep the test short
     out = tmp_path / 'labels.csv'
     assert cli.main(['group', '--method', method, '--boxes', str(boxes), '--out', str(out),
-                     '--config', str(Path(__file__).parents[1] / 'config' / 'mot17.yaml')]) == 0
+                     '--config', str(Path(__file__).parents[2] / 'config' / 'mot17.yaml')]) == 0
     frames = _check_labels(out, _expected_mot_rows(boxes))
     printed = capsys.readouterr().out
     if method in MOT17_GROUPS:
@@ -279,7 +279,7 @@ def test_real_kitti_0013_ground_truth(method: str, tmp_path: Path, capsys: pytes
     out = tmp_path / 'labels.csv'
     assert cli.main(['group', '--method', method, '--boxes', str(labels), '--format', 'kitti', '--out', str(out),
                      '--image-size', '1242x375',
-                     '--config', str(Path(__file__).parents[1] / 'config' / 'kitti.yaml')]) == 0
+                     '--config', str(Path(__file__).parents[2] / 'config' / 'kitti.yaml')]) == 0
     expected = 0
     for line in labels.read_text(encoding='utf-8').splitlines():
         cols = line.split()

@@ -219,7 +219,7 @@ def test_a_mistyped_value_is_one_line(value: str, reason: str, capsys: pytest.Ca
 
 def test_shipped_configs_pass_the_params_file_checks() -> None:
     """config/*.yaml serve every node at once: each node finds its section and knows every parameter in it."""
-    configs = sorted((Path(__file__).resolve().parents[1] / 'config').glob('*.yaml'))
+    configs = sorted((Path(__file__).resolve().parents[2] / 'config').glob('*.yaml'))
     assert configs
     camera = set(GROUND_PARAMETERS)  # ros/ground.py declares them on the grouping and tracker nodes
     tables = {'/detector_node': set(detector_node.PARAMETERS),

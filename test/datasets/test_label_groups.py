@@ -14,7 +14,7 @@ from zone_group_ros.datasets.mot import write_mot_boxes
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.types import Box, Frame, Pedestrian
 
-SHARED = Path(__file__).parents[1] / '..' / 'shared' / 'data'
+SHARED = Path(__file__).parents[2] / '..' / 'shared' / 'data'
 FPS = 10.0
 
 

@@ -26,7 +26,7 @@ from zone_group_msgs.msg import Pedestrian as PedestrianMsg  # noqa: E402
 
 DOMAIN = 110
 TIMEOUT = 60.0
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'mot17.yaml'
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'mot17.yaml'
 # The Fig. 7 situation (see test_clustering): (id, foot x, foot y, box width); boxes are w x 2.5w.
 FIG7 = [(10, 400, 1000, 100), (11, 520, 1000, 100), (12, 460, 900, 40), (13, 1400, 900, 40), (14, 1440, 900, 40),
         (15, 1000, 700, 20), (16, 1020, 700, 20)]

@@ -17,7 +17,7 @@ from zone_group_ros.grouping.groups import (
 )
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def ped(pid: int, foot_x: float, foot_y: float, w: float, **kw: object) -> Pedestrian:

@@ -17,7 +17,7 @@ from test_grouping_node import Driver, array, pedestrian  # noqa: E402
 from zone_group_msgs.msg import GroupArray, PedestrianArray  # noqa: E402
 
 DOMAIN = 75  # this file uses 75
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'mot17.yaml'
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'mot17.yaml'
 
 
 @pytest.fixture(scope='module')

@@ -14,7 +14,7 @@ from zone_group_ros.datasets.groups_csv import read_group_labels
 from zone_group_ros.datasets.mot import open_mot_sequence, read_mot_boxes, read_seqinfo
 from zone_group_ros.errors import DatasetError
 
-DATA = Path(__file__).parents[1] / '..' / 'shared' / 'data' / 'eth-ucy-groups'
+DATA = Path(__file__).parents[2] / '..' / 'shared' / 'data' / 'eth-ucy-groups'
 
 # image (row, col, 1) -> world metres: 40 px per metre, world origin at pixel (col 20, row 10)
 H_ROWCOL = np.array([[0.0, 1 / 40, -20 / 40], [1 / 40, 0.0, -10 / 40], [0.0, 0.0, 1.0]])

@@ -25,7 +25,7 @@ from zone_group_ros.datasets.synth_scene import SynthConfig
 from zone_group_ros.evaluation.online import score_run
 from zone_group_ros.evaluation.recording import read_recording
 
-REPO_CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'synthetic.yaml'
+REPO_CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'synthetic.yaml'
 FRAMES = 40
 
 
