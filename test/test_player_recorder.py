@@ -263,7 +263,7 @@ def test_player_parameters_at_run_time(source_bag: Path, monkeypatch: pytest.Mon
         result = node.set_parameters([Parameter('rate', value=0.0)])[0]
         assert (result.successful, result.reason) == (False, 'rate must be > 0, got 0.0')
         result = node.set_parameters([Parameter('bag', value='/elsewhere')])[0]
-        assert (result.successful, result.reason) == (False, 'bag is read at start-up only')
+        assert (result.successful, result.reason) == (False, 'Trying to set a read-only parameter: bag.')
         assert node.stats.messages == 0  # still waiting for 5 subscribers
     finally:
         if node is not None:
