@@ -196,9 +196,9 @@ def test_every_temporal_parameter_is_validated(name: str, value: float) -> None:
 
 
 def test_bad_modes_are_refused_and_group_frame_points_to_the_grouper() -> None:
-    with pytest.raises(ConfigError, match="track_ids 'guess'"):
+    with pytest.raises(ConfigError, match=r"^track_ids must be one of associate, given, got 'guess'$"):
         GroupingParams(track_ids='guess')
-    with pytest.raises(ConfigError, match="temporal_base_method 'temporal'"):
+    with pytest.raises(ConfigError, match=r"^temporal_base_method must be one of kmeans, dbscan, grid, z-kmeans, z-dbscan, got 'temporal'$"):
         GroupingParams(temporal_base_method='temporal')
     with pytest.raises(ConfigError, match='TemporalGrouper'):
         group_frame(frame(0, [ped(1, 10.0, 500.0)]), PARAMS)
