@@ -51,6 +51,8 @@ class PipelineStats:
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
     #: per node process: CPU seconds (user + system) and share of one core over the played span
     cpu: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: messages the launcher's own monitor failed to read (logged by its guard; the pipeline is not affected)
+    monitor_callback_errors: int = 0
 
     def summary(self) -> dict[str, Any]:
         """Median / p95 latency per stage (ms) and output frame rate."""
@@ -78,6 +80,7 @@ class PipelineStats:
                                      for s in self.groups if s in self.image),
             'diagnostics': self.diagnostics,
             'cpu': self.cpu,
+            'monitor_callback_errors': self.monitor_callback_errors,
         }
 
 
@@ -171,6 +174,8 @@ class _Monitor:
         from sensor_msgs.msg import CameraInfo, CompressedImage, Image
         from zone_group_msgs.msg import GroupArray, PedestrianArray
 
+        from zone_group_ros.ros.node_base import callback_errors, guard
+
         self.pipe = pipe
         self.stats = stats
         self.cpu_start: dict[str, tuple[float, float]] = {}  # node -> (CPU s, monotonic s) at the first image
@@ -179,17 +184,21 @@ class _Monitor:
         image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
         # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
         sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
-        monitor.create_subscription(image_type, args.image_topic, self.on_image, sensor)
+        monitor.create_subscription(image_type, args.image_topic, guard(monitor, 'image')(self.on_image), sensor)
         # The player sends each frame's CameraInfo with the image's stamp: a few hundred bytes that a busy monitor
         # does not fall behind on as it does on 1080p images, so the earlier arrival of the two times the frame.
         info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
-        monitor.create_subscription(CameraInfo, info_topic, self.on_image, sensor)
-        monitor.create_subscription(PedestrianArray, '/pedestrians',
-                                    lambda m: _first_arrival(stats.pedestrians, m), reliable)
-        monitor.create_subscription(GroupArray, '/keyframe_groups',
-                                    lambda m: _first_arrival(stats.keyframe_groups, m), reliable)
-        monitor.create_subscription(GroupArray, '/pedestrian_groups', self.on_groups, reliable)
-        monitor.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 50)
+        monitor.create_subscription(CameraInfo, info_topic, guard(monitor, 'camera_info')(self.on_image), sensor)
+        monitor.create_subscription(PedestrianArray, '/pedestrians', guard(monitor, 'pedestrians')(
+            lambda m: _first_arrival(stats.pedestrians, m)), reliable)
+        monitor.create_subscription(GroupArray, '/keyframe_groups', guard(monitor, 'keyframe_groups')(
+            lambda m: _first_arrival(stats.keyframe_groups, m)), reliable)
+        monitor.create_subscription(GroupArray, '/pedestrian_groups', guard(monitor, 'pedestrian_groups')(
+            self.on_groups), reliable)
+        monitor.create_subscription(DiagnosticArray, '/diagnostics', guard(monitor, 'diagnostics')(
+            self.on_diagnostics), 50)
+        # a message the monitor cannot read is logged and counted (summary: monitor_callback_errors), never fatal
+        self.callback_errors = callback_errors(monitor)
 
     def on_image(self, msg: Any) -> None:
         now = time.monotonic()
@@ -359,6 +368,7 @@ def _play_and_drain(args: argparse.Namespace, pipe: Pipeline, monitor: _Monitor,
     monitor.spin_while(lambda: not drained(), bar, time.monotonic() + args.drain_timeout)
     monitor.record_cpu()
     monitor.spin_for(1.2)  # the recorder gets the last messages too (and the monitor the last /diagnostics)
+    monitor.stats.monitor_callback_errors = monitor.callback_errors.total
 
 
 def _stop_all(args: argparse.Namespace, pipe: Pipeline, stats: PipelineStats, expected: int, code: int) -> int:
@@ -376,6 +386,9 @@ def _stop_all(args: argparse.Namespace, pipe: Pipeline, stats: PipelineStats, ex
               f'/pedestrian_groups message within --drain-timeout; with best-effort image QoS a loaded '
               f'machine drops frames (the shipped configs use reliable); see the node logs in {pipe.log_dir}',
               file=sys.stderr)
+    if stats.monitor_callback_errors:
+        print(f'zone-group launch: warning: the monitor failed to read {stats.monitor_callback_errors} messages '
+              '(its timings miss them; see the log above)', file=sys.stderr)
     if args.stats is not None:
         args.stats.parent.mkdir(parents=True, exist_ok=True)
         args.stats.write_text(json.dumps({'expected_frames': expected, **stats.summary()}, indent=2))
