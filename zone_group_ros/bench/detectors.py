@@ -23,6 +23,7 @@ exported to a temporary file with torch. Benchmarks print; they assert nothing.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import tempfile
 import time
@@ -148,11 +149,11 @@ def run(args: argparse.Namespace) -> int:
                 for w, h in args.sizes:
                     image = bench_frame(w, h)
                     try:
-                        total, cpu = _time(lambda: detector.detect(image), frames, args.warmup)
+                        total, cpu = _time(functools.partial(detector.detect, image), frames, args.warmup)
                         infer = '-'
                         if backend == 'onnx':
                             blob = detector.preprocess(image)[0]
-                            infer = f'{float(np.median(_time(lambda: detector.infer(blob), frames, 1)[0])):.1f}'
+                            infer = f'{float(np.median(_time(functools.partial(detector.infer, blob), frames, 1)[0])):.1f}'
                     except ZoneGroupError as exc:
                         print(f'{backend:11s} {device:10s} {w}x{h}: failed: {exc}', flush=True)
                         status = 1
