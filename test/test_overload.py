@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import pytest
 from hypothesis import given, settings
@@ -96,7 +97,7 @@ def test_a_slow_tracker_gets_frames_coasted_and_the_lag_stays_bounded() -> None:
     assert actions.count(Action.COAST) > 30 and actions.count(Action.TRACK) > 100
     assert max(run.latency.values()) <= 0.5 * 0.1 + 0.05 + 1e-9  # waited at most half the budget, then tracked
     tracked = [i for i, a in run.answered.items() if a is Action.TRACK]
-    assert max(b - a for a, b in zip(tracked, tracked[1:])) < 30  # the cost decays: tracked again and again
+    assert max(b - a for a, b in pairwise(tracked)) < 30  # the cost decays: tracked again and again
 
 
 def test_with_drop_the_late_frames_are_dropped_but_never_keyframes() -> None:

@@ -130,7 +130,7 @@ def test_components_take_their_defaults_from_their_spec() -> None:
     assert (config.backend, config.scale, config.buffer_size, config.threads) == ('flow', 0.5, 90, 2)
     assert config.to_params() == TRACKING_PARAMETERS.defaults()
     assert TrackingConfig.from_params({'tracker': 'csrt', 'scale': 1}).scale == 1.0
-    with pytest.raises(ConfigError, match="^tracker must be one of csrt, kcf, flow, got 'csrtt'$"):
+    with pytest.raises(ConfigError, match=r"^tracker must be one of csrt, kcf, flow, got 'csrtt'$"):
         TrackingConfig(backend='csrtt').validate()
     assert GroupingParams().to_dict() == GROUPING_PARAMETERS.ros_defaults()
 
@@ -143,7 +143,7 @@ def test_cross_field_checks_are_named_beside_the_spec() -> None:
     table = TABLE.with_checks(Check('no flow at full scale', ('tracker', 'scale'),
                                     lambda v: 'flow needs scale < 1' if v['tracker'] == 'flow' and v['scale'] == 1
                                     else None))
-    with pytest.raises(ConfigError, match='^flow needs scale < 1$'):
+    with pytest.raises(ConfigError, match=r'^flow needs scale < 1$'):
         validate(table, {'tracker': 'flow', 'scale': 1.0})
     assert 'k_min' not in table.without('k_min') and not table.without('k_min').checks[:-1]
 
@@ -155,5 +155,5 @@ def test_detector_arguments_come_from_the_spec() -> None:
     assert detector_arguments('fasterrcnn', values)['max_size'] == 1333
     assert detector_arguments('ssdlite', values, live=True) == {'score_threshold': None, 'classes': ('person',),
                                                                 'max_detections': 100, 'tiling': False}
-    with pytest.raises(ConfigError, match="^device must be"):
+    with pytest.raises(ConfigError, match=r"^device must be"):
         validate(DETECTOR_PARAMETERS, {'device': 'gpu'})

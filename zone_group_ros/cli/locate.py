@@ -72,10 +72,7 @@ def run(args: argparse.Namespace) -> int:
         camera = camera_from_kitti(kitti.read_kitti_calib(args.calib).p2, mounting)
     else:
         camera = CameraModel.from_yaml(args.camera_info, mounting)
-    if args.format == 'mot':
-        frames = mot.read_mot_boxes(args.boxes)
-    else:
-        frames = kitti.read_kitti_boxes(args.boxes)
+    frames = mot.read_mot_boxes(args.boxes) if args.format == 'mot' else kitti.read_kitti_boxes(args.boxes)
     rules = filtering.FilterRules(pedestrian_classes=filtering.DEFAULT_PEDESTRIAN_CLASSES, require_consider=True,
                                   min_visibility=0.0, horizon_ratio=0.0)
     kept = {n: filtering.filter_frame(f, rules) for n, f in frames.items()}

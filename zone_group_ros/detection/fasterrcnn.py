@@ -64,7 +64,7 @@ class FasterRCNNDetector(Configurable):
             raise ConfigError(f'need 1 <= min_size <= max_size, got {min_size} and {max_size}')
         if num_threads < 0:
             raise ConfigError(f'num_threads must be >= 0, got {num_threads}')
-        torch, torchvision = _import_torch()
+        torch, _ = _import_torch()  # (torchvision: imported below, its import checked here)
         if device.startswith('cuda') and not torch.cuda.is_available():
             raise DetectorError(f"device '{device}' requested but torch.cuda.is_available() is False")
         if num_threads:

@@ -85,7 +85,7 @@ def birds_eye(path: Path, tracks: Mapping[int, Sequence[tuple[float, float, floa
     for k, (gid, pts) in enumerate(sorted(tracks.items())):
         if not pts:
             continue
-        t, x, z = zip(*sorted(pts))
+        _, x, z = zip(*sorted(pts))  # sorted by time, which is not plotted
         color = cmap(k % 20)
         ax.plot(x, z, '-', color=color, lw=1.2, alpha=0.8)
         ax.scatter(x, z, s=8, color=color, alpha=0.5)

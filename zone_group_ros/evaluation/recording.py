@@ -134,7 +134,7 @@ def _end_to_end_summary(e2e: Any, nan_none: Any) -> dict[str, Any]:
 
     out: dict[str, Any] = {'true_pedestrians': e2e.true_pedestrians, 'found_pedestrians': e2e.found_pedestrians,
                            'pedestrian_recall': nan_none(e2e.pedestrian_recall)}
-    for (t, score), name in zip(e2e.scores.items(), E2E_NAMES):
+    for score, name in zip(e2e.scores.values(), E2E_NAMES):
         out[name] = {'precision': nan_none(score.precision), 'recall': nan_none(score.recall),
                      'f1': nan_none(score.f1), 'matched': score.true_positives, 'predicted': score.predicted,
                      'true': score.truth}

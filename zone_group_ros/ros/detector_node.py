@@ -19,6 +19,7 @@ detections per keyframe, drops and detection latency about once per ``diagnostic
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 import time
@@ -383,10 +384,8 @@ class DetectorNode(Node):
                     self._queue.put_nowait(None)
                     break
                 except queue.Full:
-                    try:
+                    with contextlib.suppress(queue.Empty):
                         self._queue.get_nowait()
-                    except queue.Empty:
-                        pass
             self._worker.join(timeout=30.0)
 
 
