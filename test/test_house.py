@@ -19,16 +19,6 @@ MAX_LINES = 80
 REASON = 'Long because:'
 PACKAGE = Path(zone_group_ros.__file__).parent
 
-# TEMPORARY (issue 17 merge): files being edited on other branches; the lead removes this list after the merge.
-# (module path relative to the package, function qualified name) -> its length when this list was written.
-TEMPORARY_LONG = {
-    ('bench/yolo_standin.py', 'build_model'): 94,
-    ('datasets/synth_render.py', 'draw_person'): 92,
-    ('evaluation/report.py', 'run'): 114,
-    ('grouping/groups.py', 'group_frame'): 85,
-}
-
-
 def long_functions(source: str, max_lines: int = MAX_LINES) -> list[tuple[str, int, int]]:
     """``(qualified name, first line, length)`` of each function over ``max_lines`` lines without a reason."""
     found: list[tuple[str, int, int]] = []
@@ -65,14 +55,8 @@ def test_no_function_is_over_80_lines_without_a_reason() -> None:
     found = package_long_functions()
     offenders = [f'zone_group_ros/{rel}:{line} {name} is {length} lines (split it, or say why in its docstring: '
                  f'a line starting "{REASON}")'
-                 for (rel, name), (line, length) in sorted(found.items()) if (rel, name) not in TEMPORARY_LONG]
+                 for (rel, name), (line, length) in sorted(found.items())]
     assert not offenders, '\n'.join(offenders)
-
-
-def test_the_temporary_list_only_names_functions_that_are_still_long() -> None:
-    found = package_long_functions()
-    stale = sorted(f'{rel} {name}' for rel, name in TEMPORARY_LONG if (rel, name) not in found)
-    assert not stale, f'no longer long (or moved): remove from TEMPORARY_LONG: {", ".join(stale)}'
 
 
 def test_the_checker_finds_a_long_function_nested_ones_too_and_accepts_a_reason() -> None:

@@ -27,12 +27,11 @@ STRIDES = (8, 16, 32)
 REG_MAX = 16
 
 
-def build_model(seed: int = 0) -> Any:
-    """The stand-in as a torch ``nn.Module`` in eval mode (random weights from ``seed``)."""
+def _blocks() -> tuple[Any, Any, Any]:
+    """The YOLO11-style building blocks ``Conv``, ``C2f`` and ``SPPF`` (torch classes, defined here because torch
+    is imported lazily: it is an optional dependency)."""
     import torch
     from torch import nn
-
-    torch.manual_seed(seed)
 
     class Conv(nn.Sequential):
         def __init__(self, c1: int, c2: int, k: int = 1, s: int = 1, groups: int = 1) -> None:
@@ -73,7 +72,23 @@ def build_model(seed: int = 0) -> Any:
                 y.append(self.pool(y[-1]))
             return self.cv2(torch.cat(y, 1))
 
+    return Conv, C2f, SPPF
+
+
+def build_model(seed: int = 0) -> Any:
+    """The stand-in as a torch ``nn.Module`` in eval mode (random weights from ``seed``)."""
+    import torch
+    from torch import nn
+
+    torch.manual_seed(seed)
+    Conv, C2f, SPPF = _blocks()
+
     class StandIn(nn.Module):
+        # the buffers registered below (nn.Module types attributes it does not know as Tensor | Module)
+        anchors: torch.Tensor
+        strides: torch.Tensor
+        bins: torch.Tensor
+
         def __init__(self) -> None:
             super().__init__()
             self.stem = nn.Sequential(Conv(3, 16, 3, 2), Conv(16, 32, 3, 2), C2f(32, 64, 0.25))
@@ -87,11 +102,13 @@ def build_model(seed: int = 0) -> Any:
             chans = (64, 128, 256)
             self.box = nn.ModuleList(nn.Sequential(Conv(c, 64, 3), Conv(64, 64, 3), nn.Conv2d(64, 4 * REG_MAX, 1))
                                      for c in chans)
-            self.cls = nn.ModuleList(nn.Sequential(Conv(c, c, 3, groups=c), Conv(c, 80), Conv(80, 80, 3, groups=80),
-                                                   Conv(80, 80), nn.Conv2d(80, NUM_CLASSES, 1)) for c in chans)
-            for head, s in zip(self.cls, STRIDES):  # Ultralytics' prior: few confident boxes on random input
-                head[-1].bias.data.fill_(math.log(5 / NUM_CLASSES / (INPUT_SIZE / s) ** 2))
-                head[-1].weight.data.mul_(0.01)
+            heads = [nn.Sequential(Conv(c, c, 3, groups=c), Conv(c, 80), Conv(80, 80, 3, groups=80), Conv(80, 80),
+                                   nn.Conv2d(80, NUM_CLASSES, 1)) for c in chans]
+            self.cls = nn.ModuleList(heads)
+            for head, s in zip(heads, STRIDES):  # Ultralytics' prior: few confident boxes on random input
+                logits = head[-1]  # (get_parameter: typed, where the attributes of a Module are not)
+                logits.get_parameter('bias').data.fill_(math.log(5 / NUM_CLASSES / (INPUT_SIZE / s) ** 2))
+                logits.get_parameter('weight').data.mul_(0.01)
             anchors, strides = [], []
             for s in STRIDES:
                 n = INPUT_SIZE // s

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from itertools import pairwise
 
 import cv2
 import numpy as np
@@ -112,98 +113,123 @@ def render_background(camera: Camera, street: Street, rng: np.random.Generator) 
     return np.clip(img.astype(np.float32) + tex, 0, 255).astype(np.uint8)
 
 
+#: Body proportions of :func:`draw_person`, fractions of the height measured down from the top of the head.
+_LEG_T, _ARM_T = 0.075, 0.05  # leg and arm line thickness
+_HIP_Y = 0.52
+_ANKLE_Y = 1.0 - _LEG_T / 2.0 - 0.003  # round line caps end at the foot line
+_SH_Y = 0.19  # shoulders
+
+
+class _Body:
+    """Drawing in a person's body coordinates: x from the box centre, y down from the head top, both fractions of
+    the box height; every line keeps half its thickness away from the box edges."""
+
+    def __init__(self, img: NDArray[np.uint8], p: PersonState) -> None:
+        b = p.full_box
+        self.img = img
+        self.hpx = b.h
+        self.cx, self.top = b.x + b.w / 2.0, b.y
+        self.half = WIDTH_RATIO / 2.0
+
+    def point(self, x: float, y: float) -> tuple[int, int]:
+        """A body point in sub-pixel image coordinates."""
+        return _pt(self.cx + x * self.hpx, self.top + y * self.hpx)
+
+    def limb(self, pts: Sequence[tuple[float, float]], thick: float, color: tuple[int, int, int]) -> None:
+        """A polyline of ``thick`` (a fraction of the height) through ``pts``, its round caps inside the box."""
+        t = max(1, int(round(thick * self.hpx)))
+        # Keep the round line caps inside the box.
+        mx, my = self.half - thick / 2.0 - 0.004, thick / 2.0 + 0.004
+        pts = [(min(max(x, -mx), mx), min(max(y, my), 1.0 - my)) for x, y in pts]
+        for (xa, ya), (xb, yb) in pairwise(pts):
+            cv2.line(self.img, self.point(xa, ya), self.point(xb, yb), color, t, cv2.LINE_AA, _SHIFT)
+
+    def torso(self, corners: Sequence[tuple[float, float]], color: tuple[int, int, int]) -> None:
+        """A filled polygon through body points."""
+        _poly(self.img, [(self.cx + x * self.hpx, self.top + y * self.hpx) for x, y in corners], color)
+
+
+def _draw_side_view(body: _Body, p: PersonState, s: float) -> float:
+    """Legs, torso and arms of a person crossing the street; returns the head's x offset."""
+    look, half, f = p.look, body.half, p.facing
+    # Three-quarter view while crossing: scissor legs whose thigh and shin angles follow the gait phase
+    # (the trailing knee bends), hips a little apart, a torso nearly as wide as from the front.
+    seg = (_ANKLE_Y - _HIP_Y) / 2.0
+    legs = []
+    for sign in (1.0, -1.0):  # far leg first, then near leg
+        a = SIDE_LEG_SWING * s * sign
+        hip = (-f * sign * SIDE_HIP_DX, _HIP_Y)
+        knee = (hip[0] + f * seg * math.sin(a), _HIP_Y + seg * math.cos(a))
+        bend = 0.3 * max(0.0, -s * sign)
+        ankle = (knee[0] + f * seg * math.sin(a - bend), knee[1] + seg * math.cos(a - bend))
+        legs.append((sign, hip, knee, ankle))
+    # The lower foot stands on the foot line (the legs stretch a little rather than the body bobbing).
+    drop = _ANKLE_Y - max(leg[3][1] for leg in legs)
+    for sign, hip, knee, ankle in legs:
+        color_scale = 0.8 if sign > 0 else 1.0
+        knee = (knee[0], knee[1] + drop / 2.0)
+        ankle = (float(np.clip(ankle[0], -half + 0.06, half - 0.06)), ankle[1] + drop)
+        body.limb([hip, knee, ankle], _LEG_T, scale_color(look.pants, color_scale))
+        toe = (float(np.clip(ankle[0] + f * 0.045, -half + 0.02, half - 0.02)), ankle[1] + 0.012)
+        body.limb([ankle, toe], 0.035, look.shoes)
+    tw = SIDE_TORSO_W * look.build
+    body.torso(((-tw, _SH_Y - 0.015), (tw, _SH_Y - 0.015), (0.085, _HIP_Y + 0.03), (-0.085, _HIP_Y + 0.03)),
+               look.shirt)
+    # Arms at the sides of the torso, swinging opposite to the legs.
+    for sign, scale in ((-1.0, 0.8), (1.0, 1.0)):
+        a = 0.35 * s * sign
+        shoulder = (-f * sign * (tw - 0.02), _SH_Y + 0.015)
+        elbow = (shoulder[0] + f * 0.16 * math.sin(a), shoulder[1] + 0.16 * math.cos(a))
+        hand = (elbow[0] + f * 0.14 * math.sin(a + 0.3), elbow[1] + 0.14 * math.cos(a + 0.3))
+        body.limb([shoulder, elbow], _ARM_T, scale_color(look.shirt, scale))
+        body.limb([elbow, hand], 0.042, look.skin)
+    return f * 0.01
+
+
+def _draw_front_view(body: _Body, p: PersonState, s: float) -> float:
+    """Legs, torso and arms of a person seen from the front or back; returns the head's x offset (0)."""
+    look = p.look
+    sh_w = 0.115 * look.build
+    # Front or back view: two straight legs a little apart, the swing leg lifted, arms at the sides.
+    for sign in (-1.0, 1.0):
+        lift = 0.03 * max(0.0, s * sign)
+        knee = (sign * 0.052, 0.745 - lift)
+        ankle = (sign * 0.055, _ANKLE_Y - lift)
+        body.limb([(sign * 0.05, _HIP_Y), knee, ankle], _LEG_T, look.pants)
+        body.limb([ankle, (sign * 0.06, _ANKLE_Y + 0.012 - lift)], 0.04, look.shoes)
+    body.torso(((-sh_w, _SH_Y - 0.015), (sh_w, _SH_Y - 0.015), (0.1, _HIP_Y + 0.03), (-0.1, _HIP_Y + 0.03)),
+               look.shirt)
+    for sign in (-1.0, 1.0):
+        swing = 0.02 * s * sign
+        shoulder = (sign * (sh_w - 0.015), _SH_Y + 0.01)
+        elbow = (sign * (sh_w + 0.025), 0.35 + swing)
+        hand = (sign * (sh_w + 0.035), 0.49 + swing)
+        body.limb([shoulder, elbow], _ARM_T, look.shirt)
+        body.limb([elbow, hand], 0.042, look.skin)
+    return 0.0
+
+
 def draw_person(img: NDArray[np.uint8], p: PersonState) -> None:
     """Draw a walking silhouette (head, torso, arms, legs) inside the person's unclipped box.
 
     Body proportions are fractions of the height H, measured down from the top of the head; every part keeps
     half its line thickness away from the box edges, so the drawing stays inside the box.
     """
-    b = p.full_box
-    hpx = b.h
-    cx, top = b.x + b.w / 2.0, b.y
+    body = _Body(img, p)
     look = p.look
-    half = WIDTH_RATIO / 2.0
-
-    def P(x: float, y: float) -> tuple[int, int]:
-        return _pt(cx + x * hpx, top + y * hpx)
-
-    def limb(pts: Sequence[tuple[float, float]], thick: float, color: tuple[int, int, int]) -> None:
-        t = max(1, int(round(thick * hpx)))
-        # Keep the round line caps inside the box.
-        mx, my = half - thick / 2.0 - 0.004, thick / 2.0 + 0.004
-        pts = [(min(max(x, -mx), mx), min(max(y, my), 1.0 - my)) for x, y in pts]
-        for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
-            cv2.line(img, P(xa, ya), P(xb, yb), color, t, cv2.LINE_AA, _SHIFT)
-
     s = math.sin(p.phase)
-    leg_t, arm_t = 0.075, 0.05
-    hip_y, ankle_y = 0.52, 1.0 - leg_t / 2.0 - 0.003  # round line caps end at the foot line
-    sh_y, sh_w = 0.19, 0.115 * look.build
-    if p.side_view:
-        f = p.facing
-        # Three-quarter view while crossing: scissor legs whose thigh and shin angles follow the gait phase
-        # (the trailing knee bends), hips a little apart, a torso nearly as wide as from the front.
-        seg = (ankle_y - hip_y) / 2.0
-        legs = []
-        for sign in (1.0, -1.0):  # far leg first, then near leg
-            a = SIDE_LEG_SWING * s * sign
-            hip = (-f * sign * SIDE_HIP_DX, hip_y)
-            knee = (hip[0] + f * seg * math.sin(a), hip_y + seg * math.cos(a))
-            bend = 0.3 * max(0.0, -s * sign)
-            ankle = (knee[0] + f * seg * math.sin(a - bend), knee[1] + seg * math.cos(a - bend))
-            legs.append((sign, hip, knee, ankle))
-        # The lower foot stands on the foot line (the legs stretch a little rather than the body bobbing).
-        drop = ankle_y - max(leg[3][1] for leg in legs)
-        for sign, hip, knee, ankle in legs:
-            color_scale = 0.8 if sign > 0 else 1.0
-            knee = (knee[0], knee[1] + drop / 2.0)
-            ankle = (float(np.clip(ankle[0], -half + 0.06, half - 0.06)), ankle[1] + drop)
-            limb([hip, knee, ankle], leg_t, scale_color(look.pants, color_scale))
-            toe = (float(np.clip(ankle[0] + f * 0.045, -half + 0.02, half - 0.02)), ankle[1] + 0.012)
-            limb([ankle, toe], 0.035, look.shoes)
-        tw = SIDE_TORSO_W * look.build
-        _poly(img, [(cx + x * hpx, top + y * hpx) for x, y in
-                    ((-tw, sh_y - 0.015), (tw, sh_y - 0.015), (0.085, hip_y + 0.03), (-0.085, hip_y + 0.03))],
-              look.shirt)
-        # Arms at the sides of the torso, swinging opposite to the legs.
-        for sign, scale in ((-1.0, 0.8), (1.0, 1.0)):
-            a = 0.35 * s * sign
-            shoulder = (-f * sign * (tw - 0.02), sh_y + 0.015)
-            elbow = (shoulder[0] + f * 0.16 * math.sin(a), shoulder[1] + 0.16 * math.cos(a))
-            hand = (elbow[0] + f * 0.14 * math.sin(a + 0.3), elbow[1] + 0.14 * math.cos(a + 0.3))
-            limb([shoulder, elbow], arm_t, scale_color(look.shirt, scale))
-            limb([elbow, hand], 0.042, look.skin)
-        head_dx = f * 0.01
-    else:
-        # Front or back view: two straight legs a little apart, the swing leg lifted, arms at the sides.
-        for sign in (-1.0, 1.0):
-            lift = 0.03 * max(0.0, s * sign)
-            knee = (sign * 0.052, 0.745 - lift)
-            ankle = (sign * 0.055, ankle_y - lift)
-            limb([(sign * 0.05, hip_y), knee, ankle], leg_t, look.pants)
-            limb([ankle, (sign * 0.06, ankle_y + 0.012 - lift)], 0.04, look.shoes)
-        _poly(img, [(cx + x * hpx, top + y * hpx) for x, y in
-                    ((-sh_w, sh_y - 0.015), (sh_w, sh_y - 0.015), (0.1, hip_y + 0.03), (-0.1, hip_y + 0.03))],
-              look.shirt)
-        for sign in (-1.0, 1.0):
-            swing = 0.02 * s * sign
-            shoulder = (sign * (sh_w - 0.015), sh_y + 0.01)
-            elbow = (sign * (sh_w + 0.025), 0.35 + swing)
-            hand = (sign * (sh_w + 0.035), 0.49 + swing)
-            arm = [shoulder, elbow]
-            limb(arm, arm_t, look.shirt)
-            limb([elbow, hand], 0.042, look.skin)
-        head_dx = 0.0
+    head_dx = _draw_side_view(body, p, s) if p.side_view else _draw_front_view(body, p, s)
     # Neck and head (the head top touches the box top).
-    limb([(head_dx, 0.12), (head_dx, sh_y)], 0.045, look.skin)
+    body.limb([(head_dx, 0.12), (head_dx, _SH_Y)], 0.045, look.skin)
     hr = 0.062
-    center = P(head_dx, hr)
-    axes = (int(round(0.052 * hpx * _ONE)), int(round(hr * hpx * _ONE)))
+    center = body.point(head_dx, hr)
+    axes = (int(round(0.052 * body.hpx * _ONE)), int(round(hr * body.hpx * _ONE)))
     face_front = (not p.side_view) and p.facing > 0
     cv2.ellipse(img, center, axes, 0.0, 0.0, 360.0, look.skin if face_front or p.side_view else look.hair,
                 -1, cv2.LINE_AA, _SHIFT)
     hair_axes = (axes[0], max(1, int(axes[1] * 0.55)))
-    cv2.ellipse(img, P(head_dx, hr * 0.75), hair_axes, 0.0, 180.0, 360.0, look.hair, -1, cv2.LINE_AA, _SHIFT)
+    cv2.ellipse(img, body.point(head_dx, hr * 0.75), hair_axes, 0.0, 180.0, 360.0, look.hair, -1, cv2.LINE_AA,
+                _SHIFT)
 
 
 class Renderer:
