@@ -8,6 +8,7 @@ that owns its memory (a message buffer may be reused after the callback returns)
 
 from __future__ import annotations
 
+import os
 from array import array
 from typing import Final
 
@@ -241,3 +242,14 @@ def encode_compressed(bgr: NDArray[np.uint8], format: str = 'jpeg', quality: int
     if not ok:
         raise ImageDecodeError(f"cannot encode image as '{format}'")
     return buf.tobytes()
+
+
+def read_bgr(path: str | os.PathLike[str]) -> NDArray[np.uint8] | None:
+    """``cv2.imread(path, cv2.IMREAD_COLOR)`` typed as what it returns: an ``(H, W, 3)`` uint8 BGR array, or None
+    when the file is missing or cannot be decoded.
+
+    OpenCV's stubs type every image as an array of any number type; IMREAD_COLOR always decodes to 8 bits, so the
+    ``astype`` here copies nothing and only tells the type checker.
+    """
+    image = cv2.imread(os.fspath(path), cv2.IMREAD_COLOR)
+    return None if image is None else image.astype(np.uint8, copy=False)

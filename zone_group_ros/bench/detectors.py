@@ -73,7 +73,7 @@ def bench_frame(width: int, height: int) -> NDArray[np.uint8]:
     """The fixed test frame at a size: blurred uniform noise, made at 1920x1080 and resized."""
     rng = np.random.default_rng(0)
     base = cv2.GaussianBlur(rng.integers(0, 256, (1080, 1920, 3), dtype=np.uint8), (0, 0), 3)
-    return cv2.resize(base, (width, height), interpolation=cv2.INTER_AREA)
+    return cv2.resize(base, (width, height), interpolation=cv2.INTER_AREA).astype(np.uint8, copy=False)
 
 
 def _time(fn: Callable[[], Any], frames: int, warmup: int) -> tuple[list[float], list[float]]:

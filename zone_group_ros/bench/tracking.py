@@ -98,16 +98,18 @@ def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0) -> li
 
 def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[BenchFrame]:
     """The first ``frames`` consecutive images present of a MOT17 sequence, resized, gt boxes on every frame."""
-    import cv2
-
     from zone_group_ros.datasets.mot import open_mot_sequence
+    from zone_group_ros.errors import DatasetError
+    from zone_group_ros.images import read_bgr
 
     seq = open_mot_sequence(seq_dir)
     out = []
     for k, n in enumerate(seq.frame_numbers[:frames]):
         if n not in seq.images:
             break
-        image = cv2.imread(str(seq.images[n]), cv2.IMREAD_COLOR)
+        image = read_bgr(seq.images[n])
+        if image is None:
+            raise DatasetError(f'{seq.images[n]}: cannot read image')
         small, factor = _resize(image, width)
         gt = _resize_frame(seq.boxes.get(n, Frame(n, [], seq.width, seq.height)), factor, small.shape[1],
                            small.shape[0])
@@ -157,9 +159,9 @@ def _variant_factory(name: str) -> Any:
     import cv2
 
     if name == 'mosse':
-        return lambda _backend, _scale: _LegacyTracker(cv2.legacy.TrackerMOSSE_create)
+        return lambda _backend, _scale: _LegacyTracker(cv2.legacy.TrackerMOSSE.create)
     if name == 'medianflow':
-        return lambda _backend, _scale: _LegacyTracker(cv2.legacy.TrackerMedianFlow_create)
+        return lambda _backend, _scale: _LegacyTracker(cv2.legacy.TrackerMedianFlow.create)
     if name == 'csrt-cheap':
         return lambda _backend, scale: _CheapCSRT(scale)
     return None

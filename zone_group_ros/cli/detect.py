@@ -126,6 +126,7 @@ def _label(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``zone-group detect``; returns the exit code."""
     import cv2
+    import numpy as np
 
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.detection.factory import make_detector
@@ -135,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
         evaluate_detector,
         mot_truth_and_ignore,
     )
+    from zone_group_ros.images import read_bgr
 
     if args.step < 1 or args.max_frames < 0 or args.warmup < 0:
         raise ConfigError('--step must be >= 1, --max-frames and --warmup >= 0')
@@ -155,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
 
             def samples(seq: Any = seq, numbers: list[int] = numbers) -> Any:
                 for n in numbers:
-                    image = cv2.imread(str(seq.images[n]))
+                    image = read_bgr(seq.images[n])
                     if image is None:
                         raise DatasetError(f'{seq.images[n]}: cannot read image')
                     frame = seq.boxes.get(n)
@@ -178,10 +180,11 @@ def run(args: argparse.Namespace) -> int:
                 lines = [line for n, peds in zip(numbers, result.pedestrians) for line in mot_det_lines(n, peds)]
                 _write(out_files['dir'] / f'{seq.name}.txt' if 'dir' in out_files else out_files[''], lines)
         else:
-            original = cv2.imread(str(path))
+            original = read_bgr(path)
             if original is None:
                 raise DatasetError(f'{path}: cannot read image')
-            image = cv2.resize(original, args.size, interpolation=cv2.INTER_AREA) if args.size else original
+            image = (cv2.resize(original, args.size, interpolation=cv2.INTER_AREA).astype(np.uint8, copy=False)
+                     if args.size else original)
             for _ in range(args.warmup):
                 detector.detect(image)
             result = evaluate_detector(detector, [(image, [], [])])
@@ -195,8 +198,6 @@ def run(args: argparse.Namespace) -> int:
     if '' in out_files and image_numbers:
         _write(out_files[''], image_lines)
     if len(args.inputs) > 1 or total.tp + total.fp + total.fn:
-        import numpy as np
-
         print(f'total: frames {len(times)}  ms/frame mean {float(np.mean(times)):.1f} median '
               f'{float(np.median(times)):.1f}  tp {total.tp} fp {total.fp} fn {total.fn} ignored {total.ignored}  '
               f'recall {total.recall:.3f}  precision {total.precision:.3f}')

@@ -43,7 +43,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Generate the sequence; print what was written, the time taken and, if asked, HOG's recall."""
-    import cv2
     from tqdm import tqdm
 
     from zone_group_ros.datasets.mot import read_mot_boxes
@@ -53,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
         recall_at_iou,
     )
     from zone_group_ros.datasets.synth_scene import SynthConfig
+    from zone_group_ros.errors import DatasetError
+    from zone_group_ros.images import read_bgr
 
     if args.hog_check < 0:
         raise ConfigError(f'--hog-check must be >= 0, got {args.hog_check}')
@@ -72,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
         picks = sorted({1 + round(i * (config.frames - 1) / max(k - 1, 1)) for i in range(k)})
         totals = {0.0: [0, 0], 0.9: [0, 0]}
         for n in picks:
-            image = cv2.imread(str(args.out / 'img1' / f'{n:06d}.jpg'))
+            image = read_bgr(args.out / 'img1' / f'{n:06d}.jpg')
+            if image is None:
+                raise DatasetError(f"{args.out / 'img1' / f'{n:06d}.jpg'}: cannot read image")
             dets = hog_people(image)
             truth = gt[n].pedestrians if n in gt else []
             for min_vis, tot in totals.items():

@@ -139,7 +139,7 @@ def letterbox(bgr: NDArray[np.uint8], in_w: int, in_h: int) -> tuple[NDArray[np.
                                                                         interpolation=cv2.INTER_LINEAR)
     padded = cv2.copyMakeBorder(resized, top, in_h - new_h - top, left, in_w - new_w - left, cv2.BORDER_CONSTANT,
                                 value=(PAD_VALUE, PAD_VALUE, PAD_VALUE))
-    return padded, gain, left, top
+    return padded.astype(np.uint8, copy=False), gain, left, top  # uint8 in, uint8 out (astype copies nothing)
 
 
 def metadata_names(meta: dict[str, str], source: str) -> tuple[str, ...] | None:
@@ -300,7 +300,7 @@ class OnnxYoloDetector(Configurable):
 
     def _probe(self, layout: str) -> tuple[str, int]:
         """Run the model once on a grey input: checks that it accepts the input size, finds the layout."""
-        blob = np.full((1, 3, self.input_h, self.input_w), PAD_VALUE / 255.0, dtype=self._dtype)
+        blob: NDArray[Any] = np.full((1, 3, self.input_h, self.input_w), PAD_VALUE / 255.0, dtype=self._dtype)
         try:
             out = self._run(blob)
         except DetectorError as exc:

@@ -127,7 +127,8 @@ def evaluate_detector(detector: Detector, samples: Iterable[tuple[NDArray[np.uin
     n_frames = n_dets = 0
     for image, truth, ignore in samples:
         if scale != 1.0:
-            image = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            image = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA).astype(np.uint8,
+                                                                                                  copy=False)
         start = time.perf_counter()
         peds = detector.detect(image)
         times.append(1000.0 * (time.perf_counter() - start))

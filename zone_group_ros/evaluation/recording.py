@@ -146,11 +146,12 @@ def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -
     import cv2
     import numpy as np
 
+    from zone_group_ros.images import read_bgr
     from zone_group_ros.tracking.draw import draw_groups
     from zone_group_ros.types import Group
 
     by_frame = {o.frame: o for o in outputs}
-    writer = cv2.VideoWriter(str(out / 'demo.mp4'), cv2.VideoWriter_fourcc(*'mp4v'), seq.frame_rate,
+    writer = cv2.VideoWriter(str(out / 'demo.mp4'), cv2.VideoWriter.fourcc(*'mp4v'), seq.frame_rate,
                              (seq.width, seq.height))
     if not writer.isOpened():
         raise ZoneGroupError('OpenCV cannot write MP4 (mp4v) here')
@@ -158,7 +159,9 @@ def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -
     tiles = []
     try:
         for frame_no, path in sorted(seq.images.items()):
-            image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            image = read_bgr(path)
+            if image is None:
+                raise ZoneGroupError(f'cannot read image {path}')
             o = by_frame.get(frame_no)
             groups = [Group(g.id, g.box, g.member_ids, g.zone) for g in o.groups] if o else []
             kind = 'keyframe' if o and o.keyframe else ('tracked' if o else 'no output')

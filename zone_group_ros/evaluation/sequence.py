@@ -152,9 +152,8 @@ def _as_person(frame: Frame) -> Frame:
 
 def _detector_boxes(name: str, backend: str, image_paths: Mapping[int, Path], truth: Mapping[int, Frame],
                     width: int, height: int, params: Mapping[str, Any], progress: bool) -> SequenceBoxes:
-    import cv2
-
     from zone_group_ros.detection.factory import make_detector
+    from zone_group_ros.images import read_bgr
 
     if not image_paths:
         raise DatasetError(f'--boxes {backend} needs the sequence images, and none were found')
@@ -166,7 +165,7 @@ def _detector_boxes(name: str, backend: str, image_paths: Mapping[int, Path], tr
 
         items = tqdm(items, desc=f'detect ({backend})', unit='frame')  # type: ignore[assignment]
     for frame_no, path in items:
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        image = read_bgr(path)
         if image is None:
             raise DatasetError(f'cannot read image {path}')
         peds: list[Pedestrian] = list(detector.detect(image))
