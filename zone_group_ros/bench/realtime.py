@@ -36,10 +36,11 @@ DEFAULT_SIZES = ('960x540', '1920x1080')
 TRACKER_STATUS = 'tracker_node: tracking'
 
 
-
-def _tracker_defaults() -> dict:
+def _tracker_defaults() -> dict[str, Any]:
+    """The tracker node's parameter defaults, ROS form (imported here: the node module imports rclpy)."""
     from zone_group_ros.ros.tracker_node import PARAMETERS
-    return PARAMETERS
+
+    return PARAMETERS.ros_defaults()
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``zone-group bench realtime`` (all have defaults; the defaults take 4-5 minutes on an idle
@@ -117,11 +118,11 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
     overrides = _override(args.set)
-    TRACKER_DEFAULTS = _tracker_defaults()
+    tracker_defaults = _tracker_defaults()
     overrides.setdefault('tracker_node', {})['tracker'] = tracker
     # A camera's pipeline: the tracker node's own overload defaults (the replay config holds keyframes back).
     for name in ('max_latency', 'overload_policy'):
-        overrides['tracker_node'].setdefault(name, TRACKER_DEFAULTS[name][0])
+        overrides['tracker_node'].setdefault(name, tracker_defaults[name])
     overrides.setdefault('detector_node', {})['backend'] = args.detector
     if args.detector == 'hog' and size[0] > 960:  # HOG on a 960-wide copy: the walkers are big enough there
         overrides['detector_node'].setdefault('hog_upscale', round(960 / size[0], 4))
