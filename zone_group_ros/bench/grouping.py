@@ -43,7 +43,7 @@ def street_frame(n: int, rng: Any, index: int = 0) -> Any:
     from zone_group_ros.types import Box, Frame, Pedestrian
 
     width, height, focal, eye = 1920, 1080, 1000.0, 1.6
-    pedestrians = []
+    pedestrians: list[Pedestrian] = []
     while len(pedestrians) < n:
         size = min(int(rng.integers(1, 5)), n - len(pedestrians))
         depth, lateral = float(rng.uniform(4.0, 30.0)), float(rng.uniform(-10.0, 10.0))

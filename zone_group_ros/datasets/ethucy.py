@@ -337,12 +337,12 @@ def fit_homography_from_splines(obsmat: Obsmat, splines: Sequence[NDArray[np.flo
         h_fit, _ = cv2.findHomography(np.vstack(src), np.vstack(dst), cv2.RANSAC, match_px)
         if h_fit is None:
             raise DatasetError('homography fit to annotation.vsp failed')
-        h = h_fit
+        h = h_fit.astype(np.float64, copy=False)  # findHomography's result is float64 (astype copies nothing)
         assign = {}
         for pid, (f, xy) in tracks.items():
             q = project(h, xy)
             best = (np.inf, -1)
-            for k in np.nonzero((spans[:, 0] <= f[-1]) & (spans[:, 1] >= f[0]))[0]:
+            for k in np.nonzero((spans[:, 0] <= f[-1]) & (spans[:, 1] >= f[0]))[0].tolist():
                 m = (f >= spans[k, 0]) & (f <= spans[k, 1])
                 if m.sum() < 0.8 * len(f):
                     continue

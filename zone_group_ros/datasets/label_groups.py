@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -231,7 +232,8 @@ def _linked(m: PairMeasures, close: NDArray[np.bool_], half_window: float | None
     return (count >= min_frames) & (n_close >= params.min_close_fraction * count)
 
 
-def _split_chains(graph: csr_matrix, comp: NDArray[np.int32], min_link_fraction: float) -> NDArray[np.int64]:
+def _split_chains(graph: csr_matrix, comp: NDArray[np.integer[Any]], min_link_fraction: float
+                  ) -> NDArray[np.int64]:
     """Split connected components of 3+ people by average linkage on the pair links (scikit-learn).
 
     Two sub-groups merge only when at least ``min_link_fraction`` of the pairs between them are linked, so a
@@ -300,6 +302,7 @@ def propose_group_labels(frames: Mapping[int, Frame], frame_rate: float, params:
     size = len(node_frame)
     graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(size, size)).tocsr()
     graph = graph + graph.T
+    comp: NDArray[np.integer[Any]]  # connected_components' labels (int32), or _split_chains' (int64)
     _, comp = connected_components(graph, directed=False)
     if params.min_link_fraction > 0:
         comp = _split_chains(graph, comp, params.min_link_fraction)

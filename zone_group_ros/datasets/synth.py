@@ -60,7 +60,7 @@ def iter_frame_images(scene: SynthScene) -> Iterator[tuple[int, NDArray[np.uint8
 
 
 def generate_sequence(out_dir: Path, config: SynthConfig,
-                      progress: Callable[[int], None] | None = None) -> SynthResult:
+                      progress: Callable[[int], object] | None = None) -> SynthResult:
     """Simulate, render and write a MOT17-layout sequence plus ``groups.csv`` into ``out_dir``.
 
     Everything is written into a hidden sibling folder first and moved into place at the end, so a failure
@@ -132,7 +132,7 @@ class HogRecall:
 def hog_people(image: NDArray[np.uint8], scale: float = 1.05) -> list[Box]:
     """OpenCV's default HOG people detector on an image, boxes shrunk to the person (no NMS beyond OpenCV's)."""
     hog = cv2.HOGDescriptor()
-    hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+    hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), dtype=np.float32))
     rects, _ = hog.detectMultiScale(image, winStride=(8, 8), padding=(8, 8), scale=scale)
     out = []
     for x, y, w, h in np.asarray(rects).reshape(-1, 4):

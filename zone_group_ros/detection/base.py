@@ -125,8 +125,8 @@ def nms(boxes_xyxy: FloatArray, scores: FloatArray, iou_threshold: float) -> NDA
                             boxes_xyxy[:, 3] - boxes_xyxy[:, 1]])
     # NMSBoxes keeps scores strictly above a threshold >= 0 and only uses their order: shift them to >= 1.
     shifted = np.asarray(scores, dtype=np.float64) - float(np.min(scores)) + 1.0
-    keep = cv2.dnn.NMSBoxes(xywh.tolist(), shifted.tolist(), 0.0, float(iou_threshold))
-    keep = np.asarray(keep, dtype=np.intp).reshape(-1)
+    kept = cv2.dnn.NMSBoxes(xywh.tolist(), shifted.tolist(), 0.0, float(iou_threshold))
+    keep = np.asarray(kept, dtype=np.intp).reshape(-1)
     return keep[np.argsort(-scores[keep], kind='stable')]
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Final
+from typing import Any, Final
 
 import cv2
 import numpy as np
@@ -42,7 +42,7 @@ def shrink_box(x: float, y: float, w: float, h: float, side: float = HOG_SHRINK_
 
 
 class HOGDetector(Configurable):
-    """OpenCV's HOG + linear SVM people detector (``cv2.HOGDescriptor_getDefaultPeopleDetector``).
+    """OpenCV's HOG + linear SVM people detector (``cv2.HOGDescriptor.getDefaultPeopleDetector``).
 
     Parameters
     ----------
@@ -87,12 +87,13 @@ class HOGDetector(Configurable):
         self.shrink = (float(shrink_side), float(shrink_top), float(shrink_bottom))
         self.nms_iou = float(nms_iou)
         self._hog = cv2.HOGDescriptor()
-        self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+        # (the stubs type the detector as a sequence of floats; it is a float32 array, which asarray keeps as is)
+        self._hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), dtype=np.float32))
 
     def detect(self, bgr: NDArray[np.uint8]) -> list[Pedestrian]:
         """Detect pedestrians in a BGR image."""
         width, height = check_image(bgr)
-        image = bgr
+        image: NDArray[Any] = bgr  # OpenCV's stubs type its results as arrays of any number type
         if self.upscale != 1.0:
             image = cv2.resize(bgr, None, fx=self.upscale, fy=self.upscale,
                                interpolation=cv2.INTER_LINEAR if self.upscale > 1 else cv2.INTER_AREA)
@@ -103,9 +104,9 @@ class HOGDetector(Configurable):
             padding=(self.padding, self.padding), scale=self.scale, groupThreshold=0)
         if len(rects) == 0:
             return []
-        rects = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
+        xywh = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
         scores = np.asarray(weights, dtype=np.float64).reshape(-1)
-        boxes = np.array([shrink_box(*r, *self.shrink) for r in rects])
+        boxes = np.array([shrink_box(x, y, w, h, *self.shrink) for x, y, w, h in xywh])
         xyxy = np.column_stack([boxes[:, 0], boxes[:, 1], boxes[:, 0] + boxes[:, 2], boxes[:, 1] + boxes[:, 3]])
         keep = nms(xyxy, scores, self.nms_iou)
         return to_pedestrians(xyxy[keep], scores[keep], ['person'] * len(keep), width, height,

@@ -312,7 +312,9 @@ class DetectorNode(Node):
             why = 'the publisher went away' if self._publisher_seen else 'none seen yet'
             self.get_logger().warning(
                 f'no publisher on {self._image_topic} ({why}); check image_topic and input_type (this node '
-                f'subscribes {self._image_sub.msg_type.__name__})', throttle_duration_sec=_WARN_PERIOD)
+                # rclpy annotates msg_type as a bare TypeVar; it holds the message class
+                f'subscribes {self._image_sub.msg_type.__name__})',  # type: ignore[attr-defined]
+                throttle_duration_sec=_WARN_PERIOD)
         with self._lock:
             period = max(now - self._last_report, 1e-6)
             rate = (self._frames - self._frames_at_last_report) / period

@@ -390,6 +390,7 @@ def _drain(executor: SingleThreadedExecutor) -> None:
     ``wait_for_ready_callbacks``, is used because ``spin_once`` does not say whether it ran anything."""
     end = time.monotonic() + DRAIN_LIMIT
     last_message = time.monotonic()
+    entity: object  # a Subscription, Timer, ... (rclpy types it as an unbound TypeVar)
     while time.monotonic() - last_message < DRAIN_QUIET and time.monotonic() < end:
         try:
             handler, entity, _ = executor.wait_for_ready_callbacks(timeout_sec=DRAIN_QUIET)
@@ -397,7 +398,7 @@ def _drain(executor: SingleThreadedExecutor) -> None:
             return
         handler()
         if handler.exception() is not None:
-            raise handler.exception()  # type: ignore[misc]
+            raise handler.exception()
         if isinstance(entity, Subscription):
             last_message = time.monotonic()
 
