@@ -39,3 +39,8 @@ class DetectorError(ZoneGroupError):
 
 class GeometryError(ZoneGroupError, ValueError):
     """A camera model cannot be built (zero, NaN or missing intrinsics, bad mounting) or self-calibration failed."""
+
+
+class BatchError(ZoneGroupError, ValueError):
+    """A batch run cannot start: bad ``--set`` sweep, an input pattern that matches nothing, a ``--resume`` over a
+    run with other options (a usage error: ``zone-group batch`` exits 2)."""

@@ -49,6 +49,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                'ground positions (metres) of the pedestrians of a MOT/KITTI box file'),
     'evaluate-locate': ('zone_group_ros.cli.evaluate_locate',
                         'KITTI ground-position errors against the labels\' 3-D locations (table)'),
+    'batch': ('zone_group_ros.cli.batch', 'one job over many sequences and bags, on Ray (local or a cluster)'),
     'bench': ('zone_group_ros.cli.bench',
              'run a benchmark (grouping, ...) or all of them'),
     'report': ('zone_group_ros.evaluation.report',

@@ -1,0 +1,128 @@
+"""``zone-group batch``: one job over many inputs (sequences, KITTI label files, bags), on Ray or serially.
+
+Per input: read the boxes (``--boxes gt``, ``det`` or a detector backend run on the images), group them with each
+method and score the groups against the input's group labels; then one table (stdout) and ``DIR/results.json``
+over all inputs. See docs/batch.md. Exit status: 0 when every input is ok, 1 when any failed (one
+``batch: error: <name>: <message>`` line each on stderr), 2 for a usage error, 130 after Ctrl-C (the finished
+inputs and a partial ``results.json`` are written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+USAGE_ERROR = 2
+INTERRUPTED = 130
+
+
+def _frames(text: str) -> tuple[int, int]:
+    first, _, last = text.partition(':')
+    try:
+        lo, hi = int(first), int(last or first)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'--frames must look like A:B, got {text!r}') from None
+    if hi < lo:
+        raise argparse.ArgumentTypeError(f'--frames {text!r}: B is below A')
+    return lo, hi
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a whole number, got {text!r}') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'must not be negative, got {value}')
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``zone-group batch``."""
+    parser.add_argument('inputs', nargs='+', metavar='INPUT',
+                        help="sequence folders (seqinfo.ini), KITTI label files, bags (.mcap, .db3, rosbag2 "
+                             "folder), or quoted globs of them ('runs/*')")
+    parser.add_argument('--out', required=True, type=Path, metavar='DIR',
+                        help='output folder: results.json, results/<input>.json, batch.json')
+    parser.add_argument('--boxes', default='gt', help='gt (default), det, or a detector backend: hog, ssdlite, '
+                        'fasterrcnn, onnx')
+    parser.add_argument('--methods', default='all', metavar='M1,M2',
+                        help='comma-separated grouping methods, or all (default)')
+    parser.add_argument('--set', dest='sets', action='append', default=[], metavar='NODE.PARAM=V1,V2',
+                        help='a parameter value, or several for a sweep (grid of all --set options); NODE is '
+                             'grouping_node or detector_node, e.g. grouping_node.eps_ratio=1.0,1.5,2.0')
+    parser.add_argument('--config', type=Path, help='grouping parameters YAML (a /grouping_node section)')
+    parser.add_argument('--serial', action='store_true', help='run in this process, one input after the other, '
+                        'without Ray (the reference)')
+    parser.add_argument('--address', help='Ray cluster address (default: $RAY_ADDRESS, else a local Ray)')
+    parser.add_argument('--num-cpus', type=int, help="CPUs of the local Ray (default: the machine's)")
+    parser.add_argument('--max-retries', type=_non_negative, default=3,
+                        help='retries of a task lost with its worker (default 3)')
+    parser.add_argument('--resume', action='store_true', help='skip the inputs with an ok result in DIR')
+    parser.add_argument('--device', default='cpu', help='fasterrcnn / onnx: cpu (default) or cuda[:N]')
+    parser.add_argument('--gpus-per-task', type=float, default=1.0,
+                        help='GPUs a task asks Ray for with a GPU backend on cuda (default 1)')
+    parser.add_argument('--weights-path', default='', help='fasterrcnn / onnx: the model file')
+    parser.add_argument('--labels-dir', type=Path, help='look for group labels as DIR/<input name>.csv first')
+    parser.add_argument('--kitti-images', type=Path,
+                        help='KITTI image_02 folder (default: image_02/ beside the label files\' label_02/)')
+    parser.add_argument('--frames', type=_frames, metavar='A:B', help='only frames A..B of every input')
+    parser.add_argument('--no-filter', action='store_true', help='group every valid box (no object filtering)')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+
+def _usage(message: str) -> int:
+    print(f'zone-group batch: error: {message}', file=sys.stderr)
+    return USAGE_ERROR
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the batch; print the table, one error line per failed input; return the exit status."""
+    from zone_group_ros.batch.jobs import BatchOptions, make_jobs
+    from zone_group_ros.batch.render import format_table
+    from zone_group_ros.batch.runner import RayConfig, run_batch
+    from zone_group_ros.batch.settings import grid, parse_set, validate
+    from zone_group_ros.errors import BatchError, ConfigError
+    from zone_group_ros.grouping.groups import BOX_METHODS, GroupingParams
+
+    try:
+        from zone_group_ros.batch.inputs import expand_inputs
+
+        methods = BOX_METHODS if args.methods == 'all' else tuple(
+            m.strip() for m in args.methods.split(',') if m.strip())
+        unknown = [m for m in methods if m not in BOX_METHODS]
+        if unknown or not methods:
+            raise BatchError(f"unknown method(s) {', '.join(unknown) or '(none given)'}; "
+                             f"choose from {', '.join(BOX_METHODS)}")
+        paths = expand_inputs(args.inputs)
+        base = GroupingParams.from_yaml(args.config) if args.config else GroupingParams()
+        settings = grid([parse_set(s) for s in args.sets])
+        validate(settings, base, args.boxes)
+        if args.boxes not in ('gt', 'det'):
+            from zone_group_ros.detection.factory import backend_parameters
+
+            backend_parameters(args.boxes)  # an unknown backend is a usage error, not 8 failed inputs
+        detector_params = {'weights_path': args.weights_path} if args.weights_path else {}
+        options = BatchOptions(boxes=args.boxes, methods=tuple(methods), config=args.config,
+                               detector_params=detector_params, device=args.device, labels_dir=args.labels_dir,
+                               kitti_images=args.kitti_images, frames=args.frames, apply_filter=not args.no_filter)
+        config = RayConfig(address=args.address, num_cpus=args.num_cpus, max_retries=args.max_retries,
+                           gpus_per_task=args.gpus_per_task if options.uses_gpu else 0.0)
+        jobs = make_jobs(paths, settings)
+        results = run_batch(jobs, options, args.out, serial=args.serial, resume=args.resume, ray_config=config,
+                            progress=not args.no_progress)
+    except (BatchError, ConfigError) as exc:
+        return _usage(str(exc))
+    print(format_table(results))
+    for entry in results['inputs']:
+        if entry['status'] != 'ok':
+            print(f'batch: error: {entry["name"]}: {entry["error"]}', file=sys.stderr)
+    run_info = results['run']
+    print(f'wrote {args.out / "results.json"} ({run_info["mode"]}, {run_info["seconds"]:.1f} s'
+          + (f', {run_info["skipped"]} resumed' if run_info['skipped'] else '') + ')', file=sys.stderr)
+    if run_info['interrupted']:
+        print(f'batch: interrupted: {len(run_info["pending"])} job(s) not done; --resume finishes them',
+              file=sys.stderr)
+        return INTERRUPTED
+    return 1 if results['overall']['failed'] else 0
