@@ -243,6 +243,11 @@ def test_bag_scores_like_its_sequence(tmp_path: Path, seqs: list[Path]) -> None:
     assert nolabels['status'] == 'ok' and nolabels['methods']['z-dbscan']['ari'] is None
     assert nolabels['methods']['z-dbscan']['groups_per_frame'] == folder['methods']['z-dbscan']['groups_per_frame']
     assert corrupt['status'] == 'failed' and 'broken.mcap' in corrupt['error']
+    # a detector on the bag's JPEGs finds what it finds on the folder's (the same bytes)
+    hog = run_batch(jobs[:2], BatchOptions(boxes='hog', methods=('z-dbscan',)), tmp_path / 'hog', serial=True,
+                    progress=False)
+    assert [e['status'] for e in hog['inputs']] == ['ok', 'ok'], hog['inputs'][1]['error']
+    assert hog['inputs'][0]['methods'] == hog['inputs'][1]['methods']
 
 
 def test_ctrl_c_writes_what_is_done(tmp_path: Path, seqs: list[Path]) -> None:

@@ -13,12 +13,11 @@ Decoding uses the package's own :class:`~zone_group_ros.bags.reader.BagReader` (
 
 from __future__ import annotations
 
+import itertools
 import statistics
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from zone_group_ros.bags.convert import (
     TOPIC_COMPRESSED,
@@ -28,7 +27,7 @@ from zone_group_ros.bags.convert import (
     TOPIC_RAW,
 )
 from zone_group_ros.bags.reader import BagReader
-from zone_group_ros.errors import BagError, DatasetError
+from zone_group_ros.errors import BagError, DatasetError, ImageDecodeError
 from zone_group_ros.evaluation.sequence import SequenceBoxes, match_to_truth
 from zone_group_ros.types import Box, Frame, Pedestrian
 
@@ -121,30 +120,29 @@ def _image_size(messages: Any) -> tuple[int, int]:
 
 
 def _frame_rate(stamps: list[int]) -> float:
-    steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False) if b > a]
+    steps = [b - a for a, b in itertools.pairwise(stamps) if b > a]
     return 1e9 / statistics.median(steps) if steps else 0.0
 
 
 def _detect(reader: BagReader, topic: str, number: Mapping[int, int], truth: Mapping[int, Frame], backend: str,
             params: Mapping[str, Any]) -> dict[int, Frame]:
     """Run a detector on every image of the bag, matching the detections to the ground truth."""
-    import cv2
-
     from zone_group_ros.detection.factory import make_detector
+    from zone_group_ros.images import decode_compressed, decode_raw
 
     detector = make_detector(backend, **dict(params))
     frames: dict[int, Frame] = {}
     for message in reader.messages([topic]):
         msg: Any = reader.deserialize(message)
         n = number[message.timestamp]
-        if topic == TOPIC_COMPRESSED:
-            image = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), cv2.IMREAD_COLOR)
-        else:
-            if msg.encoding != 'bgr8':
-                raise DatasetError(f'{reader.path}: frame {n}: raw image encoding {msg.encoding!r}, expected bgr8')
-            image = np.asarray(msg.data, dtype=np.uint8).reshape(int(msg.height), int(msg.width), 3)
-        if image is None:
-            raise DatasetError(f'{reader.path}: frame {n}: the image does not decode')
+        try:
+            if topic == TOPIC_COMPRESSED:
+                image = decode_compressed(msg.data, msg.format)
+            else:
+                image = decode_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step),
+                                   bool(msg.is_bigendian))
+        except ImageDecodeError as exc:
+            raise DatasetError(f'{reader.path}: frame {n}: {exc}') from None
         detected = Frame(n, list(detector.detect(image)), int(image.shape[1]), int(image.shape[0]))
         frames[n] = match_to_truth(detected, truth.get(n))
     return frames
