@@ -41,6 +41,12 @@ RESULTS_JSON = 'results.json'
 RESULTS_DIR = 'results'
 BATCH_JSON = 'batch.json'
 
+#: Environment defaults of a Ray started here. No usage statistics are sent anywhere (Ray would report to its
+#: developers' server by default). The raylet waits this long (ms) for its dashboard agent, a Python process, to
+#: start: Ray's 30 s default is too short on a loaded 2-core machine (seen here at load 10: 32 s, and the raylet
+#: aborts "timed out during startup").
+RAY_ENV_DEFAULTS = {'RAY_USAGE_STATS_ENABLED': '0', 'RAY_agent_register_timeout_ms': '300000'}
+
 WorkFn = Callable[[Job, BatchOptions], dict[str, Any]]
 
 
@@ -161,12 +167,19 @@ def ray_init(config: RayConfig) -> bool:
     if ray.is_initialized():
         return False
     address = config.address or os.environ.get('RAY_ADDRESS') or None
+    # Set before Ray starts its processes (they inherit the environment); a user's own values win.
+    for name, value in RAY_ENV_DEFAULTS.items():
+        os.environ.setdefault(name, value)
     kwargs: dict[str, Any] = {'include_dashboard': False, 'logging_level': logging.WARNING, 'log_to_driver': False,
                               'runtime_env': {'env_vars': dict(THREAD_ENV)}}
-    if address:
-        ray.init(address=address, **kwargs)
-    else:
-        ray.init(num_cpus=config.num_cpus or os.cpu_count() or 1, **kwargs)
+    try:
+        if address:
+            ray.init(address=address, **kwargs)
+        else:
+            ray.init(num_cpus=config.num_cpus or os.cpu_count() or 1, **kwargs)
+    except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
+        where = f'the Ray cluster at {address}' if address else 'a local Ray'
+        raise BatchError(f'cannot start or reach {where}: {exc} (--serial runs without Ray)') from exc
     return True
 
 
@@ -198,13 +211,17 @@ def run_ray(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[dict[
 
 
 def _gather(ray: Any, ref: Any, job: Job) -> dict[str, Any]:
-    """The entry a task returned, or a ``failed`` one if Ray lost it (worker died past its retries)."""
+    """The entry a task returned, or a ``failed`` one if Ray lost it (its worker died past the retries) or the task
+    could not run at all (e.g. this package does not import on a cluster's workers)."""
     try:
         entry: dict[str, Any] = ray.get(ref)
         return entry
     except ray.exceptions.RayError as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        return failed_entry(job, f'task lost ({type(exc).__name__}): {reason}')
+        lines = [line for line in str(exc).strip().splitlines() if line.strip()]
+        lost = isinstance(exc, ray.exceptions.WorkerCrashedError | ray.exceptions.NodeDiedError |
+                          ray.exceptions.ObjectLostError)
+        what = 'task lost' if lost else 'task failed in Ray'
+        return failed_entry(job, f'{what} ({type(exc).__name__}): {lines[-1] if lines else ""}'.rstrip(': '))
 
 
 def run_batch(jobs: Sequence[Job], options: BatchOptions, out: Path, *, serial: bool = False, resume: bool = False,

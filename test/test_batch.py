@@ -1,0 +1,129 @@
+"""``zone-group batch`` on a local Ray with 2 workers: the same results as the serial run, a corrupt input fails
+alone, a task whose worker dies is retried, Ctrl-C cancels the outstanding tasks.
+
+Ray is started once for the module (``num_cpus=2``, through the runner's own ``ray_init``); the runner uses a Ray
+that is running already and leaves it running. The sequences are tiny synthetic ones (``--boxes gt``; one HOG
+run on 4 small frames).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import ray
+
+from zone_group_ros.batch.bench import make_sequences
+from zone_group_ros.batch.jobs import BatchOptions, Job, make_jobs
+from zone_group_ros.batch.runner import RayConfig, WorkFn, comparable, ray_init, run_batch, run_ray
+from zone_group_ros.batch.work import run_job
+from zone_group_ros.cli.main import main
+
+
+@pytest.fixture(scope='module', autouse=True)
+def local_ray() -> Iterator[None]:
+    """One local Ray with 2 CPUs for the module; this module's functions are sent to the workers by value."""
+    os.environ.pop('RAY_ADDRESS', None)
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    assert ray_init(RayConfig(num_cpus=2))
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope='module')
+def seqs(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    """Three synthetic sequences (seeds 0-2, 8 frames, 320x180) with groups.csv."""
+    return make_sequences(tmp_path_factory.mktemp('seqs'), 3, 8, (320, 180))
+
+
+def test_ray_equals_serial(tmp_path: Path, seqs: list[Path]) -> None:
+    jobs = make_jobs(seqs, [{}])
+    options = BatchOptions()
+    serial = run_batch(jobs, options, tmp_path / 'serial', serial=True, progress=False)
+    on_ray = run_batch(jobs, options, tmp_path / 'ray', progress=False)
+    assert on_ray['run']['mode'] == 'ray' and serial['run']['mode'] == 'serial'
+    assert [e['status'] for e in on_ray['inputs']] == ['ok'] * 3
+    assert comparable(on_ray) == comparable(serial)
+    assert on_ray['inputs'][0]['worker'] != os.getpid()  # it did run in a worker
+
+
+def test_ray_equals_serial_with_hog(tmp_path_factory: pytest.TempPathFactory, tmp_path: Path) -> None:
+    seqs = make_sequences(tmp_path_factory.mktemp('hog'), 2, 4, (480, 270))
+    jobs = make_jobs(seqs, [{}])
+    options = BatchOptions(boxes='hog', methods=('z-dbscan', 'temporal'))
+    serial = run_batch(jobs, options, tmp_path / 'serial', serial=True, progress=False)
+    on_ray = run_batch(jobs, options, tmp_path / 'ray', progress=False)
+    assert [e['status'] for e in serial['inputs']] == ['ok', 'ok'], serial['inputs'][0]['error']
+    assert serial['inputs'][0]['boxes'].startswith('detector hog')
+    assert comparable(on_ray) == comparable(serial)
+
+
+def test_corrupt_input_on_ray(tmp_path: Path, seqs: list[Path], capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / 'corrupt'
+    shutil.copytree(seqs[0], bad)
+    (bad / 'gt' / 'gt.txt').write_bytes(b'\xff\xfe garbage\n')
+    out = tmp_path / 'out'
+    code = main(['batch', str(seqs[1]), str(bad), str(seqs[2]), '--methods', 'z-dbscan', '--out', str(out),
+                 '--no-progress'])
+    assert code == 1
+    results = json.loads((out / 'results.json').read_text(encoding='utf-8'))
+    assert [e['status'] for e in results['inputs']] == ['ok', 'failed', 'ok']
+    assert 'not UTF-8' in results['inputs'][1]['error']
+    err = capsys.readouterr().err
+    assert sum(line.startswith('batch: error: corrupt: ') for line in err.splitlines()) == 1
+
+
+def crash_once(marker: Path) -> WorkFn:
+    """The work, except that the first attempt at ``synth-01`` kills its worker process (pid in ``marker``)."""
+    def work(job: Job, options: BatchOptions) -> dict[str, Any]:
+        if job.name == 'synth-01' and not marker.exists():
+            marker.write_text(str(os.getpid()))
+            os._exit(1)
+        return run_job(job, options)
+
+    return work
+
+
+def test_lost_worker_is_retried(tmp_path: Path, seqs: list[Path]) -> None:
+    marker = tmp_path / 'crashed'
+    results = run_batch(make_jobs(seqs, [{}]), BatchOptions(methods=('z-dbscan',)), tmp_path / 'out',
+                        ray_config=RayConfig(max_retries=2), progress=False, work=crash_once(marker))
+    assert marker.is_file()
+    assert [e['status'] for e in results['inputs']] == ['ok'] * 3
+    assert results['inputs'][1]['worker'] != int(marker.read_text())
+
+
+def test_lost_worker_without_retries_fails_that_input(tmp_path: Path, seqs: list[Path]) -> None:
+    results = run_batch(make_jobs(seqs, [{}]), BatchOptions(methods=('z-dbscan',)), tmp_path / 'out',
+                        ray_config=RayConfig(max_retries=0), progress=False, work=crash_once(tmp_path / 'crashed'))
+    assert [e['status'] for e in results['inputs']] == ['ok', 'failed', 'ok']
+    assert results['inputs'][1]['error'].startswith('task lost')
+
+
+def _slow_unless_first(job: Job, options: BatchOptions) -> dict[str, Any]:
+    if job.name != 'synth-00':
+        time.sleep(120)
+    return run_job(job, options)
+
+
+def test_ctrl_c_cancels_outstanding_tasks(seqs: list[Path]) -> None:
+    done: list[dict[str, Any]] = []
+
+    def on_done(entry: dict[str, Any]) -> None:
+        done.append(entry)
+        raise KeyboardInterrupt  # as if Ctrl-C came while the first result was being written
+
+    start = time.perf_counter()
+    interrupted = run_ray(make_jobs(seqs, [{}]), BatchOptions(methods=('z-dbscan',)), on_done, RayConfig(),
+                          work=_slow_unless_first)
+    assert interrupted is True and [e['name'] for e in done] == ['synth-00']
+    assert time.perf_counter() - start < 90  # the sleeping tasks were cancelled, not waited for
+    # the cancelled tasks' workers are gone: a new task gets a CPU again
+    assert ray.get(ray.remote(lambda: 42).remote(), timeout=60) == 42
