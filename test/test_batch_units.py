@@ -288,3 +288,27 @@ def no_ray_address(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
 
 def test_glob_without_match_exits_2(tmp_path: Path, no_ray_address: None) -> None:
     assert main(['batch', str(tmp_path / 'none-*'), '--out', str(tmp_path / 'o')]) == 2
+
+
+def test_kitti_label_file_with_groups_beside_it(tmp_path: Path, seqs: list[Path]) -> None:
+    from zone_group_ros.datasets.readers import read_group_labels, read_mot_boxes, write_group_labels
+
+    labels_dir = tmp_path / 'training' / 'label_02'
+    labels_dir.mkdir(parents=True)
+    rows = []
+    for frame_no, frame in read_mot_boxes(seqs[0] / 'gt' / 'gt.txt').items():  # KITTI frames are 0-based
+        for p in frame.pedestrians:
+            rows.append(f'{frame_no - 1} {p.id} Pedestrian 0 0 0 {p.box.x:.2f} {p.box.y:.2f} {p.box.x2:.2f} '
+                        f'{p.box.y2:.2f} 1.7 0.6 0.8 1 1 10 0')
+    (labels_dir / '0001.txt').write_text('\n'.join(rows) + '\n')
+    (labels_dir / '0002.txt').write_text('\n'.join(rows) + '\n')
+    truth = read_group_labels(seqs[0] / 'groups.csv')
+    write_group_labels(labels_dir / '0001.groups.csv', {f - 1: g for f, g in truth.items()})
+    jobs = make_jobs([labels_dir / '0001.txt', labels_dir / '0002.txt'], [{}])
+    results = run_batch(jobs, BatchOptions(methods=('z-dbscan',)), tmp_path / 'out', serial=True, progress=False)
+    ok, unlabelled = results['inputs']
+    assert ok['kind'] == 'kitti' and ok['status'] == 'ok', ok['error']
+    assert ok['name'] == '0001.txt' and ok['frames'] == 8 and ok['labels'].endswith('0001.groups.csv')
+    assert unlabelled['status'] == 'failed' and 'group labels not found' in unlabelled['error']
+    hog = run_batch(jobs[:1], BatchOptions(boxes='hog'), tmp_path / 'hog', serial=True, progress=False)
+    assert 'needs the KITTI images' in hog['inputs'][0]['error']
