@@ -30,11 +30,13 @@ from zone_group_ros.cli.main import main
 @pytest.fixture(scope='module', autouse=True)
 def local_ray() -> Iterator[None]:
     """One local Ray with 2 CPUs for the module; this module's functions are sent to the workers by value."""
-    os.environ.pop('RAY_ADDRESS', None)
+    address = os.environ.pop('RAY_ADDRESS', None)  # a local Ray, whatever the environment says
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     assert ray_init(RayConfig(num_cpus=2))
     yield
     ray.shutdown()
+    if address is not None:
+        os.environ['RAY_ADDRESS'] = address
 
 
 @pytest.fixture(scope='module')
