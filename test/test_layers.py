@@ -12,9 +12,12 @@ Lowest first:
    uses geometry.
 3. **evaluation**: scores of the core's output (metrics, sequence evaluation, recorded runs, ground positions,
    detector recall) and the report's rendering. It runs the core; nothing in the core is scored by itself.
-4. **ros**: the nodes and the ROS tools (``ros.tools``: launcher, player, recorder). They wrap the core.
-5. **bench**: benchmarks; some launch the nodes (``bench realtime``) and score them with ``evaluation``.
-6. **cli**: the ``zone-group`` commands; the top, which nothing else imports.
+4. **batch**: many inputs at once (``zone-group batch``), serially or as Ray tasks; ROS-free, it runs the
+   evaluation of each input.
+5. **ros**: the nodes and the ROS tools (``ros.tools``: launcher, player, recorder). They wrap the core.
+6. **bench**: benchmarks; some launch the nodes (``bench realtime``) and score them with ``evaluation``, one
+   times ``batch``.
+7. **cli**: the ``zone-group`` commands; the top, which nothing else imports.
 
 The rules the issue names (:data:`FORBIDDEN`) are checked on their own as well, so that reordering the layers
 cannot quietly drop one. Every import counts: module level and inside functions, ``if TYPE_CHECKING`` blocks,
@@ -40,9 +43,10 @@ LAYERS: dict[str, int] = {
     'datasets': 1,
     'geometry': 2, 'grouping': 2, 'tracking': 2, 'detection': 2, 'bags': 2,
     'evaluation': 3,
-    'ros': 4,
-    'bench': 5,
-    'cli': 6,
+    'batch': 4,
+    'ros': 5,
+    'bench': 6,
+    'cli': 7,
 }
 #: Within the core (one rank, several packages): which package may import which other.
 CORE_USES: dict[str, frozenset[str]] = {'grouping': frozenset({'geometry'})}
@@ -166,7 +170,7 @@ def test_the_checker_names_each_offending_import() -> None:
     assert len(bad) == 4, bad
     assert bad[0] == ('zone_group_ros.datasets.readers:43 imports zone_group_ros.grouping.filtering: datasets does '
                       'not import grouping; grouping (layer 2) is above datasets (layer 1)')
-    assert 'nothing outside cli/ imports cli' in bad[1] and 'cli (layer 6) is above bench (layer 5)' in bad[1]
+    assert 'nothing outside cli/ imports cli' in bad[1] and 'cli (layer 7) is above bench (layer 6)' in bad[1]
     assert 'evaluation imports neither bench nor cli' in bad[2]
     assert bad[3].startswith('zone_group_ros.geometry.ground:5 ') and 'geometry may not import grouping' in bad[3]
 

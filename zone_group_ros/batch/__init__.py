@@ -14,5 +14,5 @@ ROS-free. The parts:
   (``DIR/results/<key>.json``, what ``--resume`` reads) and ``DIR/results.json``.
 - :mod:`~zone_group_ros.batch.aggregate`: the ``overall`` block (mean, std, min, max per method and setting).
 - :mod:`~zone_group_ros.batch.render`: the stdout table and the markdown for ``zone-group report``.
-- :mod:`~zone_group_ros.batch.bench`: serial against Ray on 8 synthetic sequences.
+- :mod:`~zone_group_ros.bench.batch`: serial against Ray on 8 synthetic sequences.
 """

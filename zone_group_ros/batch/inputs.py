@@ -10,8 +10,8 @@ An input is one of
 - ``bag``: a rosbag2 bag written by ``zone-group convert`` (a folder with ``metadata.yaml`` or ``.mcap``
   files, or one ``.mcap`` / ``.db3`` file); read by :mod:`zone_group_ros.batch.bag_input`.
 
-This is the only module of the package that imports the dataset readers (``zone_group_ros.datasets.readers``),
-so that the planned split of that module by format changes one import here.
+This is the only module of the batch package that imports a dataset reader (the group labels of
+:mod:`zone_group_ros.datasets.groups_csv`); the sequences themselves are read by ``evaluation.sequence.load_boxes``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.datasets.readers import read_group_labels
+from zone_group_ros.datasets.groups_csv import read_group_labels
 from zone_group_ros.errors import BatchError, DatasetError
 from zone_group_ros.evaluation.sequence import SequenceBoxes, load_boxes
 

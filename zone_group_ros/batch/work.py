@@ -27,8 +27,7 @@ from zone_group_ros.errors import ZoneGroupError
 TIMING_KEYS = ('seconds', 'worker')
 #: Environment of a single-threaded task (set in the Ray workers' runtime env; the serial run sets the limits
 #: through threadpoolctl, as its libraries are loaded already).
-THREAD_ENV = {name: '1' for name in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
-                                     'NUMEXPR_NUM_THREADS', 'VECLIB_MAXIMUM_THREADS')}
+THREAD_ENV = dict.fromkeys(('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS', 'NUMEXPR_NUM_THREADS', 'VECLIB_MAXIMUM_THREADS'), '1')
 #: summary_rows key -> entry figure. ``ari`` and the ``f1_*`` are what the batch interface promises: mean ARI (over
 #: the matched pedestrians, the paper's measure) and the end-to-end group F1 at the half, 2/3 and exact criteria.
 FIGURES = {
@@ -79,7 +78,7 @@ def run_job(job: Job, options: BatchOptions) -> dict[str, Any]:
         entry['status'] = 'ok'
     except ZoneGroupError as exc:
         entry['error'] = str(exc)
-    except Exception as exc:  # deliberately broad: an unexpected error fails this input only, never the run
+    except Exception as exc:  # noqa: BLE001 - deliberately broad: an unexpected error fails this input only, never the run
         entry['error'] = f'{type(exc).__name__}: {exc}'.rstrip(': ')
     entry['seconds'] = round(time.perf_counter() - start, 3)
     entry['worker'] = os.getpid()

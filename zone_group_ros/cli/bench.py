@@ -19,6 +19,8 @@ BENCHES: dict[str, tuple[str, str]] = {
     'realtime': ('zone_group_ros.bench.realtime', 'launched pipeline at 10/15/30 fps, 540p/1080p, flow vs csrt: '
                  'answered/skipped, latency per stage, CPU per node, tracked IoU'),
     'bags': ('zone_group_ros.bench.bags', 'converter and player throughput on a 600-frame 1080p synthetic sequence'),
+    'batch': ('zone_group_ros.bench.batch', 'zone-group batch over 8 synthetic sequences (hog): serial vs a local Ray, '
+              'wall times, ratio, identical results'),
     'detectors': ('zone_group_ros.bench.detectors', 'fasterrcnn and onnx (YOLO) ms per frame at 960x540 and 1080p, CPU beside --device cuda'),
 }
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from zone_group_ros.errors import ConfigError
 from zone_group_ros.evaluation.report import REPO, render, render_ground, render_realtime, splice_realtime
 
 #: (dataset, frames, labels, evaluate-sequence summary): one row of the report's tables.
@@ -55,6 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='only replace the real-time section of the existing --out with --realtime-json')
     parser.add_argument('--no-detectors', action='store_true',
                         help='leave out the rows that run a detector on the synthetic scene')
+    parser.add_argument('--batch-json', type=Path, action='append', default=[], metavar='RESULTS',
+                        help='add the tables of a `zone-group batch` run from its results.json (repeatable)')
 
 
 @dataclass
@@ -197,8 +200,25 @@ def _bench(args: argparse.Namespace, work: Path) -> dict[str, Any] | None:
     return json.loads(bench_file.read_text())
 
 
+def batch_sections(paths: list[Path]) -> list[str]:
+    """Markdown of each ``zone-group batch`` results.json; a file that does not read is a ConfigError naming it."""
+    from zone_group_ros.batch.render import render_batch
+
+    lines: list[str] = []
+    for path in paths:
+        try:
+            results = json.loads(path.read_text(encoding='utf-8'))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ConfigError(f'--batch-json {path}: not a readable results.json ({exc})') from exc
+        if not isinstance(results, dict) or not isinstance(results.get('inputs'), list):
+            raise ConfigError(f'--batch-json {path}: not the results.json of zone-group batch (no inputs list)')
+        lines += ['', *render_batch(results)]
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     """Build the report (or, with --update-realtime, replace its real-time section)."""
+    batch_md = batch_sections(args.batch_json)  # checked first: a bad file fails before minutes of work
     if args.update_realtime:
         if args.realtime_json is None:
             print('zone-group report: error: --update-realtime needs --realtime-json', file=sys.stderr)
@@ -224,6 +244,8 @@ def run(args: argparse.Namespace) -> int:
     if args.realtime_json is not None:
         text += '\n' + '\n'.join(render_realtime(json.loads(args.realtime_json.read_text())))
     text = text.rstrip('\n') + '\n\n' + '\n'.join(ground_md).rstrip('\n') + '\n'
+    if batch_md:
+        text += '\n'.join(batch_md).rstrip('\n') + '\n'
     args.out.write_text(text, encoding='utf-8')
     print(f'wrote {args.out}', file=sys.stderr)
     return 0

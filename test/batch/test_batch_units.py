@@ -19,12 +19,12 @@ from hypothesis import strategies as st
 
 from zone_group_ros.batch import settings as sweep
 from zone_group_ros.batch.aggregate import aggregate, spread
-from zone_group_ros.batch.bench import make_sequences
 from zone_group_ros.batch.inputs import KIND_BAG, KIND_KITTI, KIND_MOT, detect_kind, expand_inputs
 from zone_group_ros.batch.jobs import BatchOptions, Job, make_jobs
 from zone_group_ros.batch.render import format_table, render_batch
 from zone_group_ros.batch.runner import comparable, run_batch
 from zone_group_ros.batch.work import run_job
+from zone_group_ros.bench.batch import make_sequences
 from zone_group_ros.cli.main import main
 from zone_group_ros.errors import BatchError, DatasetError
 from zone_group_ros.grouping.groups import GroupingParams
@@ -226,7 +226,8 @@ def test_sweep_makes_the_grid(tmp_path: Path, seqs: list[Path]) -> None:
 
 def test_bag_scores_like_its_sequence(tmp_path: Path, seqs: list[Path]) -> None:
     from zone_group_ros.bags.convert import convert_sequence
-    from zone_group_ros.datasets.readers import open_mot_sequence, read_group_labels
+    from zone_group_ros.datasets.groups_csv import read_group_labels
+    from zone_group_ros.datasets.mot import open_mot_sequence
 
     seq = open_mot_sequence(seqs[2])
     convert_sequence(seq, tmp_path / 'bag', labels=read_group_labels(seqs[2] / 'groups.csv'), progress=False)
@@ -291,7 +292,8 @@ def test_glob_without_match_exits_2(tmp_path: Path, no_ray_address: None) -> Non
 
 
 def test_kitti_label_file_with_groups_beside_it(tmp_path: Path, seqs: list[Path]) -> None:
-    from zone_group_ros.datasets.readers import read_group_labels, read_mot_boxes, write_group_labels
+    from zone_group_ros.datasets.groups_csv import read_group_labels, write_group_labels
+    from zone_group_ros.datasets.mot import read_mot_boxes
 
     labels_dir = tmp_path / 'training' / 'label_02'
     labels_dir.mkdir(parents=True)

@@ -20,10 +20,10 @@ from typing import Any
 import pytest
 import ray
 
-from zone_group_ros.batch.bench import make_sequences
 from zone_group_ros.batch.jobs import BatchOptions, Job, make_jobs
 from zone_group_ros.batch.runner import RayConfig, WorkFn, comparable, ray_init, run_batch, run_ray
 from zone_group_ros.batch.work import run_job
+from zone_group_ros.bench.batch import make_sequences
 from zone_group_ros.cli.main import main
 
 

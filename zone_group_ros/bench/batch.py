@@ -1,5 +1,5 @@
 """Benchmark: the same batch serially and on a local Ray, side by side in one run (``python -m
-zone_group_ros.batch.bench``).
+zone_group_ros.bench.batch``).
 
 Makes N synthetic sequences (``zone-group synth``'s generator, seeds 0..N-1), then runs detect (``--boxes``,
 default hog) + group + score over them with ``--serial`` and on a local Ray (started and shut down inside the timed
@@ -101,8 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m zone_group_ros.batch.bench``."""
-    parser = argparse.ArgumentParser(prog='python -m zone_group_ros.batch.bench', description=__doc__.splitlines()[0])
+    """``zone-group bench batch``."""
+    parser = argparse.ArgumentParser(prog='zone-group bench batch', description=__doc__.splitlines()[0])
     add_arguments(parser)
     return run(parser.parse_args(argv))
 
