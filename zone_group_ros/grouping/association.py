@@ -9,7 +9,9 @@ Each keyframe's pedestrians are associated with the tracks of the previous keyfr
   needs no camera calibration). A pair is admissible when that distance is at most
   ``gate + gate_speed * gap`` (``gap`` = seconds since the track was last seen, so the gate opens during an
   occlusion) and the box heights are similar (ratio at least ``min_height_ratio``).
-* **Assignment**: optimal one-to-one assignment on the gated cost (``scipy.optimize.linear_sum_assignment``).
+* **Assignment**: optimal one-to-one assignment on the gated cost (``scipy.optimize.linear_sum_assignment``),
+  solved per connected part of the admissible pairs (:func:`gated_assignment`; in a crowd the pairs that can
+  pass the gate come from a ``cKDTree`` of the predicted foot points, so no detections x tracks array is built).
   Unmatched detections start tracks; a track is dropped at the first keyframe that does not see it more than
   ``max_age`` seconds after its last sighting (a keyframe after a stretch without any keyframe can still
   continue it: the gate has grown by then).
@@ -23,12 +25,16 @@ way; mode ``associate`` (the default) ignores input ids, as for a detector's out
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.types import Pedestrian
@@ -216,12 +222,76 @@ class Associator:
         gaps = np.array([time_s - t.last_seen for t in tracks])
         predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0) for t, g in zip(tracks, gaps)])
         track_h = np.array([t.height for t in tracks])
-        mean_h = (heights[:, None] + track_h[None, :]) / 2.0
-        cost = np.linalg.norm(feet[:, None, :] - predicted[None, :, :], axis=2) / mean_h
-        ratio = np.minimum(heights[:, None], track_h[None, :]) / np.maximum(heights[:, None], track_h[None, :])
-        gate = self.params.gate + self.params.gate_speed * gaps[None, :]
+        det, trk = self._gated_candidates(feet, heights, predicted, track_h, gaps)
+        mean_h = (heights[det] + track_h[trk]) / 2.0
+        cost = euclidean_between(feet, predicted, det, trk) / mean_h
+        ratio = np.minimum(heights[det], track_h[trk]) / np.maximum(heights[det], track_h[trk])
+        gate = self.params.gate + self.params.gate_speed * gaps[trk]
         admissible = (cost <= gate) & (ratio >= self.params.min_height_ratio)
-        if not admissible.any():
+        det, trk, cost = det[admissible], trk[admissible], cost[admissible]
+        if det.size == 0:
             return {}
-        rows, cols = linear_sum_assignment(np.where(admissible, cost, _INFEASIBLE))
-        return {int(r): tracks[c] for r, c in zip(rows, cols) if admissible[r, c]}
+        return {r: tracks[c] for r, c in gated_assignment(len(feet), len(tracks), det, trk, cost)}
+
+    def _gated_candidates(self, feet: NDArray[np.float64], heights: NDArray[np.float64],
+                          predicted: NDArray[np.float64], track_h: NDArray[np.float64],
+                          gaps: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(detection, track) pairs that may pass the gate: all of them for a small problem, else those a
+        ``cKDTree`` of the predicted foot points finds within the largest gate (a track's height is at most
+        ``height / min_height_ratio`` for an admissible pair, which bounds the mean height)."""
+        n, m = len(feet), len(predicted)
+        if n * m <= _DENSE_PAIRS:
+            det, trk = np.divmod(np.arange(n * m), m)
+            return det.astype(np.intp), trk.astype(np.intp)
+        widest = self.params.gate + self.params.gate_speed * float(gaps.max())
+        radii = widest * heights * (1.0 + 1.0 / self.params.min_height_ratio) / 2.0 * (1.0 + 1e-9)
+        hits = cKDTree(predicted).query_ball_point(feet, radii, return_sorted=False)
+        counts = np.fromiter((len(h) for h in hits), dtype=np.intp, count=n)
+        det = np.repeat(np.arange(n, dtype=np.intp), counts)
+        trk = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.intp, count=int(counts.sum()))
+        return det, trk
+
+
+#: Up to this many detection x track pairs the gate is tested on all of them (cheaper than building a tree).
+_DENSE_PAIRS = 4096
+
+
+def euclidean_between(a: NDArray[np.float64], b: NDArray[np.float64], i: NDArray[np.intp],
+                      j: NDArray[np.intp]) -> NDArray[np.float64]:
+    """``|a[i] - b[j]|`` per pair, computed as ``np.linalg.norm(..., axis=-1)`` does (same bits)."""
+    d = a[i] - b[j]
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+
+
+def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDArray[np.intp],
+                     cost: NDArray[np.float64]) -> list[tuple[int, int]]:
+    """Optimal one-to-one assignment on the admissible pairs ``(rows, cols, cost)`` only: the most pairs, then
+    the least total cost, as ``linear_sum_assignment`` on the full matrix with a huge cost elsewhere gives.
+
+    The admissible graph falls apart into small connected parts in a crowd (a gate spans about one person);
+    each part is solved on its own (``scipy.sparse.csgraph.connected_components``, then ``linear_sum_assignment``
+    on the part's block), and a part of one row and one column is taken as is.
+    """
+    graph = coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, n_rows + cols)),
+                       shape=(n_rows + n_cols, n_rows + n_cols)).tocsr()
+    _, part = connected_components(graph, directed=False)
+    part_of_pair = part[rows]
+    pairs_in_part = np.bincount(part_of_pair, minlength=n_rows + n_cols)
+    single = pairs_in_part[part_of_pair] == 1
+    out = list(zip(rows[single].tolist(), cols[single].tolist()))
+    multi = ~single
+    if not multi.any():
+        return out
+    order = np.argsort(part_of_pair[multi], kind='stable')
+    m_rows, m_cols, m_cost, m_part = rows[multi][order], cols[multi][order], cost[multi][order], \
+        part_of_pair[multi][order]
+    bounds = np.flatnonzero(np.diff(m_part)) + 1
+    for r_part, c_part, k_part in zip(np.split(m_rows, bounds), np.split(m_cols, bounds), np.split(m_cost, bounds)):
+        r_ids, r_at = np.unique(r_part, return_inverse=True)
+        c_ids, c_at = np.unique(c_part, return_inverse=True)
+        block = np.full((r_ids.size, c_ids.size), _INFEASIBLE)
+        block[r_at, c_at] = k_part
+        good = np.zeros(block.shape, dtype=bool)
+        good[r_at, c_at] = True
+        out.extend((int(r_ids[r]), int(c_ids[c])) for r, c in zip(*linear_sum_assignment(block)) if good[r, c])
+    return out

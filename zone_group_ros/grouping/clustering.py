@@ -39,6 +39,7 @@ from sklearn.neighbors import NearestNeighbors
 from threadpoolctl import ThreadpoolController
 
 from zone_group_ros.errors import ConfigError, MissingImageSizeError
+from zone_group_ros.grouping.neighbours import DENSE_BELOW, components, pairs_within
 
 Labels = NDArray[np.int64]
 
@@ -162,15 +163,22 @@ def dbscan_min_pts_1(points: ArrayLike, eps: float) -> Labels:
     With MinPts 1 every point is a core point, so DBSCAN reduces exactly to these components (the test suite
     checks the equality against ``sklearn.cluster.DBSCAN(min_samples=1)``). We do not call scikit-learn because
     the per-call overhead of ``DBSCAN.fit`` (1-8 ms measured on two busy cores) would alone exceed the 1 ms
-    budget of Z-DBSCAN on a 50-pedestrian frame, where it runs once per zone.
+    budget of Z-DBSCAN on a 50-pedestrian frame, where it runs once per zone. Below
+    :data:`~zone_group_ros.grouping.neighbours.DENSE_BELOW` points the graph is a distance matrix; above, the
+    pairs within ``eps`` come from a ``cKDTree`` and the components from ``scipy.sparse.csgraph`` (a crowd's
+    graph is sparse: the matrix grew as n^2).
     """
     pts = _points(points)
-    if pts.shape[0] == 0:
+    n = pts.shape[0]
+    if n == 0:
         return np.zeros(0, dtype=np.int64)
     # The relative slack keeps a neighbour at exactly eps inside it: the elbow epsilon is one point's own
     # nearest-neighbour distance, which NearestNeighbors and cdist may round differently in the last bit.
-    adjacency = cdist(pts, pts) <= eps * (1.0 + 1e-9)
-    return relabel_first_appearance(graph_components(adjacency))
+    radius = eps * (1.0 + 1e-9)
+    if n < DENSE_BELOW:
+        return relabel_first_appearance(graph_components(cdist(pts, pts) <= radius))
+    i, j = pairs_within(pts, radius)
+    return relabel_first_appearance(components(n, i, j))
 
 
 def graph_components(adjacency: NDArray[np.bool_]) -> NDArray[np.intp]:
@@ -274,13 +282,24 @@ def zone_dbscan(points: ArrayLike, widths: ArrayLike, zones: ArrayLike, eps_rati
         return np.zeros(0, dtype=np.int64)
     # One graph for all zones: an edge needs both ends in the same zone and a distance within that zone's
     # epsilon. Its components are exactly the per-zone DBSCAN clusters, labelled apart across zones, at the cost
-    # of one distance matrix and one components call instead of one per zone.
+    # of one distance matrix and one components call instead of one per zone (small frames), or of one tree
+    # per zone and one sparse components call (crowds).
     zone_ids, zone_of = np.unique(z, return_inverse=True)
     zone_of = zone_of.reshape(-1)
     zone_eps = np.array([w[zone_of == i].mean() for i in range(zone_ids.size)]) * eps_ratio
-    same_zone = zone_of[:, None] == zone_of[None, :]
-    adjacency = same_zone & (cdist(pts, pts) <= zone_eps[zone_of][:, None])
-    return relabel_first_appearance(graph_components(adjacency))
+    n = pts.shape[0]
+    if n < DENSE_BELOW:
+        same_zone = zone_of[:, None] == zone_of[None, :]
+        adjacency = same_zone & (cdist(pts, pts) <= zone_eps[zone_of][:, None])
+        return relabel_first_appearance(graph_components(adjacency))
+    found_i: list[NDArray[np.intp]] = []
+    found_j: list[NDArray[np.intp]] = []
+    for zone in range(zone_ids.size):
+        members = np.flatnonzero(zone_of == zone)
+        i, j = pairs_within(pts[members], float(zone_eps[zone]))
+        found_i.append(members[i])
+        found_j.append(members[j])
+    return relabel_first_appearance(components(n, np.concatenate(found_i), np.concatenate(found_j)))
 
 
 def zone_kmeans(points: ArrayLike, zones: ArrayLike, k_min: int, k_max: int) -> Labels:

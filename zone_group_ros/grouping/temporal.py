@@ -33,6 +33,17 @@ Beyond the paper, which groups each keyframe on its own. Per keyframe, strictly 
 
 The result's labels are these persistent group ids (not 0..K-1 as for the single-frame methods).
 
+Crowds (issue 21): nothing above needs an n x n array. Only *close* pairs and pairs of one base cluster can
+observe more than 0; the close ones come from a neighbour index over foot points by height band
+(:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within
+``temporal_split_distance`` heights (farther pairs cannot link at this keyframe; the pre-crowd code also
+counted farther ones, ``TemporalGrouper(pair_radius=math.inf)`` restores that exactly). The evidence is a
+sparse store (:mod:`zone_group_ros.grouping.pair_evidence`) with an entry only for pairs that can have
+evidence, rebuilt each keyframe, so a crowd that leaves takes its memory with it; the association gates with a
+``cKDTree`` and assigns per connected part; the group-id matching works on the admissible pairs only. The
+property tests (``test/test_temporal_sparse.py``) check the results against the dense code kept in
+:mod:`zone_group_ros.bench.dense_reference`.
+
 Defaults (:class:`~zone_group_ros.grouping.groups.GroupingParams`): a grid search with ``python
 tools/tune_temporal.py --grid NAME=V1,V2 ...`` over six scenes at once (ETH/UCY seq_eth, zara01, students03
 with human labels; the synthetic scene with exact labels; MOT17-02 and KITTI-0013 with proposed labels), all in
@@ -69,8 +80,10 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import squareform
 
 from zone_group_ros.grouping.association import Association, AssociationParams, Associator
-from zone_group_ros.grouping.clustering import graph_components, relabel_first_appearance
+from zone_group_ros.grouping.clustering import relabel_first_appearance
 from zone_group_ros.grouping.groups import GroupingParams, GroupingResult, build_groups, group_frame
+from zone_group_ros.grouping.neighbours import DENSE_BELOW, all_pairs, components, euclidean, pairs_within_heights
+from zone_group_ros.grouping.pair_evidence import PairEvidence, decay_factor
 from zone_group_ros.types import Frame
 
 
@@ -85,14 +98,13 @@ class TemporalResult:
 class TemporalGrouper:
     """State of the temporal grouping across keyframes; :meth:`update` once per keyframe, in time order."""
 
-    def __init__(self, params: GroupingParams | None = None) -> None:
+    def __init__(self, params: GroupingParams | None = None, *, pair_radius: float | None = None) -> None:
         self.params = params or GroupingParams()
+        #: Base-cluster observations count for pairs at most this many heights apart (default
+        #: ``temporal_split_distance``: farther pairs cannot link anyway); ``math.inf`` is the exact pre-crowd rule.
+        self.pair_radius = self.params.temporal_split_distance if pair_radius is None else pair_radius
         self.associator = Associator(self.params.association_params)
-        self._capacity = 0
-        self._s = np.zeros((0, 0))
-        self._w = np.zeros((0, 0))
-        self._slot: dict[int, int] = {}
-        self._free: list[int] = []
+        self._pairs = PairEvidence(self.params.temporal_tau)
         self._groups: dict[int, tuple[float, int]] = {}   # group id -> (last seen, size then)
         self._track_group: dict[int, int] = {}   # track id -> the group it was last in
         self._next_group = 0
@@ -102,41 +114,19 @@ class TemporalGrouper:
         """Forget every track, all evidence and the groups (and take ``params`` when given); new group ids
         continue the old count, so ids from before the reset are never given to other groups (the tracker keeps
         the ids it is given)."""
-        next_group = self._next_group
-        self.__init__(params or self.params)  # type: ignore[misc]
+        next_group, radius = self._next_group, self.pair_radius
+        keep_radius = radius != self.params.temporal_split_distance
+        self.__init__(params or self.params, pair_radius=radius if keep_radius else None)  # type: ignore[misc]
         self._next_group = next_group
-
-    # ------------------------------------------------------------------ evidence storage
-
-    def _slots(self, track_ids: NDArray[np.int64]) -> NDArray[np.intp]:
-        out = np.empty(len(track_ids), dtype=np.intp)
-        for k, tid in enumerate(track_ids.tolist()):
-            slot = self._slot.get(tid)
-            if slot is None:
-                if not self._free:
-                    self._grow()
-                slot = self._free.pop()
-                self._slot[tid] = slot
-            out[k] = slot
-        return out
-
-    def _grow(self) -> None:
-        new = max(16, 2 * self._capacity)
-        for name in ('_s', '_w'):
-            grown = np.zeros((new, new))
-            grown[:self._capacity, :self._capacity] = getattr(self, name)
-            setattr(self, name, grown)
-        self._free.extend(range(new - 1, self._capacity - 1, -1))
-        self._capacity = new
 
     def _release(self, track_ids: tuple[int, ...]) -> None:
         for tid in track_ids:
             self._track_group.pop(tid, None)
-            slot = self._slot.pop(tid, None)
-            if slot is not None:
-                self._s[slot, :] = self._s[:, slot] = 0.0
-                self._w[slot, :] = self._w[:, slot] = 0.0
-                self._free.append(slot)
+        self._pairs.release(track_ids)
+
+    def state_bytes(self) -> int:
+        """Bytes held by the pair evidence (what a crowd makes grow and its leaving gives back)."""
+        return self._pairs.nbytes()
 
     # ------------------------------------------------------------------ one keyframe
 
@@ -161,72 +151,96 @@ class TemporalGrouper:
         self._release(assoc.dropped)
         dt = 0.0 if self.last_time is None else time_s - self.last_time
         self.last_time = time_s
-        if dt > 0:
-            decay = math.exp(-dt / p.temporal_tau)
-            self._s *= decay
-            self._w *= decay
+        weight = min(dt, p.temporal_max_dt)
+        slots = self._pairs.begin(time_s, decay_factor(dt, p.temporal_tau), weight, assoc.track_ids.tolist())
         n = len(kept)
         if n == 0:
             self._forget_groups(time_s)
             return TemporalResult(base, assoc)   # no pedestrians: no groups
-        slots = self._slots(assoc.track_ids)
-        feet = np.array([q.box.foot for q in kept])
-        heights = np.array([q.box.h for q in kept])
-        mean_h = (heights[:, None] + heights[None, :]) / 2.0
-        distance = np.linalg.norm(feet[:, None, :] - feet[None, :, :], axis=2) / mean_h
-        ratio = np.minimum(heights[:, None], heights[None, :]) / np.maximum(heights[:, None], heights[None, :])
-        speed = np.linalg.norm(assoc.velocities[:, None, :] - assoc.velocities[None, :, :], axis=2) / mean_h
-        known = assoc.velocity_valid[:, None] & assoc.velocity_valid[None, :]
-        moving_alike = ~known | (speed <= p.temporal_max_speed_diff)
-        # companions: farther apart, but walking in step (velocities known and within half the speed tolerance)
-        in_step = known & (speed <= 0.5 * p.temporal_max_speed_diff)
-        close = ((distance <= p.temporal_max_distance) | (in_step & (distance <= p.temporal_companion_distance))) \
-            & (ratio >= p.temporal_min_height_ratio)
-        same = base.labels[:, None] == base.labels[None, :]
-        observation = moving_alike * (p.temporal_base_weight * same + (1.0 - p.temporal_base_weight) * close)
-        weight = min(dt, p.temporal_max_dt)
-        if weight > 0:
-            block = np.ix_(slots, slots)
-            self._s[block] += weight * observation
-            self._w[block] += weight
-        labels = self._cluster(slots, distance, observation)
+        feet = np.array([q.box.foot for q in kept], dtype=np.float64).reshape(n, 2)
+        heights = np.array([q.box.h for q in kept], dtype=np.float64)
+        i, j, observation = self._observations(feet, heights, base.labels, assoc)
+        lo, hi = np.minimum(slots[i], slots[j]), np.maximum(slots[i], slots[j])
+        seen = np.zeros(self._pairs.slot_capacity, dtype=bool)
+        seen[slots] = True
+        position = self._pairs.observe(lo, hi, observation, weight, seen,
+                                       p.temporal_current_weight + p.temporal_prior)
+        labels = self._cluster(slots, feet, heights, position, observation)
         ids = self._persistent_ids(labels, assoc.track_ids, time_s)
         grouping = replace(base, labels=ids, groups=build_groups(kept, ids, base.zones))
         return TemporalResult(grouping, assoc)
 
+    def _observations(self, feet: NDArray[np.float64], heights: NDArray[np.float64], base_labels: NDArray[np.int64],
+                      assoc: Association) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
+        """The pairs ``i < j`` of this keyframe with a positive observation, and the observations.
+
+        Only two kinds of pair can observe more than 0: *close* ones (at most ``temporal_max_distance`` or
+        ``temporal_companion_distance`` heights apart with similar heights: found with a neighbour index) and
+        pairs of one base cluster (within ``temporal_pair_radius`` heights; every pair of the cluster when it is
+        infinite). Every other pair observes 0, which the evidence store needs no entry for.
+        """
+        p = self.params
+        n = len(heights)
+        close_radius = max(p.temporal_max_distance, p.temporal_companion_distance)
+        if n < DENSE_BELOW:
+            ci, cj = all_pairs(n)
+        elif not math.isfinite(self.pair_radius):
+            ci, cj = all_pairs(n)
+        else:
+            ci, cj = pairs_within_heights(feet, heights, close_radius, p.temporal_min_height_ratio)
+            si, sj = _same_cluster_pairs(base_labels)
+            if si.size:
+                key = np.unique(np.concatenate([ci.astype(np.int64) * n + cj, si.astype(np.int64) * n + sj]))
+                ci, cj = (key // n).astype(np.intp), (key % n).astype(np.intp)
+        h_i, h_j = heights[ci], heights[cj]
+        mean_h = (h_i + h_j) / 2.0
+        distance = euclidean(feet, ci, cj) / mean_h
+        ratio = np.minimum(h_i, h_j) / np.maximum(h_i, h_j)
+        speed = euclidean(assoc.velocities, ci, cj) / mean_h
+        known = assoc.velocity_valid[ci] & assoc.velocity_valid[cj]
+        moving_alike = ~known | (speed <= p.temporal_max_speed_diff)
+        in_step = known & (speed <= 0.5 * p.temporal_max_speed_diff)
+        close = ((distance <= p.temporal_max_distance) | (in_step & (distance <= p.temporal_companion_distance))) \
+            & (ratio >= p.temporal_min_height_ratio)
+        same = (base_labels[ci] == base_labels[cj]) & (distance <= self.pair_radius)
+        observation = moving_alike * (p.temporal_base_weight * same + (1.0 - p.temporal_base_weight) * close)
+        keep = observation > 0
+        return ci[keep], cj[keep], observation[keep]
+
     def evidence(self, track_a: int, track_b: int) -> float:
         """Current pair evidence of two live tracks (0 when either is unknown)."""
-        a, b = self._slot.get(track_a), self._slot.get(track_b)
+        a, b = self._pairs.slot_of.get(track_a), self._pairs.slot_of.get(track_b)
         if a is None or b is None or a == b:
             return 0.0
-        return float(self._s[a, b] / (self._w[a, b] + self.params.temporal_prior))
+        s, w = self._pairs.lookup(a, b)
+        return float(s / (w + self.params.temporal_prior))
 
-    def _cluster(self, slots: NDArray[np.intp], distance: NDArray[np.float64],
-                 observation: NDArray[np.float64]) -> NDArray[np.int64]:
+    def _cluster(self, slots: NDArray[np.intp], feet: NDArray[np.float64], heights: NDArray[np.float64],
+                 position: NDArray[np.intp], observation: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Average-linkage groups of this keyframe's tracks from the evidence of every entry of two seen tracks
+        (any other pair has evidence 0: distance 1, which never links)."""
         p = self.params
         n = len(slots)
         if n == 1:
             return np.zeros(1, dtype=np.int64)
-        block = np.ix_(slots, slots)
+        local = np.full(self._pairs.slot_capacity, -1, dtype=np.intp)
+        local[slots] = np.arange(n)
+        lo, hi = self._pairs.pairs()
+        li, lj = local[lo], local[hi]
+        both = (li >= 0) & (lj >= 0)
+        current_obs = np.zeros(lo.size)
+        current_obs[position] = observation
+        li, lj, current_obs = li[both], lj[both], current_obs[both]
         current = p.temporal_current_weight
-        evidence = (self._s[block] + current * observation) / (self._w[block] + current + p.temporal_prior)
+        evidence = (self._pairs.s[both] + current * current_obs) / (self._pairs.w[both] + current + p.temporal_prior)
         gap = np.clip(1.0 - evidence, 0.0, 1.0)
-        gap[distance > p.temporal_split_distance] = 1.0
-        np.fill_diagonal(gap, 0.0)
+        gap[euclidean(feet, li, lj) / ((heights[li] + heights[lj]) / 2.0) > p.temporal_split_distance] = 1.0
         cut = 1.0 - p.temporal_link_threshold
         # Average linkage only joins parts with some pair within the cut, so its clusters lie inside the connected
         # components of {gap <= cut}: cluster each component of 3+ on its own (most are 1 or 2 people).
-        components = graph_components(gap <= cut)
-        labels = components.astype(np.int64)
-        next_label = n
-        for root in np.flatnonzero(np.bincount(components, minlength=n) >= 3):
-            members = np.flatnonzero(components == root)
-            sub = gap[np.ix_(members, members)]
-            parts = _cut_tree(linkage(squareform(sub, checks=False), method='average'), cut)
-            for k in np.unique(parts)[1:]:
-                labels[members[parts == k]] = next_label
-                next_label += 1
-        return relabel_first_appearance(labels)
+        linked = gap <= cut
+        parts = components(n, li[linked], lj[linked])
+        return _split_components(parts, li, lj, gap, cut)
 
     def _persistent_ids(self, labels: NDArray[np.int64], track_ids: NDArray[np.int64],
                         time_s: float) -> NDArray[np.int64]:
@@ -234,25 +248,14 @@ class TemporalGrouper:
 
         A track counts for the group it was last in; cluster k matches known group m when they share at least
         half of the larger one (``2 * shared >= max(size_k, size_m)``), one to one, most shared members first
-        and, among equals, the higher Jaccard index (``linear_sum_assignment``).
+        and, among equals, the higher Jaccard index: ``linear_sum_assignment`` on each connected part of the
+        admissible (cluster, group) pairs (a cluster shares half its members with at most two groups, so the
+        parts are tiny; a 1-1 part is taken as is).
         """
         k_count = int(labels.max()) + 1
         sizes = np.bincount(labels, minlength=k_count)
         previous = np.array([self._track_group.get(t, -1) for t in track_ids.tolist()], dtype=np.int64)
-        chosen: dict[int, int] = {}
-        seen = previous >= 0
-        if seen.any():
-            gids, col = np.unique(previous[seen], return_inverse=True)
-            shared = np.zeros((k_count, len(gids)))
-            np.add.at(shared, (labels[seen], col), 1.0)
-            known_sizes = np.array([self._groups[g][1] for g in gids.tolist()], dtype=np.float64)
-            larger = np.maximum(sizes[:, None], known_sizes[None, :])
-            admissible = 2.0 * shared >= larger
-            if admissible.any():
-                union = sizes[:, None] + known_sizes[None, :] - shared
-                score = np.where(admissible, shared + shared / union, 0.0)
-                rows, cols = linear_sum_assignment(score, maximize=True)
-                chosen = {int(r): int(gids[c]) for r, c in zip(rows, cols) if admissible[r, c]}
+        chosen = _match_groups(labels, previous, sizes, self._groups)
         ids = np.empty(k_count, dtype=np.int64)
         for k in range(k_count):
             gid = chosen.get(k)
@@ -293,6 +296,93 @@ def _cut_tree(tree: NDArray[np.float64], cut: float) -> NDArray[np.int64]:
         if np.array_equal(up, roots):
             return relabel_first_appearance(roots)
         roots = up
+
+
+def _same_cluster_pairs(labels: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Every pair ``i < j`` with the same label, without a loop over the clusters."""
+    order = np.argsort(labels, kind='stable')
+    sorted_labels = labels[order]
+    ends = np.searchsorted(sorted_labels, sorted_labels, side='right')
+    position = np.arange(labels.size)
+    counts = ends - position - 1   # partners after each point in its cluster
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    first = np.repeat(position, counts)
+    offset = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    a, b = order[first], order[first + 1 + offset]
+    return np.minimum(a, b).astype(np.intp), np.maximum(a, b).astype(np.intp)
+
+
+def _split_components(components: NDArray[np.intp], li: NDArray[np.intp], lj: NDArray[np.intp],
+                      gap: NDArray[np.float64], cut: float) -> NDArray[np.int64]:
+    """Average-linkage parts of every component of 3+ (the pairs ``(li, lj)`` carry their gap; any other pair of
+    a component has gap 1); labels in order of first appearance."""
+    n = components.size
+    labels = components.astype(np.int64)
+    sizes = np.bincount(components, minlength=n)
+    big = np.flatnonzero(sizes >= 3)
+    if big.size == 0:
+        return relabel_first_appearance(labels)
+    order = np.argsort(components, kind='stable')          # members of each component in ascending order
+    start = np.concatenate([[0], np.cumsum(sizes)])
+    rank = np.empty(n, dtype=np.intp)
+    rank[order] = np.arange(n) - start[components[order]]
+    inside = (components[li] == components[lj]) & (sizes[components[li]] >= 3)
+    pi, pj, pg = li[inside], lj[inside], gap[inside]
+    by_comp = np.argsort(components[pi], kind='stable')
+    pi, pj, pg = pi[by_comp], pj[by_comp], pg[by_comp]
+    bounds = np.searchsorted(components[pi], np.concatenate([big, big + 1]))
+    next_label = n
+    for c, (b0, b1) in zip(big.tolist(), zip(bounds[:big.size].tolist(), bounds[big.size:].tolist())):
+        members = order[start[c]:start[c + 1]]
+        sub = np.ones((members.size, members.size))
+        ri, rj = rank[pi[b0:b1]], rank[pj[b0:b1]]
+        sub[ri, rj] = sub[rj, ri] = pg[b0:b1]
+        np.fill_diagonal(sub, 0.0)
+        parts = _cut_tree(linkage(squareform(sub, checks=False), method='average'), cut)
+        for k in np.unique(parts)[1:]:
+            labels[members[parts == k]] = next_label
+            next_label += 1
+    return relabel_first_appearance(labels)
+
+
+def _match_groups(labels: NDArray[np.int64], previous: NDArray[np.int64], sizes: NDArray[np.int64],
+                  groups: dict[int, tuple[float, int]]) -> dict[int, int]:
+    """Cluster -> known group id of :meth:`TemporalGrouper._persistent_ids`, on the admissible pairs only."""
+    seen = previous >= 0
+    if not seen.any():
+        return {}
+    gids, col = np.unique(previous[seen], return_inverse=True)
+    g_count = gids.size
+    key, shared_count = np.unique(labels[seen].astype(np.int64) * g_count + col.reshape(-1), return_counts=True)
+    rows, cols = key // g_count, key % g_count
+    shared = shared_count.astype(np.float64)
+    known_sizes = np.array([groups[g][1] for g in gids.tolist()], dtype=np.float64)
+    larger = np.maximum(sizes[rows], known_sizes[cols])
+    admissible = 2.0 * shared >= larger
+    rows, cols, shared = rows[admissible], cols[admissible], shared[admissible]
+    if rows.size == 0:
+        return {}
+    score = shared + shared / (sizes[rows] + known_sizes[cols] - shared)
+    k_count = sizes.size
+    part = components(k_count + g_count, rows.astype(np.intp), (k_count + cols).astype(np.intp))
+    part_of_pair = part[rows]
+    pair_count = np.bincount(part_of_pair, minlength=k_count + g_count)
+    chosen = {int(r): int(gids[c]) for r, c in zip(rows[pair_count[part_of_pair] == 1].tolist(),
+                                                   cols[pair_count[part_of_pair] == 1].tolist())}
+    for q in np.unique(part_of_pair[pair_count[part_of_pair] > 1]).tolist():
+        mine = part_of_pair == q
+        r_ids, r_at = np.unique(rows[mine], return_inverse=True)
+        c_ids, c_at = np.unique(cols[mine], return_inverse=True)
+        block = np.zeros((r_ids.size, c_ids.size))
+        block[r_at, c_at] = score[mine]
+        good = np.zeros_like(block, dtype=bool)
+        good[r_at, c_at] = True
+        for r, c in zip(*linear_sum_assignment(block, maximize=True)):
+            if good[r, c]:
+                chosen[int(r_ids[r])] = int(gids[c_ids[c]])
+    return chosen
 
 
 def group_sequence(frames: dict[int, Frame], params: GroupingParams, frame_rate: float, *,

@@ -1,0 +1,104 @@
+"""Neighbour search for crowds: the pairs of points that can be related, without an n x n array.
+
+Every stage that compares pedestrians (Z-DBSCAN, DBSCAN, the temporal grouping's pair evidence, the association's
+gate) only ever links points a bounded distance apart. :func:`pairs_within` finds the pairs within a fixed
+distance with ``scipy.spatial.cKDTree``; :func:`pairs_within_heights` the pairs within a distance given in mean
+box heights (the scale the temporal grouping and the association use), with one tree per height band, so a
+crowd's small far-away people are not compared with the radius of the tall near ones. :func:`components` is
+``scipy.sparse.csgraph.connected_components`` on an edge list.
+
+Small inputs keep the dense form where it is faster (the trees' set-up costs about 20-50 us): below
+:data:`DENSE_BELOW` points the callers use a distance matrix.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+#: Below this many points a full distance matrix is cheaper than a tree (measured on the street model: the two
+#: cross near 60-100 points).
+DENSE_BELOW = 64
+
+Pairs = tuple[NDArray[np.intp], NDArray[np.intp]]
+
+
+def euclidean(points: NDArray[np.float64], i: NDArray[np.intp], j: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Distance of the pairs ``(i, j)``: ``sqrt(dx * dx + dy * dy)``, bit for bit what ``cdist`` and
+    ``np.linalg.norm(..., axis=-1)`` give for 2-D points (so thresholds decide exactly as the dense code did)."""
+    d = points[i] - points[j]
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+
+
+def all_pairs(n: int) -> Pairs:
+    """Every pair ``i < j`` of ``n`` points."""
+    i, j = np.triu_indices(n, k=1)
+    return i.astype(np.intp), j.astype(np.intp)
+
+
+def pairs_within(points: NDArray[np.float64], radius: float) -> Pairs:
+    """Pairs ``i < j`` at most ``radius`` apart (exactly: candidates from a tree with a little slack, then
+    :func:`euclidean` decides)."""
+    n = points.shape[0]
+    if n < 2 or not radius >= 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    if not math.isfinite(radius):
+        return all_pairs(n)
+    found = cKDTree(points).query_pairs(radius * (1.0 + 1e-9) + 1e-12, output_type='ndarray')
+    i, j = found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
+    keep = euclidean(points, i, j) <= radius
+    return i[keep], j[keep]
+
+
+def pairs_within_heights(points: NDArray[np.float64], heights: NDArray[np.float64], radius: float,
+                         min_ratio: float = 0.0) -> Pairs:
+    """Pairs ``i < j`` whose distance is at most ``radius`` mean box heights (``(h_i + h_j) / 2``) and whose
+    height ratio (smaller / larger) is at least ``min_ratio``.
+
+    A superset is found per height band (heights within a factor 2): a point of the band is paired with every
+    point no taller than the band's tallest (and no shorter than ``min_ratio`` times the band's shortest) within
+    ``radius`` times that height, which covers every pair from its taller member; the exact tests then keep the
+    pairs within their own mean height and height ratio.
+    """
+    n = points.shape[0]
+    if n < 2:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    if not math.isfinite(radius):
+        return all_pairs(n)
+    band = np.floor(np.log2(heights / heights.min())).astype(np.int64)
+    order = np.argsort(heights, kind='stable')
+    found_i: list[NDArray[np.intp]] = []
+    found_j: list[NDArray[np.intp]] = []
+    for b in np.unique(band):
+        members = np.flatnonzero(band == b)
+        top, bottom = float(heights[members].max()), float(heights[members].min())
+        sorted_h = heights[order]
+        # every point no taller than the band's top and not below min_ratio of its bottom
+        below = order[np.searchsorted(sorted_h, min_ratio * bottom * (1.0 - 1e-12), side='left'):
+                      np.searchsorted(sorted_h, top, side='right')]
+        tree_b, tree_below = cKDTree(points[members]), cKDTree(points[below])
+        hits = tree_b.sparse_distance_matrix(tree_below, radius * top * (1.0 + 1e-9), output_type='ndarray')
+        found_i.append(members[hits['i']])
+        found_j.append(below[hits['j']])
+    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    key = np.unique(lo[lo != hi].astype(np.int64) * n + hi[lo != hi])
+    lo, hi = (key // n).astype(np.intp), (key % n).astype(np.intp)
+    h_lo, h_hi = heights[lo], heights[hi]
+    keep = euclidean(points, lo, hi) / ((h_lo + h_hi) / 2.0) <= radius
+    if min_ratio > 0:
+        keep &= np.minimum(h_lo, h_hi) / np.maximum(h_lo, h_hi) >= min_ratio
+    return lo[keep], hi[keep]
+
+
+def components(n: int, i: NDArray[np.intp], j: NDArray[np.intp]) -> NDArray[np.intp]:
+    """Connected components of the graph on ``n`` nodes with edges ``(i, j)``: one label per node, components
+    numbered in order of their smallest node (``scipy.sparse.csgraph.connected_components``)."""
+    graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n)).tocsr()
+    _, labels = connected_components(graph, directed=False)
+    return np.asarray(labels, dtype=np.intp)
