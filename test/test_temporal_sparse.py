@@ -149,9 +149,10 @@ def test_storage_shrinks_after_a_crowd_leaves() -> None:
 
 
 def test_gated_assignment_equals_the_full_assignment() -> None:
+    """Per-part assignment = the full one."""
     rng = np.random.default_rng(1)
     for _ in range(200):
-        n, m = int(rng.integers(1, 12)), int(rng.integers(1, 12))
+        n, m = int(rng.integers(1, 40)), int(rng.integers(1, 40))
         cost = rng.uniform(0, 1, size=(n, m))
         admissible = rng.random((n, m)) < 0.3
         if not admissible.any():

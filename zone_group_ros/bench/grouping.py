@@ -26,6 +26,7 @@ DEFAULT_SIZES = '5,20,50,200'
 TARGETS_MS = {'z-dbscan': 1.0, 'kmeans': 20.0, 'temporal': 2.0}
 KEYFRAME_DT = 1.0 / 3.0
 TARGET_SIZE = 50
+CROWD_SIZES = '10,50,100,200,500,1000'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,6 +37,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--seed', type=int, default=0, help='seed of the street model (default 0)')
     parser.add_argument('--no-sklearn-baseline', action='store_true',
                         help='skip the Z-DBSCAN timing with scikit-learn DBSCAN per zone')
+    parser.add_argument('--crowd', action='store_true',
+                        help='crowd table instead (issue 21): temporal, z-dbscan, dbscan, ground-dbscan at '
+                             f'{CROWD_SIZES} pedestrians, today\'s dense code and the current one side by side '
+                             '(process CPU ms, median of --runs runs of --repeats frames), growth exponents '
+                             '200-1000, a 1000-person burst and scikit-learn DBSCAN on the same points')
+    parser.add_argument('--runs', type=int, default=3, help='--crowd: runs per cell, the median is kept (default 3)')
 
 
 def street_frame(n: int, rng: Any, index: int = 0) -> Any:
@@ -141,6 +148,11 @@ def _sklearn_zone_dbscan(frame: Any, params: Any) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Time every method at every size and print the table and the targets."""
     import numpy as np
+
+    if args.crowd:
+        from zone_group_ros.bench.crowd import run_crowd
+
+        return run_crowd(args)
 
     from zone_group_ros.grouping.groups import BOX_METHODS, TEMPORAL, GroupingParams, group_frame
 

@@ -243,12 +243,13 @@ class Associator:
         if n * m <= _DENSE_PAIRS:
             det, trk = np.divmod(np.arange(n * m), m)
             return det.astype(np.intp), trk.astype(np.intp)
-        widest = self.params.gate + self.params.gate_speed * float(gaps.max())
-        radii = widest * heights * (1.0 + 1.0 / self.params.min_height_ratio) / 2.0 * (1.0 + 1e-9)
-        hits = cKDTree(predicted).query_ball_point(feet, radii, return_sorted=False)
-        counts = np.fromiter((len(h) for h in hits), dtype=np.intp, count=n)
-        det = np.repeat(np.arange(n, dtype=np.intp), counts)
-        trk = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.intp, count=int(counts.sum()))
+        # per track: gate (heights) x the largest mean height an admissible detection can have
+        gate = self.params.gate + self.params.gate_speed * gaps
+        radii = gate * track_h * (1.0 + 1.0 / self.params.min_height_ratio) / 2.0 * (1.0 + 1e-9)
+        hits = cKDTree(feet).query_ball_point(predicted, radii, return_sorted=False)
+        counts = np.fromiter((len(h) for h in hits), dtype=np.intp, count=m)
+        trk = np.repeat(np.arange(m, dtype=np.intp), counts)
+        det = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.intp, count=int(counts.sum()))
         return det, trk
 
 
@@ -289,6 +290,9 @@ def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDA
     for r_part, c_part, k_part in zip(np.split(m_rows, bounds), np.split(m_cols, bounds), np.split(m_cost, bounds)):
         r_ids, r_at = np.unique(r_part, return_inverse=True)
         c_ids, c_at = np.unique(c_part, return_inverse=True)
+        # Deliberately not scipy.sparse.csgraph.min_weight_full_bipartite_matching (with an "unmatched" node per
+        # row and column): on the street model's 1000-person part (120 000 admissible pairs) it took 134-148 ms
+        # against 49 ms for linear_sum_assignment on the part's dense block, with the same matching.
         block = np.full((r_ids.size, c_ids.size), _INFEASIBLE)
         block[r_at, c_at] = k_part
         good = np.zeros(block.shape, dtype=bool)

@@ -60,40 +60,40 @@ def pairs_within_heights(points: NDArray[np.float64], heights: NDArray[np.float6
     """Pairs ``i < j`` whose distance is at most ``radius`` mean box heights (``(h_i + h_j) / 2``) and whose
     height ratio (smaller / larger) is at least ``min_ratio``.
 
-    A superset is found per height band (heights within a factor 2): a point of the band is paired with every
-    point no taller than the band's tallest (and no shorter than ``min_ratio`` times the band's shortest) within
-    ``radius`` times that height, which covers every pair from its taller member; the exact tests then keep the
-    pairs within their own mean height and height ratio.
+    A superset is found per height band (heights within a factor 2 of each other): the band's points and those
+    of the bands below that ``min_ratio`` allows (the next one only for ``min_ratio >= 0.5``) go into one tree,
+    whose pairs within ``radius`` times the band's tallest height cover every pair whose taller member is in
+    the band (``cKDTree.query_pairs``); the exact tests then keep the pairs within their own mean height and
+    height ratio.
     """
     n = points.shape[0]
     if n < 2:
         return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
     if not math.isfinite(radius):
-        return all_pairs(n)
-    band = np.floor(np.log2(heights / heights.min())).astype(np.int64)
-    order = np.argsort(heights, kind='stable')
-    found_i: list[NDArray[np.intp]] = []
-    found_j: list[NDArray[np.intp]] = []
-    for b in np.unique(band):
-        members = np.flatnonzero(band == b)
-        top, bottom = float(heights[members].max()), float(heights[members].min())
-        sorted_h = heights[order]
-        # every point no taller than the band's top and not below min_ratio of its bottom
-        below = order[np.searchsorted(sorted_h, min_ratio * bottom * (1.0 - 1e-12), side='left'):
-                      np.searchsorted(sorted_h, top, side='right')]
-        tree_b, tree_below = cKDTree(points[members]), cKDTree(points[below])
-        hits = tree_b.sparse_distance_matrix(tree_below, radius * top * (1.0 + 1e-9), output_type='ndarray')
-        found_i.append(members[hits['i']])
-        found_j.append(below[hits['j']])
-    i, j = np.concatenate(found_i), np.concatenate(found_j)
-    lo, hi = np.minimum(i, j), np.maximum(i, j)
-    key = np.unique(lo[lo != hi].astype(np.int64) * n + hi[lo != hi])
-    lo, hi = (key // n).astype(np.intp), (key % n).astype(np.intp)
-    h_lo, h_hi = heights[lo], heights[hi]
-    keep = euclidean(points, lo, hi) / ((h_lo + h_hi) / 2.0) <= radius
+        i, j = all_pairs(n)
+    else:
+        band = np.floor(np.log2(heights / heights.min())).astype(np.int64)
+        reach = int(band.max()) + 1 if min_ratio <= 0 else int(math.ceil(math.log2(1.0 / min_ratio)))
+        found_i: list[NDArray[np.intp]] = []
+        found_j: list[NDArray[np.intp]] = []
+        for b in np.unique(band).tolist():
+            members = np.flatnonzero((band <= b) & (band >= b - reach))
+            if members.size < 2:
+                continue
+            top = float(heights[band == b].max())
+            hits = cKDTree(points[members]).query_pairs(radius * top * (1.0 + 1e-9), output_type='ndarray')
+            a, c = members[hits[:, 0]], members[hits[:, 1]]
+            mine = np.maximum(band[a], band[c]) == b        # the taller member's band finds the pair
+            found_i.append(np.minimum(a, c)[mine])
+            found_j.append(np.maximum(a, c)[mine])
+        if not found_i:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        i, j = np.concatenate(found_i).astype(np.intp), np.concatenate(found_j).astype(np.intp)
+    h_i, h_j = heights[i], heights[j]
+    keep = euclidean(points, i, j) / ((h_i + h_j) / 2.0) <= radius
     if min_ratio > 0:
-        keep &= np.minimum(h_lo, h_hi) / np.maximum(h_lo, h_hi) >= min_ratio
-    return lo[keep], hi[keep]
+        keep &= np.minimum(h_i, h_j) / np.maximum(h_i, h_j) >= min_ratio
+    return i[keep], j[keep]
 
 
 def components(n: int, i: NDArray[np.intp], j: NDArray[np.intp]) -> NDArray[np.intp]:

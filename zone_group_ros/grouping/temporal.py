@@ -100,9 +100,9 @@ class TemporalGrouper:
 
     def __init__(self, params: GroupingParams | None = None, *, pair_radius: float | None = None) -> None:
         self.params = params or GroupingParams()
-        #: Base-cluster observations count for pairs at most this many heights apart (default
-        #: ``temporal_split_distance``: farther pairs cannot link anyway); ``math.inf`` is the exact pre-crowd rule.
-        self.pair_radius = self.params.temporal_split_distance if pair_radius is None else pair_radius
+        #: Base-cluster observations count for pairs at most this many heights apart (default: the close radius,
+        #: ``max(temporal_max_distance, temporal_companion_distance)``); ``math.inf`` is the exact pre-crowd rule.
+        self.pair_radius = self._close_radius() if pair_radius is None else pair_radius
         self.associator = Associator(self.params.association_params)
         self._pairs = PairEvidence(self.params.temporal_tau)
         self._groups: dict[int, tuple[float, int]] = {}   # group id -> (last seen, size then)
@@ -115,9 +115,12 @@ class TemporalGrouper:
         continue the old count, so ids from before the reset are never given to other groups (the tracker keeps
         the ids it is given)."""
         next_group, radius = self._next_group, self.pair_radius
-        keep_radius = radius != self.params.temporal_split_distance
+        keep_radius = radius != self._close_radius()
         self.__init__(params or self.params, pair_radius=radius if keep_radius else None)  # type: ignore[misc]
         self._next_group = next_group
+
+    def _close_radius(self) -> float:
+        return max(self.params.temporal_max_distance, self.params.temporal_companion_distance)
 
     def _release(self, track_ids: tuple[int, ...]) -> None:
         for tid in track_ids:
@@ -182,16 +185,14 @@ class TemporalGrouper:
         p = self.params
         n = len(heights)
         close_radius = max(p.temporal_max_distance, p.temporal_companion_distance)
-        if n < DENSE_BELOW:
-            ci, cj = all_pairs(n)
-        elif not math.isfinite(self.pair_radius):
+        if n < DENSE_BELOW or not math.isfinite(self.pair_radius):
             ci, cj = all_pairs(n)
         else:
+            # close pairs of different base clusters, and the pairs of one base cluster within pair_radius
             ci, cj = pairs_within_heights(feet, heights, close_radius, p.temporal_min_height_ratio)
-            si, sj = _same_cluster_pairs(base_labels)
-            if si.size:
-                key = np.unique(np.concatenate([ci.astype(np.int64) * n + cj, si.astype(np.int64) * n + sj]))
-                ci, cj = (key // n).astype(np.intp), (key % n).astype(np.intp)
+            apart = base_labels[ci] != base_labels[cj]
+            si, sj = _same_cluster_pairs_within(feet, heights, base_labels, max(self.pair_radius, close_radius))
+            ci, cj = np.concatenate([ci[apart], si]), np.concatenate([cj[apart], sj])
         h_i, h_j = heights[ci], heights[cj]
         mean_h = (h_i + h_j) / 2.0
         distance = euclidean(feet, ci, cj) / mean_h
@@ -296,6 +297,23 @@ def _cut_tree(tree: NDArray[np.float64], cut: float) -> NDArray[np.int64]:
         if np.array_equal(up, roots):
             return relabel_first_appearance(roots)
         roots = up
+
+
+def _same_cluster_pairs_within(feet: NDArray[np.float64], heights: NDArray[np.float64], labels: NDArray[np.int64],
+                               radius: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Pairs ``i < j`` of one label at most ``radius`` mean heights apart: a neighbour index per large cluster,
+    all pairs of the small ones at once."""
+    sizes = np.bincount(labels)
+    large = sizes[labels] >= DENSE_BELOW
+    i, j = _same_cluster_pairs(np.where(large, -1 - np.arange(labels.size), labels))
+    keep = euclidean(feet, i, j) / ((heights[i] + heights[j]) / 2.0) <= radius
+    out_i, out_j = [i[keep]], [j[keep]]
+    for label in np.flatnonzero(sizes >= DENSE_BELOW).tolist():
+        members = np.flatnonzero(labels == label)
+        a, b = pairs_within_heights(feet[members], heights[members], radius)
+        out_i.append(members[a])
+        out_j.append(members[b])
+    return np.concatenate(out_i).astype(np.intp), np.concatenate(out_j).astype(np.intp)
 
 
 def _same_cluster_pairs(labels: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
