@@ -10,8 +10,7 @@ from sklearn.cluster import DBSCAN
 
 from zone_group_ros.bench.dense_reference import dense_dbscan_min_pts_1, dense_zone_dbscan, legacy_clustering
 from zone_group_ros.bench.grouping import street_frame
-from zone_group_ros.grouping.clustering import dbscan_elbow_eps, dbscan_min_pts_1, relabel_first_appearance, \
-    zone_dbscan
+from zone_group_ros.grouping.clustering import dbscan_elbow_eps, dbscan_min_pts_1, relabel_first_appearance, zone_dbscan
 from zone_group_ros.grouping.groups import GroupingParams, foot_points, group_frame
 from zone_group_ros.grouping.neighbours import pairs_within, pairs_within_heights
 
@@ -60,8 +59,8 @@ def test_pairs_within_equal_brute_force() -> None:
     pts = rng.uniform(0, 500, size=(300, 2))
     i, j = pairs_within(pts, 25.0)
     d = cdist(pts, pts)
-    want = {(a, b) for a, b in zip(*np.nonzero(d <= 25.0)) if a < b}
-    assert set(zip(i.tolist(), j.tolist())) == want
+    want = {(a, b) for a, b in zip(*np.nonzero(d <= 25.0), strict=True) if a < b}
+    assert set(zip(i.tolist(), j.tolist(), strict=True)) == want
 
 
 @pytest.mark.parametrize('min_ratio', [0.0, 0.7])
@@ -73,5 +72,5 @@ def test_pairs_within_heights_equal_brute_force(min_ratio: float) -> None:
     d = np.linalg.norm(pts[:, None] - pts[None], axis=2) / ((h[:, None] + h[None]) / 2)
     ratio = np.minimum(h[:, None], h[None]) / np.maximum(h[:, None], h[None])
     ok = (d <= 1.35) & (ratio >= min_ratio)
-    want = {(a, b) for a, b in zip(*np.nonzero(ok)) if a < b}
-    assert set(zip(i.tolist(), j.tolist())) == want
+    want = {(a, b) for a, b in zip(*np.nonzero(ok), strict=True) if a < b}
+    assert set(zip(i.tolist(), j.tolist(), strict=True)) == want

@@ -105,7 +105,7 @@ def test_group_matching_equals_the_dense_matching() -> None:
         if tied:
             continue
         rows, cols = linear_sum_assignment(score, maximize=True)
-        want = {int(r): int(gids[c]) for r, c in zip(rows, cols) if admissible[r, c]}
+        want = {int(r): int(gids[c]) for r, c in zip(rows, cols, strict=True) if admissible[r, c]}
         assert _match_groups(labels, previous, sizes, groups) == want
         checked += 1
     assert checked > 100
@@ -158,7 +158,7 @@ def test_gated_assignment_equals_the_full_assignment() -> None:
         if not admissible.any():
             continue
         rows, cols = linear_sum_assignment(np.where(admissible, cost, 1e9))
-        want = sorted((int(r), int(c)) for r, c in zip(rows, cols) if admissible[r, c])
+        want = sorted((int(r), int(c)) for r, c in zip(rows, cols, strict=True) if admissible[r, c])
         r, c = np.nonzero(admissible)
         got = sorted(gated_assignment(n, m, r.astype(np.intp), c.astype(np.intp), cost[r, c]))
         assert got == want
@@ -179,5 +179,5 @@ def test_sparse_association_equals_the_dense_one_in_a_crowd() -> None:
 def test_same_cluster_pairs() -> None:
     labels = np.array([2, 0, 2, 1, 0, 2])
     i, j = _same_cluster_pairs(labels)
-    assert sorted(zip(i.tolist(), j.tolist())) == [(0, 2), (0, 5), (1, 4), (2, 5)]
+    assert sorted(zip(i.tolist(), j.tolist(), strict=True)) == [(0, 2), (0, 5), (1, 4), (2, 5)]
     assert _same_cluster_pairs(np.array([0, 1, 2]))[0].size == 0

@@ -160,7 +160,7 @@ def run_crowd(args: argparse.Namespace) -> int:
           f'load {os.getloadavg()[0]:.2f} at start; cells "today -> now"')
     print(f"{'stage':<14}" + ''.join(f'{n:>18}' for n in sizes) + f"{'growth 200-1000':>22}")
     table: dict[tuple[str, bool, int], float] = {}
-    for stage in stages + ['sklearn']:
+    for stage in [*stages, 'sklearn']:
         cells = []
         for n in sizes:
             for dense in ((True, False) if stage != 'sklearn' else (False,)):
@@ -172,13 +172,16 @@ def run_crowd(args: argparse.Namespace) -> int:
         if 200 in sizes and 1000 in sizes:
             def exponent(dense: bool, stage: str = stage) -> float:
                 return math.log(table[(stage, dense, 1000)] / table[(stage, dense, 200)]) / math.log(5.0)
-            growth = f'n^{exponent(False):.2f}' if stage == 'sklearn' else f'n^{exponent(True):.2f} -> n^{exponent(False):.2f}'
+            growth = f'n^{exponent(False):.2f}'
+            if stage != 'sklearn':
+                growth = f'n^{exponent(True):.2f} -> {growth}'
         print(f'{stage:<14}' + ''.join(f'{c:>18}' for c in cells) + f'{growth:>22}', flush=True)
     print(f'(load {os.getloadavg()[0]:.2f} at the end of the table)')
     for dense in (True, False):
         b = _burst(dense, args.seed)
-        print(f"burst, {'today' if dense else 'now  '}: keyframe {b['before_ms']:.2f} ms before, {b['burst_ms']:.1f} ms "
-              f"during (worst), {b['after_ms']:.2f} ms at keyframes 90-100 after ({b['after_ms'] / b['before_ms']:.2f}x); "
+        print(f"burst, {'today' if dense else 'now  '}: keyframe {b['before_ms']:.2f} ms before, "
+              f"{b['burst_ms']:.1f} ms during (worst), {b['after_ms']:.2f} ms at keyframes 90-100 after "
+              f"({b['after_ms'] / b['before_ms']:.2f}x); "
               f"RSS {b['rss_before']:.0f} -> {b['rss_peak']:.0f} -> {b['rss_after']:.0f} MB; "
               f"evidence state after {b['state_kb_after']:.1f} kB", flush=True)
     return 0

@@ -85,7 +85,8 @@ class DenseAssociator(Associator):
         if not tracks or len(feet) == 0:
             return {}
         gaps = np.array([time_s - t.last_seen for t in tracks])
-        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0) for t, g in zip(tracks, gaps)])
+        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0)
+                              for t, g in zip(tracks, gaps, strict=True)])
         track_h = np.array([t.height for t in tracks])
         mean_h = (heights[:, None] + track_h[None, :]) / 2.0
         cost = np.linalg.norm(feet[:, None, :] - predicted[None, :, :], axis=2) / mean_h
@@ -95,7 +96,7 @@ class DenseAssociator(Associator):
         if not admissible.any():
             return {}
         rows, cols = linear_sum_assignment(np.where(admissible, cost, _INFEASIBLE))
-        return {int(r): tracks[c] for r, c in zip(rows, cols) if admissible[r, c]}
+        return {int(r): tracks[c] for r, c in zip(rows, cols, strict=True) if admissible[r, c]}
 
 
 class DenseTemporalGrouper:
@@ -237,7 +238,7 @@ class DenseTemporalGrouper:
                 union = sizes[:, None] + known_sizes[None, :] - shared
                 score = np.where(admissible, shared + shared / union, 0.0)
                 rows, cols = linear_sum_assignment(score, maximize=True)
-                chosen = {int(r): int(gids[c]) for r, c in zip(rows, cols) if admissible[r, c]}
+                chosen = {int(r): int(gids[c]) for r, c in zip(rows, cols, strict=True) if admissible[r, c]}
         ids = np.empty(k_count, dtype=np.int64)
         for k in range(k_count):
             gid = chosen.get(k)
@@ -247,7 +248,7 @@ class DenseTemporalGrouper:
             ids[k] = gid
             self._groups[gid] = (time_s, int(sizes[k]))
         out = ids[labels]
-        self._track_group.update(zip(track_ids.tolist(), out.tolist()))
+        self._track_group.update(zip(track_ids.tolist(), out.tolist(), strict=True))
         self._forget_groups(time_s)
         return out
 

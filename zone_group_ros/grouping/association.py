@@ -170,9 +170,9 @@ class Associator:
             ids = [int(p.id) for p in pedestrians]
             if len(set(ids)) != n:
                 raise ValueError('track_ids given: an id appears twice in one frame')
-            matched = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
+            matched: dict[int, Track | None] = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
         else:
-            matched = self._assign(feet, heights, time_s)
+            matched = dict(self._assign(feet, heights, time_s))
         track_ids = np.empty(n, dtype=np.int64)
         velocities = np.zeros((n, 2), dtype=np.float64)
         valid = np.zeros(n, dtype=bool)
@@ -220,7 +220,8 @@ class Associator:
         if not tracks or len(feet) == 0:
             return {}
         gaps = np.array([time_s - t.last_seen for t in tracks])
-        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0) for t, g in zip(tracks, gaps)])
+        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0)
+                              for t, g in zip(tracks, gaps, strict=True)])
         track_h = np.array([t.height for t in tracks])
         det, trk = self._gated_candidates(feet, heights, predicted, track_h, gaps)
         mean_h = (heights[det] + track_h[trk]) / 2.0
@@ -279,7 +280,7 @@ def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDA
     part_of_pair = part[rows]
     pairs_in_part = np.bincount(part_of_pair, minlength=n_rows + n_cols)
     single = pairs_in_part[part_of_pair] == 1
-    out = list(zip(rows[single].tolist(), cols[single].tolist()))
+    out = list(zip(rows[single].tolist(), cols[single].tolist(), strict=True))
     multi = ~single
     if not multi.any():
         return out
@@ -287,7 +288,8 @@ def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDA
     m_rows, m_cols, m_cost, m_part = rows[multi][order], cols[multi][order], cost[multi][order], \
         part_of_pair[multi][order]
     bounds = np.flatnonzero(np.diff(m_part)) + 1
-    for r_part, c_part, k_part in zip(np.split(m_rows, bounds), np.split(m_cols, bounds), np.split(m_cost, bounds)):
+    split = zip(np.split(m_rows, bounds), np.split(m_cols, bounds), np.split(m_cost, bounds), strict=True)
+    for r_part, c_part, k_part in split:
         r_ids, r_at = np.unique(r_part, return_inverse=True)
         c_ids, c_at = np.unique(c_part, return_inverse=True)
         # Deliberately not scipy.sparse.csgraph.min_weight_full_bipartite_matching (with an "unmatched" node per
@@ -297,5 +299,6 @@ def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDA
         block[r_at, c_at] = k_part
         good = np.zeros(block.shape, dtype=bool)
         good[r_at, c_at] = True
-        out.extend((int(r_ids[r]), int(c_ids[c])) for r, c in zip(*linear_sum_assignment(block)) if good[r, c])
+        found = zip(*linear_sum_assignment(block), strict=True)
+        out.extend((int(r_ids[r]), int(c_ids[c])) for r, c in found if good[r, c])
     return out

@@ -73,7 +73,7 @@ def pairs_within_heights(points: NDArray[np.float64], heights: NDArray[np.float6
         i, j = all_pairs(n)
     else:
         band = np.floor(np.log2(heights / heights.min())).astype(np.int64)
-        reach = int(band.max()) + 1 if min_ratio <= 0 else int(math.ceil(math.log2(1.0 / min_ratio)))
+        reach = int(band.max()) + 1 if min_ratio <= 0 else math.ceil(math.log2(1.0 / min_ratio))
         found_i: list[NDArray[np.intp]] = []
         found_j: list[NDArray[np.intp]] = []
         for b in np.unique(band).tolist():

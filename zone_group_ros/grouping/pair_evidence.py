@@ -145,7 +145,8 @@ class PairEvidence:
         start = np.maximum(np.maximum(self._run_start[lo], self._run_start[hi]) - first, 0)
         out = self._suffix[np.minimum(start, self._suffix.size - 1)]
         if self._closed:
-            broken = np.flatnonzero([a in self._closed or b in self._closed for a, b in zip(lo.tolist(), hi.tolist())])
+            closed = self._closed
+            broken = np.flatnonzero([a in closed or b in closed for a, b in zip(lo.tolist(), hi.tolist(), strict=True)])
             for n in broken.tolist():
                 out[n] = self._co_observed_runs(int(lo[n]), int(hi[n]))
         return out

@@ -11,8 +11,8 @@ Beyond the paper, which groups each keyframe on its own. Per keyframe, strictly 
    similar (ratio >= ``temporal_min_height_ratio``: similar depth) and velocities differing by at most
    ``temporal_max_speed_diff`` heights per second (a pedestrian whose velocity is not known yet passes this
    test). A pair whose known velocities agree within half that tolerance (walking in step) counts as close up
-   to ``temporal_companion_distance`` heights. These are the criteria of the offline label proposer (:mod:`zone_group_ros.datasets.label_groups`),
-   applied causally.
+   to ``temporal_companion_distance`` heights. These are the criteria of the offline label proposer
+   (:mod:`zone_group_ros.datasets.label_groups`), applied causally.
 3. Evidence with forgetting: each pair keeps a decayed sum of observations ``S`` and of observed time ``W``
    (both multiplied by ``exp(-dt / temporal_tau)`` per keyframe; each observation weighs its keyframe's time
    step, at most ``temporal_max_dt`` seconds). The pair's evidence is
@@ -35,9 +35,11 @@ The result's labels are these persistent group ids (not 0..K-1 as for the single
 
 Crowds (issue 21): nothing above needs an n x n array. Only *close* pairs and pairs of one base cluster can
 observe more than 0; the close ones come from a neighbour index over foot points by height band
-(:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within
-``temporal_split_distance`` heights (farther pairs cannot link at this keyframe; the pre-crowd code also
-counted farther ones, ``TemporalGrouper(pair_radius=math.inf)`` restores that exactly). The evidence is a
+(:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within the
+close radius (``max(temporal_max_distance, temporal_companion_distance)`` heights; the pre-crowd code also
+counted a base-cluster observation for pairs farther apart, which in a crowd's chained base clusters is most
+of n^2 pairs and can never link a pair on its own: ``TemporalGrouper(pair_radius=math.inf)`` restores it
+exactly; on the scenes of docs/results.md the results are the same either way). The evidence is a
 sparse store (:mod:`zone_group_ros.grouping.pair_evidence`) with an entry only for pairs that can have
 evidence, rebuilt each keyframe, so a crowd that leaves takes its memory with it; the association gates with a
 ``cKDTree`` and assigns per connected part; the group-id matching works on the admissible pairs only. The
@@ -179,7 +181,7 @@ class TemporalGrouper:
 
         Only two kinds of pair can observe more than 0: *close* ones (at most ``temporal_max_distance`` or
         ``temporal_companion_distance`` heights apart with similar heights: found with a neighbour index) and
-        pairs of one base cluster (within ``temporal_pair_radius`` heights; every pair of the cluster when it is
+        pairs of one base cluster (within ``pair_radius`` heights; every pair of the cluster when it is
         infinite). Every other pair observes 0, which the evidence store needs no entry for.
         """
         p = self.params
@@ -266,7 +268,7 @@ class TemporalGrouper:
             ids[k] = gid
             self._groups[gid] = (time_s, int(sizes[k]))
         out = ids[labels]
-        self._track_group.update(zip(track_ids.tolist(), out.tolist()))
+        self._track_group.update(zip(track_ids.tolist(), out.tolist(), strict=True))
         self._forget_groups(time_s)
         return out
 
@@ -352,7 +354,7 @@ def _split_components(components: NDArray[np.intp], li: NDArray[np.intp], lj: ND
     pi, pj, pg = pi[by_comp], pj[by_comp], pg[by_comp]
     bounds = np.searchsorted(components[pi], np.concatenate([big, big + 1]))
     next_label = n
-    for c, (b0, b1) in zip(big.tolist(), zip(bounds[:big.size].tolist(), bounds[big.size:].tolist())):
+    for c, b0, b1 in zip(big.tolist(), bounds[:big.size].tolist(), bounds[big.size:].tolist(), strict=True):
         members = order[start[c]:start[c + 1]]
         sub = np.ones((members.size, members.size))
         ri, rj = rank[pi[b0:b1]], rank[pj[b0:b1]]
@@ -388,7 +390,7 @@ def _match_groups(labels: NDArray[np.int64], previous: NDArray[np.int64], sizes:
     part_of_pair = part[rows]
     pair_count = np.bincount(part_of_pair, minlength=k_count + g_count)
     chosen = {int(r): int(gids[c]) for r, c in zip(rows[pair_count[part_of_pair] == 1].tolist(),
-                                                   cols[pair_count[part_of_pair] == 1].tolist())}
+                                                   cols[pair_count[part_of_pair] == 1].tolist(), strict=True)}
     for q in np.unique(part_of_pair[pair_count[part_of_pair] > 1]).tolist():
         mine = part_of_pair == q
         r_ids, r_at = np.unique(rows[mine], return_inverse=True)
@@ -397,7 +399,7 @@ def _match_groups(labels: NDArray[np.int64], previous: NDArray[np.int64], sizes:
         block[r_at, c_at] = score[mine]
         good = np.zeros_like(block, dtype=bool)
         good[r_at, c_at] = True
-        for r, c in zip(*linear_sum_assignment(block, maximize=True)):
+        for r, c in zip(*linear_sum_assignment(block, maximize=True), strict=True):
             if good[r, c]:
                 chosen[int(r_ids[r])] = int(gids[c_ids[c]])
     return chosen
