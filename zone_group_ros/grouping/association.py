@@ -274,6 +274,12 @@ def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDA
     each part is solved on its own (``scipy.sparse.csgraph.connected_components``, then ``linear_sum_assignment``
     on the part's block), and a part of one row and one column is taken as is.
     """
+    if n_rows * n_cols <= _DENSE_PAIRS:   # small: one block, as before the crowd work
+        block = np.full((n_rows, n_cols), _INFEASIBLE)
+        block[rows, cols] = cost
+        good = np.zeros(block.shape, dtype=bool)
+        good[rows, cols] = True
+        return [(int(r), int(c)) for r, c in zip(*linear_sum_assignment(block), strict=True) if good[r, c]]
     graph = coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, n_rows + cols)),
                        shape=(n_rows + n_cols, n_rows + n_cols)).tocsr()
     _, part = connected_components(graph, directed=False)

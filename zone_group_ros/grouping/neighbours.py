@@ -98,7 +98,20 @@ def pairs_within_heights(points: NDArray[np.float64], heights: NDArray[np.float6
 
 def components(n: int, i: NDArray[np.intp], j: NDArray[np.intp]) -> NDArray[np.intp]:
     """Connected components of the graph on ``n`` nodes with edges ``(i, j)``: one label per node, components
-    numbered in order of their smallest node (``scipy.sparse.csgraph.connected_components``)."""
+    numbered in order of their smallest node (``scipy.sparse.csgraph.connected_components``; below
+    :data:`DENSE_BELOW` nodes min-label propagation on a boolean matrix, as sparse-matrix set-up alone costs
+    about 0.3 ms)."""
+    if n < DENSE_BELOW:
+        adjacency = np.eye(n, dtype=bool)
+        adjacency[i, j] = adjacency[j, i] = True
+        labels = np.arange(n)
+        for _ in range(n):
+            new = np.where(adjacency, labels[None, :], n).min(axis=1)
+            new = new[new]
+            if np.array_equal(new, labels):
+                break
+            labels = new
+        return np.unique(labels, return_inverse=True)[1].reshape(-1).astype(np.intp)
     graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n)).tocsr()
     _, labels = connected_components(graph, directed=False)
     return np.asarray(labels, dtype=np.intp)

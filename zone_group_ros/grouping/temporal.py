@@ -386,6 +386,13 @@ def _match_groups(labels: NDArray[np.int64], previous: NDArray[np.int64], sizes:
         return {}
     score = shared + shared / (sizes[rows] + known_sizes[cols] - shared)
     k_count = sizes.size
+    if k_count * g_count <= 4096:   # small: the full matrix, as before the crowd work (and its tie-breaking)
+        full = np.zeros((k_count, g_count))
+        full[rows, cols] = score
+        good = np.zeros(full.shape, dtype=bool)
+        good[rows, cols] = True
+        return {int(r): int(gids[c]) for r, c in zip(*linear_sum_assignment(full, maximize=True), strict=True)
+                if good[r, c]}
     part = components(k_count + g_count, rows.astype(np.intp), (k_count + cols).astype(np.intp))
     part_of_pair = part[rows]
     pair_count = np.bincount(part_of_pair, minlength=k_count + g_count)
