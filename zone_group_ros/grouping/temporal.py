@@ -35,11 +35,11 @@ The result's labels are these persistent group ids (not 0..K-1 as for the single
 
 Crowds (issue 21): nothing above needs an n x n array. Only *close* pairs and pairs of one base cluster can
 observe more than 0; the close ones come from a neighbour index over foot points by height band
-(:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within the
-close radius (``max(temporal_max_distance, temporal_companion_distance)`` heights; the pre-crowd code also
+(:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within
+``temporal_split_distance`` heights (farther pairs cannot link at this keyframe; the pre-crowd code also
 counted a base-cluster observation for pairs farther apart, which in a crowd's chained base clusters is most
-of n^2 pairs and can never link a pair on its own: ``TemporalGrouper(pair_radius=math.inf)`` restores it
-exactly; on the scenes of docs/results.md the results are the same either way). The evidence is a
+of n^2 pairs: ``TemporalGrouper(pair_radius=math.inf)`` restores it exactly; on the scenes of docs/results.md
+checked so far the results are the same either way, while the close radius alone changed the synthetic one). The evidence is a
 sparse store (:mod:`zone_group_ros.grouping.pair_evidence`) with an entry only for pairs that can have
 evidence, rebuilt each keyframe, so a crowd that leaves takes its memory with it; the association gates with a
 ``cKDTree`` and assigns per connected part; the group-id matching works on the admissible pairs only. The
@@ -102,9 +102,9 @@ class TemporalGrouper:
 
     def __init__(self, params: GroupingParams | None = None, *, pair_radius: float | None = None) -> None:
         self.params = params or GroupingParams()
-        #: Base-cluster observations count for pairs at most this many heights apart (default: the close radius,
-        #: ``max(temporal_max_distance, temporal_companion_distance)``); ``math.inf`` is the exact pre-crowd rule.
-        self.pair_radius = self._close_radius() if pair_radius is None else pair_radius
+        #: Base-cluster observations count for pairs at most this many heights apart (default
+        #: ``temporal_split_distance``: farther pairs cannot link now); ``math.inf`` is the exact pre-crowd rule.
+        self.pair_radius = self.params.temporal_split_distance if pair_radius is None else pair_radius
         self.associator = Associator(self.params.association_params)
         self._pairs = PairEvidence(self.params.temporal_tau)
         self._groups: dict[int, tuple[float, int]] = {}   # group id -> (last seen, size then)
@@ -117,7 +117,7 @@ class TemporalGrouper:
         continue the old count, so ids from before the reset are never given to other groups (the tracker keeps
         the ids it is given)."""
         next_group, radius = self._next_group, self.pair_radius
-        keep_radius = radius != self._close_radius()
+        keep_radius = radius != self.params.temporal_split_distance
         self.__init__(params or self.params, pair_radius=radius if keep_radius else None)  # type: ignore[misc]
         self._next_group = next_group
 
