@@ -70,11 +70,11 @@ def dense_zone_dbscan(points: ArrayLike, widths: ArrayLike, zones: ArrayLike, ep
 def legacy_clustering() -> Iterator[None]:
     """Run today's dense DBSCAN / Z-DBSCAN inside the block (``group_frame`` looks them up in ``clustering``)."""
     saved = clustering.dbscan_min_pts_1, clustering.zone_dbscan
-    clustering.dbscan_min_pts_1, clustering.zone_dbscan = dense_dbscan_min_pts_1, dense_zone_dbscan  # type: ignore[assignment]
+    clustering.dbscan_min_pts_1, clustering.zone_dbscan = dense_dbscan_min_pts_1, dense_zone_dbscan
     try:
         yield
     finally:
-        clustering.dbscan_min_pts_1, clustering.zone_dbscan = saved  # type: ignore[assignment]
+        clustering.dbscan_min_pts_1, clustering.zone_dbscan = saved
 
 
 class DenseAssociator(Associator):

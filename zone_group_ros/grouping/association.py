@@ -172,7 +172,7 @@ class Associator:
             ids = [int(p.id) for p in pedestrians]
             if len(set(ids)) != n:
                 raise ValueError('track_ids given: an id appears twice in one frame')
-            matched: dict[int, Track | None] = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
+            matched = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
         else:
             matched = dict(self._assign(feet, heights, time_s))
         track_ids = np.empty(n, dtype=np.int64)

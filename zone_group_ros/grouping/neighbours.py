@@ -113,5 +113,5 @@ def components(n: int, i: NDArray[np.intp], j: NDArray[np.intp]) -> NDArray[np.i
             labels = new
         return np.unique(labels, return_inverse=True)[1].reshape(-1).astype(np.intp)
     graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n)).tocsr()
-    _, labels = connected_components(graph, directed=False)
-    return np.asarray(labels, dtype=np.intp)
+    _, components = connected_components(graph, directed=False)
+    return np.asarray(components, dtype=np.intp)
