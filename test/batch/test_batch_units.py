@@ -98,7 +98,7 @@ def test_set_errors(text: str, message: str) -> None:
 
 @pytest.mark.parametrize('text, boxes, message', [
     ('grouping_node.no_such=1', 'gt', 'unknown grouping parameter'),
-    ('grouping_node.eps_ratio=1.0,-1.0', 'gt', 'eps_ratio must be positive'),
+    ('grouping_node.eps_ratio=1.0,-1.0', 'gt', r'eps_ratio must be in \(0, 1e6\], got -1\.0'),
     ('grouping_node.grid_rows=2.5', 'gt', 'grid_rows must be an integer'),
     ('detector_node.hog_scale=1.1', 'gt', 'need a detector backend'),
     ('detector_node.bogus=1', 'hog', "does not take bogus"),
