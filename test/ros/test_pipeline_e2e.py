@@ -57,8 +57,11 @@ def _image_stamps(bag: Path) -> list[int]:
 def test_one_group_message_per_image_with_stable_ids(scene_bag: tuple[Path, Path], tmp_path: Path, domain: int,
                                                       backend: str) -> None:
     scene, bag = scene_bag
-    # max_latency 0: the paper's hold-back (every keyframe waits for its groups), so each keyframe is flagged
-    result = _launch(tmp_path, bag, domain, {'detector_node': {'backend': backend}, 'tracker_node': {'max_latency': 0.0}})
+    # max_latency 0: the paper's hold-back (every keyframe waits for its groups), so each keyframe is flagged; the
+    # wait is long enough for HOG on a loaded 2-core CI machine (it took over the config's 2 s there, and the
+    # tracker then released the held frames unflagged)
+    result = _launch(tmp_path, bag, domain, {'detector_node': {'backend': backend},
+                                             'tracker_node': {'max_latency': 0.0, 'keyframe_wait_timeout': 30.0}})
     assert result.returncode == 0, result.stderr[-3000:]
     with BagReader(tmp_path / 'rec') as reader:
         stamps = []
