@@ -134,6 +134,11 @@ def test_bag_player_node_with_clock(tmp_path: Path, source_bag: Path, processes:
     env = ros_env(133)
     echo = processes.start([PY, '-m', 'zone_group_ros.cli.main', 'topic', 'echo', '/clock', 'rosgraph_msgs/msg/Clock',
                             '--count', '3', '--timeout', '60'], env)
+    # /clock is no played topic, so wait_for_subscribers does not wait for the echo: see its subscription first (on a
+    # loaded machine the echo started after the player had finished)
+    seen = subprocess.run([PY, '-m', 'zone_group_ros.cli.main', 'topic', 'list', '--wait', '0', '--expect', '/clock',
+                           '--timeout', '60'], env=env, capture_output=True, text=True, timeout=90, check=False)
+    assert seen.returncode == 0, seen.stderr
     rec = start_recorder(processes, env, tmp_path / 'rec', ['/camera/camera_info'])
     node = subprocess.run(
         [PY, '-m', 'zone_group_ros.ros.tools.bag_player_node', '--ros-args', '-p', f'bag:={source_bag}',
