@@ -2,22 +2,23 @@
 
 Lowest first:
 
-0. **base**: the top-level modules (``types``, ``errors``, ``images``, ``config_files`` and any other module
-   directly under ``zone_group_ros``, such as a parameter-spec module) and the package itself (``__version__``).
-1. **datasets**: readers and writers of the data the package replays, the synthetic scene. Below the other core
+0. **base**: the top-level modules (``types``, ``errors``) and the package itself (``__version__``).
+1. **settings** (parameter specs, shipped parameter files) and **sensors** (camera payload decoding): used by
+   every stage above, and independent of each other.
+2. **datasets**: readers and writers of the data the package replays, the synthetic scene. Below the other core
    packages because they read datasets (``bags.convert`` writes a dataset sequence into a bag); the box check it
    needs at read time is ``Box.problem`` in ``types``, not the grouping core's filter.
-2. **core**: ``geometry``, ``grouping``, ``tracking``, ``detection``, ``bags``, the stages of the pipeline. They
+3. **core**: ``geometry``, ``grouping``, ``tracking``, ``detection``, ``bags``, the stages of the pipeline. They
    do not import each other, except what :data:`CORE_USES` allows: grouping places groups on the ground, so it
    uses geometry.
-3. **evaluation**: scores of the core's output (metrics, sequence evaluation, recorded runs, ground positions,
+4. **evaluation**: scores of the core's output (metrics, sequence evaluation, recorded runs, ground positions,
    detector recall) and the report's rendering. It runs the core; nothing in the core is scored by itself.
-4. **batch**: many inputs at once (``zone-group batch``), serially or as Ray tasks; ROS-free, it runs the
+5. **batch**: many inputs at once (``zone-group batch``), serially or as Ray tasks; ROS-free, it runs the
    evaluation of each input.
-5. **ros**: the nodes and the ROS tools (``ros.tools``: launcher, player, recorder). They wrap the core.
-6. **bench**: benchmarks; some launch the nodes (``bench realtime``) and score them with ``evaluation``, one
+6. **ros**: the nodes and the ROS tools (``ros.tools``: launcher, player, recorder). They wrap the core.
+7. **bench**: benchmarks; some launch the nodes (``bench realtime``) and score them with ``evaluation``, one
    times ``batch``.
-7. **cli**: the ``zone-group`` commands; the top, which nothing else imports.
+8. **cli**: the ``zone-group`` commands; the top, which nothing else imports.
 
 The rules the issue names (:data:`FORBIDDEN`) are checked on their own as well, so that reordering the layers
 cannot quietly drop one. Every import counts: module level and inside functions, ``if TYPE_CHECKING`` blocks,
@@ -40,13 +41,14 @@ ROOT = Path(zone_group_ros.__path__[0])
 #: Rank of each layer, lowest first. A module may import its own layer's modules and lower layers'.
 LAYERS: dict[str, int] = {
     'base': 0,
-    'datasets': 1,
-    'geometry': 2, 'grouping': 2, 'tracking': 2, 'detection': 2, 'bags': 2,
-    'evaluation': 3,
-    'batch': 4,
-    'ros': 5,
-    'bench': 6,
-    'cli': 7,
+    'settings': 1, 'sensors': 1,
+    'datasets': 2,
+    'geometry': 3, 'grouping': 3, 'tracking': 3, 'detection': 3, 'bags': 3,
+    'evaluation': 4,
+    'batch': 5,
+    'ros': 6,
+    'bench': 7,
+    'cli': 8,
 }
 #: Within the core (one rank, several packages): which package may import which other.
 CORE_USES: dict[str, frozenset[str]] = {'grouping': frozenset({'geometry'})}
@@ -169,8 +171,8 @@ def test_the_checker_names_each_offending_import() -> None:
     bad = violations(fake)
     assert len(bad) == 4, bad
     assert bad[0] == ('zone_group_ros.datasets.readers:43 imports zone_group_ros.grouping.filtering: datasets does '
-                      'not import grouping; grouping (layer 2) is above datasets (layer 1)')
-    assert 'nothing outside cli/ imports cli' in bad[1] and 'cli (layer 7) is above bench (layer 6)' in bad[1]
+                      'not import grouping; grouping (layer 3) is above datasets (layer 2)')
+    assert 'nothing outside cli/ imports cli' in bad[1] and 'cli (layer 8) is above bench (layer 7)' in bad[1]
     assert 'evaluation imports neither bench nor cli' in bad[2]
     assert bad[3].startswith('zone_group_ros.geometry.ground:5 ') and 'geometry may not import grouping' in bad[3]
 

@@ -45,6 +45,7 @@ def test_no_source_file_over_600_lines() -> None:
     assert not too_long, too_long
 
 
-def test_top_level_holds_at_most_five_modules() -> None:
-    top = [m.name for m in pkgutil.iter_modules(zone_group_ros.__path__) if not m.ispkg]
-    assert len(top) <= 5, top
+def test_top_level_holds_only_the_shared_base() -> None:
+    """Every module belongs in the package of its pipeline stage; only the shared base stays at the top."""
+    top = sorted(m.name for m in pkgutil.iter_modules(zone_group_ros.__path__) if not m.ispkg)
+    assert top == ['errors', 'types'], top

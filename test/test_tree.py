@@ -1,7 +1,7 @@
 """The tests mirror the package: a test of ``zone_group_ros/<part>/`` lives in ``test/<part>/``.
 
-Only the tests of the whole tree (layers, ROS-free core, house style, set-up, colcon) and of the top-level
-modules (``params``, ``images``) stay in ``test/`` itself, beside the shared helpers.
+Only the tests of the whole tree (layers, ROS-free core, house style, set-up, colcon) stay in ``test/`` itself,
+beside the shared helpers.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import zone_group_ros
 TEST = Path(__file__).resolve().parent
 PACKAGE = Path(zone_group_ros.__file__).resolve().parent
 #: test files of the whole tree or of a top-level module, kept in test/ itself
-TOP_LEVEL = {'test_colcon.py', 'test_house.py', 'test_images.py', 'test_layers.py', 'test_params.py',
+TOP_LEVEL = {'test_colcon.py', 'test_house.py', 'test_layers.py',
              'test_ros_free.py', 'test_setup.py', 'test_tree.py'}
 
 

@@ -39,8 +39,8 @@ def test_bench_table_shows_the_saving() -> None:
 def test_shipped_configs_are_found_and_a_missing_one_is_named() -> None:
     import pytest
 
-    from zone_group_ros.config_files import find_config
     from zone_group_ros.errors import ConfigError
+    from zone_group_ros.settings.files import find_config
 
     assert find_config('synthetic.yaml').read_text().startswith('#')
     with pytest.raises(ConfigError, match=r'config/nope.yaml not found in '):

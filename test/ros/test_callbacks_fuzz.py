@@ -28,7 +28,7 @@ from std_msgs.msg import Header  # noqa: E402
 from zone_group_msgs.msg import ImageBox, PedestrianArray  # noqa: E402
 from zone_group_msgs.msg import Pedestrian as PedestrianMsg  # noqa: E402
 
-from zone_group_ros.images import SUPPORTED_ENCODINGS, encode_compressed  # noqa: E402
+from zone_group_ros.sensors.images import SUPPORTED_ENCODINGS, encode_compressed  # noqa: E402
 
 DOMAIN = 230  # this file uses 230 (Fast DDS refuses ids above 232)
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))

@@ -31,7 +31,7 @@ from zone_group_msgs.msg import Pedestrian as PedestrianMsg  # noqa: E402
 
 from zone_group_ros.datasets.synth_render import draw_person  # noqa: E402
 from zone_group_ros.datasets.synth_scene import WIDTH_RATIO, Look, PersonState  # noqa: E402
-from zone_group_ros.images import encode_compressed  # noqa: E402
+from zone_group_ros.sensors.images import encode_compressed  # noqa: E402
 from zone_group_ros.types import Box  # noqa: E402
 
 DOMAIN = 150  # this file uses 150-157

@@ -46,8 +46,8 @@ def test_a_later_repeat_stops_at_once(request_: ShutdownRequest, monkeypatch: py
 ])
 def test_camera_parameters_are_validated(change: dict[str, object], reason: str) -> None:
     from zone_group_ros.errors import ConfigError
-    from zone_group_ros.params import validate
     from zone_group_ros.ros.node_base import image_input_parameters
+    from zone_group_ros.settings.spec import validate
 
     table = image_input_parameters(5, 'queue depth, >= 1; read at start-up')
     good = {'input_type': 'compressed', 'qos_reliability': 'reliable', 'qos_depth': 5}

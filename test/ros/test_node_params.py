@@ -24,10 +24,10 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from zone_group_ros.errors import ConfigError  # noqa: E402
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS  # noqa: E402
-from zone_group_ros.params import ParamSpec, ParamTable, seconds  # noqa: E402
 from zone_group_ros.ros import detector_node, grouping_node, tracker_node  # noqa: E402
 from zone_group_ros.ros.params_file import params_files, read_sections  # noqa: E402
 from zone_group_ros.ros.tools import bag_player_node, recorder  # noqa: E402
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds  # noqa: E402
 
 DOMAIN = 226
 

@@ -1,7 +1,7 @@
 """What a client sees of every node's parameters over DDS (``/<node>/describe_parameters`` and friends): every
 double carries a ``floating_point_range`` and every integer an ``integer_range`` unless its description says
 "unbounded", every parameter whose description says "read at start-up" is ``read_only`` (and refused when set),
-and the descriptors agree with the node's spec (zone_group_ros.params).
+and the descriptors agree with the node's spec (zone_group_ros.settings.spec).
 
 Each node runs as its own process, as a user starts it; this file owns ROS_DOMAIN_ID 90.
 """
@@ -28,9 +28,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from zone_group_ros.bags.writer import BagWriter  # noqa: E402
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS  # noqa: E402
-from zone_group_ros.params import READ_AT_STARTUP, UNBOUNDED, ParamTable  # noqa: E402
 from zone_group_ros.ros import detector_node, grouping_node, markers_node, tracker_node  # noqa: E402
 from zone_group_ros.ros.tools import bag_player_node, recorder  # noqa: E402
+from zone_group_ros.settings.spec import READ_AT_STARTUP, UNBOUNDED, ParamTable  # noqa: E402
 
 DOMAIN = 90
 TIMEOUT = 60.0

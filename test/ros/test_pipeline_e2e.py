@@ -17,13 +17,13 @@ from conftest import VENV_BIN, ros_env
 
 from zone_group_ros.bags.convert import convert_sequence
 from zone_group_ros.bags.reader import BagReader
-from zone_group_ros.config_files import write_params
 from zone_group_ros.datasets.groups_csv import read_group_labels
 from zone_group_ros.datasets.mot import open_mot_sequence
 from zone_group_ros.datasets.synth import generate_sequence
 from zone_group_ros.datasets.synth_scene import SynthConfig
 from zone_group_ros.evaluation.online import score_run
 from zone_group_ros.evaluation.recording import read_recording
+from zone_group_ros.settings.files import write_params
 
 REPO_CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'synthetic.yaml'
 FRAMES = 40

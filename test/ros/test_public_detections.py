@@ -17,13 +17,13 @@ from conftest import REPO, VENV_BIN, ros_env, shared_data
 from zone_group_ros.bags.convert import TOPIC_PUBLIC_DETECTIONS
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.cli.main import main
-from zone_group_ros.config_files import write_params
 from zone_group_ros.datasets.groups_csv import read_group_labels
 from zone_group_ros.datasets.mot import open_mot_sequence, read_mot_boxes
 from zone_group_ros.datasets.synth import generate_sequence
 from zone_group_ros.datasets.synth_scene import SynthConfig
 from zone_group_ros.evaluation.online import score_run
 from zone_group_ros.evaluation.recording import read_recording
+from zone_group_ros.settings.files import write_params
 
 PUBLIC_CONFIG = REPO / 'config' / 'mot17-public.yaml'
 FRAMES = 30

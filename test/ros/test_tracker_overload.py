@@ -28,8 +28,8 @@ from std_msgs.msg import Header  # noqa: E402
 from zone_group_msgs.msg import Group as GroupMsg  # noqa: E402
 from zone_group_msgs.msg import GroupArray, ImageBox, Pedestrian, PedestrianArray  # noqa: E402
 
-from zone_group_ros.images import encode_compressed  # noqa: E402
 from zone_group_ros.ros.tracker_node import TrackerNode, tracking_config  # noqa: E402
+from zone_group_ros.sensors.images import encode_compressed  # noqa: E402
 from zone_group_ros.tracking.group_tracker import GroupTracker  # noqa: E402
 from zone_group_ros.types import Box  # noqa: E402
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from zone_group_ros.errors import ConfigError, ImageDecodeError, TrackingError
-from zone_group_ros.images import (
+from zone_group_ros.sensors.images import (
     decode_compressed,
     decode_compressed_reduced,
     encode_compressed,

@@ -128,7 +128,7 @@ def _detect(reader: BagReader, topic: str, number: Mapping[int, int], truth: Map
             params: Mapping[str, Any]) -> dict[int, Frame]:
     """Run a detector on every image of the bag, matching the detections to the ground truth."""
     from zone_group_ros.detection.factory import make_detector
-    from zone_group_ros.images import decode_compressed, decode_raw
+    from zone_group_ros.sensors.images import decode_compressed, decode_raw
 
     detector = make_detector(backend, **dict(params))
     frames: dict[int, Frame] = {}

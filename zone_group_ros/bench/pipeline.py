@@ -128,7 +128,7 @@ def grouping_params(config_name: str, gt_boxes: bool) -> GroupingParams:
     """The pipeline's grouping parameters from the shipped ``config/<config_name>``."""
     import dataclasses
 
-    from zone_group_ros.config_files import find_config
+    from zone_group_ros.settings.files import find_config
 
     params = GroupingParams.from_yaml(find_config(config_name))
     return dataclasses.replace(params, min_visibility=GT_MIN_VISIBILITY) if gt_boxes else params
@@ -143,8 +143,8 @@ def detector_kwargs(config_name: str, backend: str) -> dict[str, Any]:
     """
     import yaml
 
-    from zone_group_ros.config_files import find_config
     from zone_group_ros.detection.factory import backend_parameters
+    from zone_group_ros.settings.files import find_config
 
     data = yaml.safe_load(find_config(config_name).read_text(encoding='utf-8'))
     section = (data or {}).get('/detector_node', {}) or {}

@@ -106,11 +106,11 @@ def _percentiles(values: list[float]) -> dict[str, float | None]:
 def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: float, duration: float,
             tag: str) -> dict[str, Any]:
     """One launched run; the figures of one table row."""
-    from zone_group_ros.config_files import config_or_default, write_params
     from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.evaluation.recording import read_recording
     from zone_group_ros.ros.tools.scripts import console_script
+    from zone_group_ros.settings.files import config_or_default, write_params
 
     frames = max(1, int(round(duration * fps)))
     scene, bag = _scene_bag(args.work, size[0], size[1], fps, frames)

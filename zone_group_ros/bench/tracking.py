@@ -100,7 +100,7 @@ def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[Ben
     """The first ``frames`` consecutive images present of a MOT17 sequence, resized, gt boxes on every frame."""
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.errors import DatasetError
-    from zone_group_ros.images import read_bgr
+    from zone_group_ros.sensors.images import read_bgr
 
     seq = open_mot_sequence(seq_dir)
     out = []

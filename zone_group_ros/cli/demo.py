@@ -45,7 +45,6 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from zone_group_ros.bags.convert import convert_sequence
-    from zone_group_ros.config_files import config_or_default, write_params
     from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.datasets.sequence import parse_size
@@ -53,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from zone_group_ros.datasets.synth_scene import SynthConfig
     from zone_group_ros.evaluation.recording import format_summary, summarise
     from zone_group_ros.ros.tools.scripts import console_script
+    from zone_group_ros.settings.files import config_or_default, write_params
 
     size = parse_size(args.size)
     assert size is not None

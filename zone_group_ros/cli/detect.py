@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
         evaluate_detector,
         mot_truth_and_ignore,
     )
-    from zone_group_ros.images import read_bgr
+    from zone_group_ros.sensors.images import read_bgr
 
     if args.step < 1 or args.max_frames < 0 or args.warmup < 0:
         raise ConfigError('--step must be >= 1, --max-frames and --warmup >= 0')

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from zone_group_ros.datasets.synth_scene import SynthConfig
     from zone_group_ros.errors import DatasetError
-    from zone_group_ros.images import read_bgr
+    from zone_group_ros.sensors.images import read_bgr
 
     if args.hog_check < 0:
         raise ConfigError(f'--hog-check must be >= 0, got {args.hog_check}')

@@ -1,5 +1,5 @@
 """The detector's parameters (the detector node's): one spec, the single source of their defaults, descriptions,
-ranges and checks (:mod:`zone_group_ros.params`), and which backend takes which of them, under what keyword
+ranges and checks (:mod:`zone_group_ros.settings.spec`), and which backend takes which of them, under what keyword
 (:func:`detector_arguments`): the node neither re-lists the backends' keyword arguments nor sets attributes on
 a built detector (it calls :meth:`~zone_group_ros.detection.base.Detector.configure`).
 """
@@ -12,7 +12,7 @@ from typing import Any, Final
 from zone_group_ros.detection.base import BACKENDS, DEFAULT_BACKEND, DEFAULT_SCORE_THRESHOLDS, LIVE_SETTINGS
 from zone_group_ros.detection.onnx_yolo import LAYOUTS, parse_device
 from zone_group_ros.errors import ConfigError
-from zone_group_ros.params import Check, ParamSpec, ParamTable
+from zone_group_ros.settings.spec import Check, ParamSpec, ParamTable
 
 #: Largest hog_upscale: 4 already turns a 1080p image into 7680x4320 (100 MB for HOG to scan).
 MAX_HOG_UPSCALE = 4.0

@@ -146,7 +146,7 @@ def write_video(seq: Any, outputs: list[Any], out: Path, sheet_tiles: int = 8) -
     import cv2
     import numpy as np
 
-    from zone_group_ros.images import read_bgr
+    from zone_group_ros.sensors.images import read_bgr
     from zone_group_ros.tracking.draw import draw_groups
     from zone_group_ros.types import Group
 

@@ -153,7 +153,7 @@ def _as_person(frame: Frame) -> Frame:
 def _detector_boxes(name: str, backend: str, image_paths: Mapping[int, Path], truth: Mapping[int, Frame],
                     width: int, height: int, params: Mapping[str, Any], progress: bool) -> SequenceBoxes:
     from zone_group_ros.detection.factory import make_detector
-    from zone_group_ros.images import read_bgr
+    from zone_group_ros.sensors.images import read_bgr
 
     if not image_paths:
         raise DatasetError(f'--boxes {backend} needs the sequence images, and none were found')

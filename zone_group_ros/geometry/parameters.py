@@ -1,13 +1,13 @@
 """The ground-position parameters of the grouping and tracker nodes (ROS-free, so that
 ``GroupingParams.from_yaml`` can tell them from grouping parameters): one spec, the single source of their
-defaults, descriptions, ranges and checks (:mod:`zone_group_ros.params`)."""
+defaults, descriptions, ranges and checks (:mod:`zone_group_ros.settings.spec`)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
 
-from zone_group_ros.params import ParamSpec, ParamTable, validate
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, validate
 
 #: Declared by :class:`~zone_group_ros.ros.ground.GroundFiller` on its node.
 GROUND_PARAMETERS = ParamTable((
@@ -36,7 +36,7 @@ GROUND_PARAMETERS = ParamTable((
 
 
 def validate_values(values: Mapping[str, Any]) -> dict[str, Any]:
-    """The ground parameters checked and converted (:func:`zone_group_ros.params.validate`).
+    """The ground parameters checked and converted (:func:`zone_group_ros.settings.spec.validate`).
 
     Raises
     ------

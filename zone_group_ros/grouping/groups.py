@@ -29,7 +29,7 @@ from zone_group_ros.grouping.parameters import GROUND_METHODS, GROUPING_PARAMETE
 from zone_group_ros.grouping.parameters import MAX_IMAGE_SIZE as MAX_IMAGE_SIZE
 from zone_group_ros.grouping.parameters import MAX_RATIO as MAX_RATIO
 from zone_group_ros.grouping.zones import assign_zones, zone_dividers
-from zone_group_ros.params import validate
+from zone_group_ros.settings.spec import validate
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 #: Default node name whose section :meth:`GroupingParams.from_yaml` reads.

@@ -1,6 +1,6 @@
 """The grouping parameters (the grouping node's, and :class:`~zone_group_ros.grouping.groups.GroupingParams`'
 fields): one spec, the single source of their defaults, descriptions, ranges and checks
-(:mod:`zone_group_ros.params`), and the method names the ``method`` parameter chooses from.
+(:mod:`zone_group_ros.settings.spec`), and the method names the ``method`` parameter chooses from.
 
 The defaults' reasons are in :class:`~zone_group_ros.grouping.groups.GroupingParams`' docstring.
 """
@@ -13,7 +13,7 @@ from typing import Any
 from zone_group_ros.grouping.association import TRACK_ID_MODES
 from zone_group_ros.grouping.filtering import DEFAULT_PEDESTRIAN_CLASSES
 from zone_group_ros.grouping.zones import DEFAULT_FIXED_DIVIDERS, DEFAULT_GAP_RATIO, DEFAULT_MIN_DIVIDERS
-from zone_group_ros.params import Check, ParamSpec, ParamTable, at_most
+from zone_group_ros.settings.spec import Check, ParamSpec, ParamTable, at_most
 
 #: Method names, as in ``zone_group_msgs/GroupArray.method``.
 #: The paper's five image-plane methods (what the evaluation, benchmarks and ``zone-group group`` iterate over).

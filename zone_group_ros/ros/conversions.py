@@ -17,7 +17,7 @@ from zone_group_msgs.msg import Group as GroupMsg
 from zone_group_msgs.msg import GroupArray, ImageBox, PedestrianArray
 from zone_group_msgs.msg import Pedestrian as PedestrianMsg
 
-from zone_group_ros.images import decode_compressed, decode_raw
+from zone_group_ros.sensors.images import decode_compressed, decode_raw
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 
@@ -99,12 +99,12 @@ def groups_from_msg(msg: GroupArray) -> list[Group]:
 
 def image_from_msg(msg: Image | CompressedImage, scale: float = 1.0) -> NDArray[np.uint8]:
     """sensor_msgs/Image or CompressedImage to an (H, W, 3) uint8 BGR array; a raw image resized by ``scale``
-    in the same pass (see ``zone_group_ros.images.decode_raw``), a compressed one decoded full size.
+    in the same pass (see ``zone_group_ros.sensors.images.decode_raw``), a compressed one decoded full size.
 
     Raises
     ------
     zone_group_ros.errors.ImageDecodeError
-        When the message cannot be decoded (see ``zone_group_ros.images``).
+        When the message cannot be decoded (see ``zone_group_ros.sensors.images``).
     """
     if isinstance(msg, CompressedImage):
         return decode_compressed(msg.data, msg.format)

@@ -41,7 +41,6 @@ from zone_group_ros.detection.factory import make_detector
 from zone_group_ros.detection.parameters import DETECTOR_PARAMETERS, detector_arguments
 from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
-from zone_group_ros.params import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
 from zone_group_ros.ros.node_base import (
     callback_errors,
@@ -52,6 +51,7 @@ from zone_group_ros.ros.node_base import (
     subscribe_images,
     watch_parameters,
 )
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.types import Frame
 
 GROUND_TRUTH = 'ground_truth'
@@ -87,7 +87,7 @@ PARAMETERS: ParamTable = (
 
 
 def validate_values(values: dict[str, Any]) -> dict[str, Any]:
-    """The node's parameter values checked and converted (:func:`zone_group_ros.params.validate`); raises
+    """The node's parameter values checked and converted (:func:`zone_group_ros.settings.spec.validate`); raises
     ConfigError naming the first invalid one."""
     return validate(PARAMETERS, values)
 

@@ -45,7 +45,6 @@ from zone_group_ros.grouping.filtering import split_valid
 from zone_group_ros.grouping.groups import TEMPORAL, GroupingParams, group_frame
 from zone_group_ros.grouping.parameters import GROUPING_PARAMETERS
 from zone_group_ros.grouping.temporal import TemporalGrouper
-from zone_group_ros.params import ParamSpec, ParamTable, seconds
 from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg, stamp_to_sec, tracked_pedestrians_to_msg
 from zone_group_ros.ros.node_base import (
@@ -55,6 +54,7 @@ from zone_group_ros.ros.node_base import (
     guard,
     run_node,
 )
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds
 
 #: Node-only parameters, read at start-up (the grouping ones are GROUPING_PARAMETERS, GroupingParams' spec).
 NODE_PARAMETERS = ParamTable((

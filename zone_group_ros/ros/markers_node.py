@@ -33,8 +33,8 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import ImageMarker, Marker, MarkerArray
 from zone_group_msgs.msg import GroupArray
 
-from zone_group_ros.params import ParamSpec, ParamTable, validate
 from zone_group_ros.ros.node_base import callback_errors, declare_parameter_table, guard, run_node, watch_parameters
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, validate
 
 PARAMETERS = ParamTable((
     ParamSpec('input_topic', '/pedestrian_groups', 'groups to draw (zone_group_msgs/GroupArray); read at start-up',

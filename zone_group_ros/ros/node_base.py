@@ -12,9 +12,9 @@ an unexpected exception is logged (throttled, with where it happened), counted i
 :class:`CallbackErrors` (:func:`callback_errors`, shared by everything attached to the node, e.g. its
 ``ros/ground.py`` part) that the node reports in ``/diagnostics``, and the node goes on with the next message.
 
-Parameters come from a node's declarative spec (:class:`~zone_group_ros.params.ParamTable`):
+Parameters come from a node's declarative spec (:class:`~zone_group_ros.settings.spec.ParamTable`):
 :func:`declare_parameter_table` declares them with descriptors derived from it (ranges, ``read_only`` for what is
-read at start-up) and :func:`watch_parameters` refuses a change that :func:`~zone_group_ros.params.validate`
+read at start-up) and :func:`watch_parameters` refuses a change that :func:`~zone_group_ros.settings.spec.validate`
 refuses. A double parameter also accepts an integer (``eps_ratio: 2`` in a YAML file, ``-p rate:=2``), and every
 double must be finite (NaN and inf are refused by name). A bad ``--params-file`` or ``-p`` value ends the node
 with one ``<node>: error: ...`` line and exit status 1 (:func:`run_node`), never a traceback.
@@ -58,8 +58,8 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
 
 from zone_group_ros.errors import ConfigError, ZoneGroupError
-from zone_group_ros.params import READ_AT_STARTUP, ParamSpec, ParamTable, validate
 from zone_group_ros.ros.params_file import check_params_file_sections, check_params_files, params_files
+from zone_group_ros.settings.spec import READ_AT_STARTUP, ParamSpec, ParamTable, validate
 
 F = TypeVar('F', bound=Callable[..., Any])
 #: seconds between repeated log lines of one failing callback
@@ -199,7 +199,7 @@ def declare_parameter_table(node: Node, table: ParamTable) -> dict[str, Any]:
 
     Each parameter is declared with its descriptor (:func:`parameter_descriptor`); one with a range is declared
     with a plain descriptor first and gets its range once its value validated, so that a ``-p`` /
-    ``--params-file`` value out of range is refused by :func:`~zone_group_ros.params.validate` with its message
+    ``--params-file`` value out of range is refused by :func:`~zone_group_ros.settings.spec.validate` with its message
     (``scale must be in (0, 1], got 1.5``) instead of rclpy's InvalidParameterValueException.
 
     Raises
@@ -229,7 +229,7 @@ def declare_parameter_table(node: Node, table: ParamTable) -> dict[str, Any]:
 
 def check_parameter_change(params: list[Parameter], current: Mapping[str, Any],
                            table: ParamTable) -> SetParametersResult:
-    """Accept a parameter change only if the values after it validate (:func:`~zone_group_ros.params.validate`,
+    """Accept a parameter change only if the values after it validate (:func:`~zone_group_ros.settings.spec.validate`,
     cross-field checks included) and no read-only value changes (rclpy refuses those first).
 
     Parameters not in ``table`` (declared elsewhere, e.g. ``use_sim_time``) pass through untouched.

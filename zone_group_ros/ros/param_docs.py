@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from zone_group_ros.params import ParamSpec, ParamTable
+from zone_group_ros.settings.spec import ParamSpec, ParamTable
 
 
 def tables() -> list[tuple[str, str, ParamTable]]:
@@ -55,7 +55,7 @@ def render() -> str:
     """The Markdown page."""
     out = ['# Node parameters', '',
            'Generated from the nodes\' parameter specs by `python -m zone_group_ros.ros.param_docs`; do not edit by '
-           'hand. Each component declares its parameters once, beside its code (`zone_group_ros/params.py` says '
+           'hand. Each component declares its parameters once, beside its code (`zone_group_ros/settings/spec.py` says '
            'how); a node\'s table is the component tables it uses plus its own topics, QoS and periods.',
            'Set them with `--ros-args -p name:=value` or a parameter file in the `/node_name: ros__parameters:` '
            'form (see `config/`). Invalid values are refused with a reason, at start-up and at run time; '

@@ -33,8 +33,6 @@ from std_msgs.msg import Header
 from zone_group_msgs.msg import GroupArray, PedestrianArray
 
 from zone_group_ros.errors import ImageDecodeError, TrackingError
-from zone_group_ros.images import decode_compressed_reduced, jpeg_size, reduction_for_scale
-from zone_group_ros.params import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.ros import ground as ground_ros
 from zone_group_ros.ros.conversions import (
     frame_from_msg,
@@ -54,6 +52,8 @@ from zone_group_ros.ros.node_base import (
     subscribe_images,
     watch_parameters,
 )
+from zone_group_ros.sensors.images import decode_compressed_reduced, jpeg_size, reduction_for_scale
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.tracking.config import TRACKING_PARAMETERS
 from zone_group_ros.tracking.draw import draw_groups
 from zone_group_ros.tracking.group_tracker import GroupTracker, TrackedFrame, TrackingConfig
@@ -110,7 +110,7 @@ def tracking_config(values: dict[str, Any]) -> TrackingConfig:
 
 
 def validate_values(values: dict[str, Any]) -> dict[str, Any]:
-    """The node's parameter values checked and converted (:func:`zone_group_ros.params.validate`); raises
+    """The node's parameter values checked and converted (:func:`zone_group_ros.settings.spec.validate`); raises
     ConfigError naming the first invalid one (NaN and inf are invalid everywhere)."""
     return validate(PARAMETERS, values)
 

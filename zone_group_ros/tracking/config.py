@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
-from zone_group_ros.params import ParamSpec, ParamTable, validate
+from zone_group_ros.settings.spec import ParamSpec, ParamTable, validate
 from zone_group_ros.tracking.visual import TRACKER_BACKENDS
 from zone_group_ros.types import Group
 

@@ -33,10 +33,10 @@ from rclpy.task import Future
 
 from zone_group_ros.bags.reader import BagReader
 from zone_group_ros.errors import BagError, ZoneGroupError
-from zone_group_ros.params import Check, ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.ros.msg_dict import message_class
 from zone_group_ros.ros.node_base import declare_parameter_table, run_node, watch_parameters
 from zone_group_ros.ros.tools.bag_qos import adapt_offer_to_recorded_offers, describe
+from zone_group_ros.settings.spec import Check, ParamSpec, ParamTable, seconds, validate
 
 
 def _bag_given(values: Mapping[str, Any]) -> str | None:

@@ -1,4 +1,4 @@
-"""Tests of zone_group_ros.images and the image conversions in zone_group_ros.ros.conversions."""
+"""Tests of zone_group_ros.sensors.images and the image conversions in zone_group_ros.ros.conversions."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
-from zone_group_ros.images import (
+from zone_group_ros.sensors.images import (
     SUPPORTED_ENCODINGS,
     decode_compressed,
     decode_raw,

@@ -9,7 +9,7 @@ from typing import Any
 
 from zone_group_ros.errors import ConfigError
 
-SOURCE_CONFIG = Path(__file__).resolve().parents[1] / 'config'
+SOURCE_CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
 
 def find_config(name: str) -> Path:

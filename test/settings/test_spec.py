@@ -1,4 +1,4 @@
-"""zone_group_ros.params: the one place parameter values are checked, and the specs of every node (ROS-free)."""
+"""zone_group_ros.settings.spec: the one place parameter values are checked, and the specs of every node (ROS-free)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from zone_group_ros.errors import ConfigError
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
 from zone_group_ros.grouping.groups import GroupingParams
 from zone_group_ros.grouping.parameters import GROUPING_PARAMETERS
-from zone_group_ros.params import (
+from zone_group_ros.settings.spec import (
     MAX_SECONDS,
     READ_AT_STARTUP,
     UNBOUNDED,
