@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from zone_group_ros.params import Check, ParamSpec, ParamTable, seconds, validate
+from zone_group_ros.settings.spec import Check, ParamSpec, ParamTable, seconds, validate
 
 
 def _out_given(values: Mapping[str, Any]) -> str | None:
@@ -69,9 +69,7 @@ def _make_node_class() -> type:
     methods are short. (Moving the class into a module of its own that ``run`` and ``main`` import lazily would
     end this; deferred while issue 17's branches edit its parameter and callback code.)
     """
-    from rcl_interfaces.msg import SetParametersResult
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
     from rclpy.qos import ReliabilityPolicy
     from rclpy.task import Future
 
@@ -87,7 +85,6 @@ def _make_node_class() -> type:
         def __init__(self, **kwargs: Any) -> None:
             super().__init__('bag_recorder', **kwargs)
             self._values = declare_parameter_table(self, PARAMETERS)  # validated; integers accepted for doubles
-            self.add_on_set_parameters_callback(self._on_set_parameters)
             v = self._values
             self.writer = BagWriter(Path(v['out']), atomic=False)
             self.writer.open()
@@ -105,12 +102,6 @@ def _make_node_class() -> type:
                 self.create_timer(float(v['duration']), guard(self, 'finish')(self._finish))
             self.get_logger().info(f"recording to {v['out']}: "
                                    + (', '.join(v['topics']) if v['topics'] else 'all topics'))
-
-        def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-            for p in params:
-                if p.name in self._values and p.value != self._values[p.name]:
-                    return SetParametersResult(successful=False, reason=f'{p.name} is read at start-up only')
-            return SetParametersResult(successful=True)
 
         def _discover(self) -> None:
             wanted = set(self._values['topics'])
