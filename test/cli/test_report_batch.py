@@ -29,6 +29,10 @@ def test_a_file_that_is_not_a_batch_result_is_refused_with_its_name(tmp_path: Pa
     bad.write_text('{"inputs": 3}')
     with pytest.raises(ConfigError, match=r'--batch-json .*results\.json: not the results\.json of zone-group batch'):
         batch_sections([bad])
+    for shape in ('{"inputs": [3]}', '{"inputs": [], "overall": [1]}', '{"inputs": [{"status": "failed"}], "run": 7}'):
+        bad.write_text(shape)
+        with pytest.raises(ConfigError, match=r'not the results\.json of zone-group batch'):
+            batch_sections([bad])
     bad.write_bytes(b'\xff\xfe{')
     with pytest.raises(ConfigError, match=r'not a readable results\.json'):
         batch_sections([bad])

@@ -212,7 +212,11 @@ def batch_sections(paths: list[Path]) -> list[str]:
             raise ConfigError(f'--batch-json {path}: not a readable results.json ({exc})') from exc
         if not isinstance(results, dict) or not isinstance(results.get('inputs'), list):
             raise ConfigError(f'--batch-json {path}: not the results.json of zone-group batch (no inputs list)')
-        lines += ['', *render_batch(results)]
+        try:
+            lines += ['', *render_batch(results)]
+        except (AttributeError, KeyError, TypeError, ValueError) as exc:  # entries of the wrong shape
+            raise ConfigError(f'--batch-json {path}: not the results.json of zone-group batch '
+                              f'({type(exc).__name__}: {exc})') from exc
     return lines
 
 
