@@ -28,3 +28,10 @@ float64 velocity_y
 
 # Position on the ground (see GroundPoint); valid = false when unknown.
 GroundPoint ground
+
+# True when the detector missed this tracked pedestrian on this keyframe and the grouping kept it from its track
+# (tracks through misses): `box` and `ground` are predicted from its velocity, `score` is 0. False for detections.
+bool predicted
+
+# Consecutive keyframes on which the detector has missed this pedestrian (0 for a detection).
+uint32 missed_keyframes

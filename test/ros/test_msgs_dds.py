@@ -16,10 +16,11 @@ BOX = {'x': 10.5, 'y': 20.25, 'width': 30.0, 'height': 75.5}
 GROUND = {'valid': True, 'position': {'x': -1.25, 'y': 1.65, 'z': 12.5}, 'sigma_range': 0.75, 'sigma_lateral': 0.125,
           'velocity_valid': True, 'velocity': {'x': 0.5, 'y': 0.0, 'z': -1.5}}
 PEDESTRIAN = {'id': 42, 'box': BOX, 'score': 0.75, 'class_name': 'person', 'visibility': 0.5, 'track_id': 7,
-              'velocity_x': 3.5, 'velocity_y': -0.25, 'ground': GROUND}
-GROUP = {'id': 18446744073709551615, 'box': BOX, 'member_ids': [3, -1, 9000000000], 'zone': 2, 'source': 2,
-         'age_frames': 17, 'age_sec': 1.7, 'velocity_x': -12.5, 'velocity_y': 3.25, 'ground': GROUND,
-         'extent_radius': 1.5}
+              'velocity_x': 3.5, 'velocity_y': -0.25, 'ground': GROUND, 'predicted': True, 'missed_keyframes': 2}
+GROUP = {'id': 18446744073709551615, 'box': BOX, 'member_ids': [3, -1, 9000000000], 'predicted_member_ids': [-1],
+         'zone': 2, 'source': 2, 'age_frames': 17, 'coasted_frames': 3, 'age_sec': 1.7, 'velocity_x': -12.5,
+         'velocity_y': 3.25, 'ground': GROUND, 'extent_radius': 1.5, 'source_cameras': ['/cam1', '/cam2'],
+         'source_group_ids': [4, 18446744073709551615]}
 
 CASES = {
     'zone_group_msgs/msg/ImageBox': BOX,
@@ -29,7 +30,8 @@ CASES = {
                                             'pedestrians': [PEDESTRIAN, {**PEDESTRIAN, 'id': 43}],
                                             'ground_frame_id': 'camera_optical'},
     'zone_group_msgs/msg/Group': GROUP,
-    'zone_group_msgs/msg/GroupArray': {'header': HEADER, 'method': 'z-dbscan', 'keyframe': True,
+    'zone_group_msgs/msg/GroupArray': {'header': HEADER, 'method': 'z-dbscan', 'keyframe': True, 'state': 2,
+                                       'keyframe_age_sec': 0.25,
                                        'image_width': 1242, 'image_height': 375,
                                        'groups': [GROUP, {**GROUP, 'id': 1, 'source': 0, 'member_ids': []}],
                                        'lost_group_ids': [5, 6], 'persistent_ids': True,

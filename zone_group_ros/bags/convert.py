@@ -307,7 +307,8 @@ def _no_ground(T: dict[str, Any]) -> object:
 def _pedestrians(T: dict[str, Any], header: object, frame: Frame, seq: ImageSequence) -> object:
     peds = [T['zone_group_msgs/msg/Pedestrian'](id=int(p.id), box=_image_box(T, p.box), score=float(p.score),
                                                 class_name=str(p.class_name), visibility=float(p.visibility),
-                                                track_id=-1, velocity_x=0.0, velocity_y=0.0, ground=_no_ground(T))
+                                                track_id=-1, velocity_x=0.0, velocity_y=0.0, ground=_no_ground(T),
+                                                predicted=False, missed_keyframes=0)
             for p in frame.pedestrians]
     return T['zone_group_msgs/msg/PedestrianArray'](header=header, image_width=int(seq.width),
                                                     image_height=int(seq.height), pedestrians=peds,
@@ -341,9 +342,12 @@ def _groups(T: dict[str, Any], header: object, frame: Frame, frame_labels: Mappi
         ids = members[gid]
         groups.append(T['zone_group_msgs/msg/Group'](
             id=int(gid), box=_image_box(T, Box.union([boxes[i] for i in ids])),
-            member_ids=np.array(ids, dtype=np.int64), zone=-1, source=0, age_frames=0, age_sec=0.0,
-            velocity_x=0.0, velocity_y=0.0, ground=_no_ground(T), extent_radius=0.0))
-    msg = T['zone_group_msgs/msg/GroupArray'](header=header, method=GT_GROUP_METHOD, keyframe=True,
+            member_ids=np.array(ids, dtype=np.int64), predicted_member_ids=np.zeros(0, dtype=np.int64), zone=-1,
+            source=0, age_frames=0, coasted_frames=0, age_sec=0.0, velocity_x=0.0, velocity_y=0.0,
+            ground=_no_ground(T), extent_radius=0.0, source_cameras=[],
+            source_group_ids=np.zeros(0, dtype=np.uint64)))
+    msg = T['zone_group_msgs/msg/GroupArray'](header=header, method=GT_GROUP_METHOD, keyframe=True, state=0,
+                                              keyframe_age_sec=0.0,
                                               image_width=int(seq.width), image_height=int(seq.height),
                                               groups=groups, lost_group_ids=np.zeros(0, dtype=np.uint64),
                                               persistent_ids=True, ground_frame_id='')
