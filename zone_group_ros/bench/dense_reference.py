@@ -21,7 +21,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist, squareform
 
 from zone_group_ros.grouping import clustering
-from zone_group_ros.grouping.association import Associator, Track
+from zone_group_ros.grouping.association import Associator
 from zone_group_ros.grouping.groups import GroupingParams, build_groups, group_frame
 from zone_group_ros.grouping.temporal import TemporalResult, _cut_tree
 from zone_group_ros.types import Frame
@@ -80,23 +80,24 @@ def legacy_clustering() -> Iterator[None]:
 class DenseAssociator(Associator):
     """Today's association: the full detections x tracks cost matrix and one ``linear_sum_assignment``."""
 
-    def _assign(self, feet: NDArray[np.float64], heights: NDArray[np.float64], time_s: float) -> dict[int, Track]:
-        tracks = list(self.tracks.values())
-        if not tracks or len(feet) == 0:
-            return {}
-        gaps = np.array([time_s - t.last_seen for t in tracks])
-        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0)
-                              for t, g in zip(tracks, gaps, strict=True)])
-        track_h = np.array([t.height for t in tracks])
+    def _assign(self, feet: NDArray[np.float64], heights: NDArray[np.float64],
+                time_s: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        none = np.zeros(0, dtype=np.intp)
+        if self._ids.size == 0 or len(feet) == 0:
+            return none, none
+        gaps = time_s - self._seen
+        predicted = self.predicted_feet(time_s)
+        track_h = self._height
         mean_h = (heights[:, None] + track_h[None, :]) / 2.0
         cost = np.linalg.norm(feet[:, None, :] - predicted[None, :, :], axis=2) / mean_h
         ratio = np.minimum(heights[:, None], track_h[None, :]) / np.maximum(heights[:, None], track_h[None, :])
         gate = self.params.gate + self.params.gate_speed * gaps[None, :]
         admissible = (cost <= gate) & (ratio >= self.params.min_height_ratio)
         if not admissible.any():
-            return {}
+            return none, none
         rows, cols = linear_sum_assignment(np.where(admissible, cost, _INFEASIBLE))
-        return {int(r): tracks[c] for r, c in zip(rows, cols, strict=True) if admissible[r, c]}
+        good = admissible[rows, cols]
+        return rows[good].astype(np.intp), cols[good].astype(np.intp)
 
 
 class DenseTemporalGrouper:

@@ -25,9 +25,7 @@ way; mode ``associate`` (the default) ignores input ids, as for a detector's out
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -137,19 +135,47 @@ class Association:
 
 
 class Associator:
-    """Online association of keyframe pedestrians to tracks (see the module docstring)."""
+    """Online association of keyframe pedestrians to tracks (see the module docstring).
+
+    The tracks are kept as arrays, one row per live track in the order the tracks were started (a crowd's
+    bookkeeping is then a few array operations, not a Python loop over the tracks); :attr:`tracks` gives them
+    as :class:`Track` objects.
+    """
 
     def __init__(self, params: AssociationParams | None = None) -> None:
         self.params = params or AssociationParams()
-        self.tracks: dict[int, Track] = {}
         self._next_id = 0
         self.last_time: float | None = None
+        self._clear()
+
+    def _clear(self) -> None:
+        self._ids = np.zeros(0, dtype=np.int64)
+        self._foot = np.zeros((0, 2))
+        self._height = np.zeros(0)
+        self._width = np.zeros(0)
+        self._seen = np.zeros(0)
+        self._vel = np.zeros((0, 2))
+        self._valid = np.zeros(0, dtype=bool)
+        self._hits = np.zeros(0, dtype=np.int64)
+        self._missed = np.zeros(0, dtype=np.int64)
+
+    @property
+    def tracks(self) -> dict[int, Track]:
+        """The live tracks by id (a snapshot, built on each access)."""
+        return {int(t): Track(int(t), self._foot[r].copy(), float(self._height[r]), float(self._seen[r]),
+                              self._vel[r].copy(), bool(self._valid[r]), int(self._hits[r]))
+                for r, t in enumerate(self._ids.tolist())}
 
     def reset(self) -> None:
         """Forget every track (ids restart at 0)."""
-        self.tracks.clear()
+        self._clear()
         self._next_id = 0
         self.last_time = None
+
+    def predicted_feet(self, time_s: float) -> NDArray[np.float64]:
+        """(M, 2) foot point of every live track moved at its velocity to ``time_s`` (not moved where unknown)."""
+        gaps = time_s - self._seen
+        return self._foot + np.where(self._valid, 1.0, 0.0)[:, None] * self._vel * gaps[:, None]
 
     def update(self, pedestrians: tuple[Pedestrian, ...] | list[Pedestrian], time_s: float) -> Association:
         """Associate one keyframe's pedestrians taken at ``time_s`` seconds.
@@ -165,66 +191,91 @@ class Associator:
         if self.last_time is not None and time_s < self.last_time:
             raise ValueError(f'keyframe time went back from {self.last_time} to {time_s} s; reset first')
         n = len(pedestrians)
-        feet = np.array([p.box.foot for p in pedestrians], dtype=np.float64).reshape(n, 2)
-        heights = np.array([p.box.h for p in pedestrians], dtype=np.float64)
-        matched: Mapping[int, Track | None]
+        boxes = np.array([(p.box.foot[0], p.box.foot[1], p.box.w, p.box.h) for p in pedestrians],
+                         dtype=np.float64).reshape(n, 4)
+        feet, widths, heights = np.ascontiguousarray(boxes[:, :2]), boxes[:, 2].copy(), boxes[:, 3].copy()
+        row = np.full(n, -1, dtype=np.intp)   # matched track row per pedestrian
         if self.params.mode == 'given':
-            ids = [int(p.id) for p in pedestrians]
-            if len(set(ids)) != n:
+            ids = np.array([int(p.id) for p in pedestrians], dtype=np.int64)
+            if np.unique(ids).size != n:
                 raise ValueError('track_ids given: an id appears twice in one frame')
-            matched = {i: self.tracks.get(pid) for i, pid in enumerate(ids)}
+            row_of = {t: r for r, t in enumerate(self._ids.tolist())}
+            row = np.array([row_of.get(t, -1) for t in ids.tolist()], dtype=np.intp).reshape(n)
         else:
-            matched = dict(self._assign(feet, heights, time_s))
-        track_ids = np.empty(n, dtype=np.int64)
-        velocities = np.zeros((n, 2), dtype=np.float64)
-        valid = np.zeros(n, dtype=bool)
-        for i in range(n):
-            track = matched.get(i)
-            if track is None:
-                tid = int(pedestrians[i].id) if self.params.mode == 'given' else self._new_id()
-                track = Track(tid, feet[i].copy(), float(heights[i]), time_s)
-                self.tracks[tid] = track
-            else:
-                self._observe(track, feet[i], float(heights[i]), time_s)
-            track_ids[i] = track.id
-            velocities[i] = track.velocity
-            valid[i] = track.velocity_valid
+            det, trk = self._assign(feet, heights, time_s)
+            row[det] = trk
+            ids = np.empty(n, dtype=np.int64)
+        old = self._ids.size
+        matched = row >= 0
+        self._observe(row[matched], feet[matched], heights[matched], widths[matched], time_s)
+        unmatched = np.flatnonzero(~matched)
+        if self.params.mode == 'associate':
+            ids[unmatched] = self._next_id + np.arange(unmatched.size)
+            self._next_id += unmatched.size
+        self._start(ids[unmatched], feet[unmatched], heights[unmatched], widths[unmatched], time_s)
+        row[unmatched] = old + np.arange(unmatched.size)
+        track_ids = self._ids[row]
+        velocities = self._vel[row].reshape(n, 2)
+        valid = self._valid[row]
+        seen = np.zeros(self._ids.size, dtype=bool)
+        seen[row] = True
+        self._missed[~seen] += 1
         # a track is dropped at the first keyframe more than max_age after its last sighting that does not see
         # it (after the matching: a keyframe after a stretch with no keyframe at all can still continue it)
-        dropped = tuple(tid for tid, t in self.tracks.items() if time_s - t.last_seen > self.params.max_age)
-        for tid in dropped:
-            del self.tracks[tid]
+        gone = time_s - self._seen > self.params.max_age
+        dropped = tuple(self._ids[gone].tolist())
+        if dropped:
+            self._keep(~gone)
         self.last_time = time_s
         return Association(track_ids, velocities, valid, dropped)
 
-    def _new_id(self) -> int:
-        tid = self._next_id
-        self._next_id += 1
-        return tid
+    def _start(self, ids: NDArray[np.int64], feet: NDArray[np.float64], heights: NDArray[np.float64],
+               widths: NDArray[np.float64], time_s: float) -> None:
+        k = ids.size
+        self._ids = np.concatenate([self._ids, ids])
+        self._foot = np.concatenate([self._foot, feet])
+        self._height = np.concatenate([self._height, heights])
+        self._width = np.concatenate([self._width, widths])
+        self._seen = np.concatenate([self._seen, np.full(k, time_s)])
+        self._vel = np.concatenate([self._vel, np.zeros((k, 2))])
+        self._valid = np.concatenate([self._valid, np.zeros(k, dtype=bool)])
+        self._hits = np.concatenate([self._hits, np.ones(k, dtype=np.int64)])
+        self._missed = np.concatenate([self._missed, np.zeros(k, dtype=np.int64)])
 
-    def _observe(self, track: Track, foot: NDArray[np.float64], height: float, time_s: float) -> None:
-        gap = time_s - track.last_seen
-        if gap > 0:
-            raw = (foot - track.foot) / gap
-            if track.velocity_valid:
-                weight = 1.0 - math.exp(-gap / self.params.velocity_tau)
-                track.velocity = (1.0 - weight) * track.velocity + weight * raw
-            else:
-                track.velocity = raw
-                track.velocity_valid = True
-        track.foot = foot.copy()
-        track.height = height
-        track.last_seen = time_s
-        track.hits += 1
+    def _keep(self, keep: NDArray[np.bool_]) -> None:
+        for name in ('_ids', '_foot', '_height', '_width', '_seen', '_vel', '_valid', '_hits', '_missed'):
+            setattr(self, name, getattr(self, name)[keep])
 
-    def _assign(self, feet: NDArray[np.float64], heights: NDArray[np.float64], time_s: float) -> dict[int, Track]:
-        tracks = list(self.tracks.values())
-        if not tracks or len(feet) == 0:
-            return {}
-        gaps = np.array([time_s - t.last_seen for t in tracks])
-        predicted = np.array([t.foot + (t.velocity * g if t.velocity_valid else 0.0)
-                              for t, g in zip(tracks, gaps, strict=True)])
-        track_h = np.array([t.height for t in tracks])
+    def _observe(self, rows: NDArray[np.intp], feet: NDArray[np.float64], heights: NDArray[np.float64],
+                 widths: NDArray[np.float64], time_s: float) -> None:
+        """Update the matched tracks ``rows`` with their detections (velocity blend, see the module docstring)."""
+        gap = time_s - self._seen[rows]
+        moved = gap > 0
+        r, g = rows[moved], gap[moved]
+        raw = (feet[moved] - self._foot[r]) / g[:, None]
+        # the blend weight with math.exp per track, as the per-track code computed it (same bits)
+        tau = self.params.velocity_tau
+        weight = np.array([1.0 - math.exp(-x / tau) for x in g.tolist()]).reshape(-1, 1)
+        blended = (1.0 - weight) * self._vel[r] + weight * raw
+        self._vel[r] = np.where(self._valid[r][:, None], blended, raw)
+        self._valid[r] = True
+        self._foot[rows] = feet
+        self._height[rows] = heights
+        self._width[rows] = widths
+        self._seen[rows] = time_s
+        self._hits[rows] += 1
+        self._missed[rows] = 0
+
+    def _assign(self, feet: NDArray[np.float64], heights: NDArray[np.float64],
+                time_s: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(detection, track row) of the matched pairs."""
+        m = self._ids.size
+        none = np.zeros(0, dtype=np.intp)
+        if m == 0 or len(feet) == 0:
+            return none, none
+        gaps = time_s - self._seen
+        predicted = self.predicted_feet(time_s)
+        track_h = self._height
         det, trk = self._gated_candidates(feet, heights, predicted, track_h, gaps)
         mean_h = (heights[det] + track_h[trk]) / 2.0
         cost = euclidean_between(feet, predicted, det, trk) / mean_h
@@ -233,15 +284,18 @@ class Associator:
         admissible = (cost <= gate) & (ratio >= self.params.min_height_ratio)
         det, trk, cost = det[admissible], trk[admissible], cost[admissible]
         if det.size == 0:
-            return {}
-        return {r: tracks[c] for r, c in gated_assignment(len(feet), len(tracks), det, trk, cost)}
+            return none, none
+        pairs = np.array(gated_assignment(len(feet), m, det, trk, cost), dtype=np.intp).reshape(-1, 2)
+        return pairs[:, 0], pairs[:, 1]
 
     def _gated_candidates(self, feet: NDArray[np.float64], heights: NDArray[np.float64],
                           predicted: NDArray[np.float64], track_h: NDArray[np.float64],
                           gaps: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """(detection, track) pairs that may pass the gate: all of them for a small problem, else those a
-        ``cKDTree`` of the predicted foot points finds within the largest gate (a track's height is at most
-        ``height / min_height_ratio`` for an admissible pair, which bounds the mean height)."""
+        """(detection, track) pairs that may pass the gate: all of them for a small problem, else those within
+        the largest gate of a band of tracks of similar height (a track's admissible detections are at most
+        ``height / min_height_ratio`` tall, which bounds the mean height): one
+        ``cKDTree.sparse_distance_matrix`` per band, whose pairs come back as arrays (per-track ball queries
+        return Python lists, which cost three times as much in a crowd)."""
         n, m = len(feet), len(predicted)
         if n * m <= _DENSE_PAIRS:
             det, trk = np.divmod(np.arange(n * m), m)
@@ -249,13 +303,20 @@ class Associator:
         # per track: gate (heights) x the largest mean height an admissible detection can have
         gate = self.params.gate + self.params.gate_speed * gaps
         radii = gate * track_h * (1.0 + 1.0 / self.params.min_height_ratio) / 2.0 * (1.0 + 1e-9)
-        hits = cKDTree(feet).query_ball_point(predicted, radii, return_sorted=False)
-        counts = np.fromiter((len(h) for h in hits), dtype=np.intp, count=m)
-        trk = np.repeat(np.arange(m, dtype=np.intp), counts)
-        det = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.intp, count=int(counts.sum()))
-        return det, trk
+        band = np.floor(_BANDS_PER_OCTAVE * np.log2(radii / radii.min())).astype(np.int64)
+        detections = cKDTree(feet)
+        found_det, found_trk = [], []
+        for b in np.unique(band).tolist():
+            members = np.flatnonzero(band == b)
+            hits = detections.sparse_distance_matrix(cKDTree(predicted[members]), float(radii[members].max()),
+                                                     output_type='ndarray')
+            found_det.append(hits['i'].astype(np.intp))
+            found_trk.append(members[hits['j']])
+        return np.concatenate(found_det), np.concatenate(found_trk).astype(np.intp)
 
 
+#: Bands of similar gate radius per factor 2 (more bands: tighter radii, more trees; 4 measured best in a crowd).
+_BANDS_PER_OCTAVE = 4
 #: Up to this many detection x track pairs the gate is tested on all of them (cheaper than building a tree).
 _DENSE_PAIRS = 4096
 
@@ -263,8 +324,8 @@ _DENSE_PAIRS = 4096
 def euclidean_between(a: NDArray[np.float64], b: NDArray[np.float64], i: NDArray[np.intp],
                       j: NDArray[np.intp]) -> NDArray[np.float64]:
     """``|a[i] - b[j]|`` per pair, computed as ``np.linalg.norm(..., axis=-1)`` does (same bits)."""
-    d = a[i] - b[j]
-    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    dx, dy = a[:, 0][i] - b[:, 0][j], a[:, 1][i] - b[:, 1][j]   # 1-D gathers: cheaper than (N, 2) rows
+    return np.sqrt(dx * dx + dy * dy)
 
 
 def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDArray[np.intp],

@@ -31,8 +31,10 @@ Pairs = tuple[NDArray[np.intp], NDArray[np.intp]]
 def euclidean(points: NDArray[np.float64], i: NDArray[np.intp], j: NDArray[np.intp]) -> NDArray[np.float64]:
     """Distance of the pairs ``(i, j)``: ``sqrt(dx * dx + dy * dy)``, bit for bit what ``cdist`` and
     ``np.linalg.norm(..., axis=-1)`` give for 2-D points (so thresholds decide exactly as the dense code did)."""
-    d = points[i] - points[j]
-    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    # per column: a 1-D gather is several times cheaper than gathering (N, 2) rows (same values, same bits)
+    x, y = points[:, 0], points[:, 1]
+    dx, dy = x[i] - x[j], y[i] - y[j]
+    return np.sqrt(dx * dx + dy * dy)
 
 
 def all_pairs(n: int) -> Pairs:
