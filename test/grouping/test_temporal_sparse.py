@@ -4,6 +4,7 @@ same evidence, on small random scenes with gaps, crossings and tracks that come 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -46,6 +47,8 @@ def random_scene(seed: int, people: int, keyframes: int, miss: float) -> list[Fr
 
 
 def run_both(frames: list[Frame], params: GroupingParams, pair_radius: float) -> list[tuple[list[int], list[int]]]:
+    # the dense reference is the code before tracks through misses (issue 20): assoc_keep_missed 0 is that exactly
+    params = replace(params, assoc_keep_missed=0)
     sparse, dense = TemporalGrouper(params, pair_radius=pair_radius), DenseTemporalGrouper(params)
     out = []
     for k, f in enumerate(frames):

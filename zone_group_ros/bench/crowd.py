@@ -146,6 +146,44 @@ def _burst(dense: bool, rng_seed: int) -> dict[str, float]:
             'rss_after': rss[-1], 'state_kb_after': state / 1e3}
 
 
+def _message_burst(method: str, size: int, rng_seed: int) -> dict[str, float]:
+    """The grouping node's callback (in this process, no DDS peer) on 50-person messages, one ``size``-person
+    message, then 50-person ones again: wall ms of each callback and the process RSS."""
+    import numpy as np
+    import rclpy
+    from std_msgs.msg import Header
+
+    from zone_group_ros.bench.grouping import street_sequence
+    from zone_group_ros.ros.conversions import frame_to_msg
+    from zone_group_ros.ros.grouping_node import GroupingNode
+    from zone_group_ros.types import Frame, Pedestrian
+
+    rng = np.random.default_rng(rng_seed)
+    small, crowd = street_sequence(50, rng, 40), street_sequence(size, rng, 1)[0]
+    rclpy.init(args=['--ros-args', '-p', f'method:={method}', '-p', 'image_width:=1920', '-p', 'image_height:=1080'])
+    try:
+        node = GroupingNode()
+        wall, rss = [], []
+        for k in range(40):
+            frame = small[k]
+            if k == 20:
+                extra = [Pedestrian(10_000 + p.id, p.box) for p in crowd.pedestrians]
+                frame = Frame(k, list(frame.pedestrians) + extra, frame.image_width, frame.image_height)
+            header = Header(frame_id='camera')
+            header.stamp.sec, header.stamp.nanosec = 1000 + k // 3, (k % 3) * 333_333_333
+            msg = frame_to_msg(frame, header)
+            start = time.perf_counter()
+            node._on_pedestrians(msg)
+            wall.append((time.perf_counter() - start) * 1e3)
+            rss.append(_rss_mb())
+        errors = node.failed_messages
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return {'before_ms': float(np.median(wall[10:20])), 'burst_ms': wall[20], 'after_ms': float(np.median(wall[30:])),
+            'rss_before': rss[19], 'rss_peak': rss[20], 'rss_after': rss[-1], 'failed': float(errors)}
+
+
 def run_crowd(args: argparse.Namespace) -> int:
     """Print the crowd table, the growth exponents and the burst test."""
     import os
@@ -184,4 +222,15 @@ def run_crowd(args: argparse.Namespace) -> int:
               f"({b['after_ms'] / b['before_ms']:.2f}x); "
               f"RSS {b['rss_before']:.0f} -> {b['rss_peak']:.0f} -> {b['rss_after']:.0f} MB; "
               f"evidence state after {b['state_kb_after']:.1f} kB", flush=True)
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        print('grouping node message test skipped: rclpy is not installed')
+        return 0
+    for method in ('z-dbscan', 'temporal'):
+        m = _message_burst(method, 2000, args.seed)
+        print(f"grouping node, {method}, one 2000-pedestrian message among 50-pedestrian ones: answered in "
+              f"{m['burst_ms']:.0f} ms wall (50-person ones {m['before_ms']:.1f} ms before, {m['after_ms']:.1f} ms "
+              f"after; target 500 ms); RSS {m['rss_before']:.0f} -> {m['rss_peak']:.0f} -> {m['rss_after']:.0f} MB; "
+              f"failed messages {m['failed']:.0f}; load {os.getloadavg()[0]:.2f}", flush=True)
     return 0

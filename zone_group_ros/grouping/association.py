@@ -36,7 +36,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from zone_group_ros.errors import ConfigError
-from zone_group_ros.types import Pedestrian
+from zone_group_ros.types import Box, Pedestrian
 
 #: Track-id modes.
 TRACK_ID_MODES: tuple[str, ...] = ('associate', 'given')
@@ -61,6 +61,9 @@ class AssociationParams:
         Seconds a track is kept unseen before it is dropped, >= 0.
     velocity_tau
         Time constant of the velocity smoothing, seconds, > 0.
+    keep_missed
+        Keyframes a followed track the detector misses is reported as predicted (:meth:`Associator.missed`),
+        >= 0; 0: never.
     """
 
     mode: str = 'associate'
@@ -69,6 +72,7 @@ class AssociationParams:
     min_height_ratio: float = 0.5
     max_age: float = 2.0
     velocity_tau: float = 0.5
+    keep_missed: int = 0
 
     def __post_init__(self) -> None:
         """Check every value; raises ConfigError naming the parameter."""
@@ -96,6 +100,8 @@ def association_problem(p: AssociationParams) -> str | None:
         return f'assoc_max_age must not be negative, got {p.max_age}'
     if p.velocity_tau <= 0:
         return f'assoc_velocity_tau must be positive, got {p.velocity_tau}'
+    if isinstance(p.keep_missed, bool) or not isinstance(p.keep_missed, int) or not 0 <= p.keep_missed <= 1000:
+        return f'assoc_keep_missed must be an integer in [0, 1000], got {p.keep_missed!r}'
     return None
 
 
@@ -134,6 +140,37 @@ class Association:
     dropped: tuple[int, ...]
 
 
+@dataclass(frozen=True)
+class Missed:
+    """The followed tracks the detector missed at a keyframe (tracks through misses), kept as predictions.
+
+    A track is *followed* once matched at least once (two sightings, so its velocity is known); it is reported
+    here on each of the first ``keep_missed`` keyframes in a row that do not see it, while it is not dropped.
+
+    Attributes
+    ----------
+    track_ids
+        Track id of each.
+    pedestrians
+        Each as a pedestrian: the box of its last sighting moved by its velocity to this keyframe (foot point
+        predicted, same size), score 0, the id and class of its last detection.
+    velocities
+        (M, 2) foot-point velocity, pixels per second.
+    missed_keyframes
+        Keyframes in a row that have missed it (1 on the first miss).
+    """
+
+    track_ids: NDArray[np.int64]
+    pedestrians: tuple[Pedestrian, ...]
+    velocities: NDArray[np.float64]
+    missed_keyframes: NDArray[np.int64]
+
+    @staticmethod
+    def none() -> Missed:
+        """No missed track."""
+        return Missed(np.zeros(0, dtype=np.int64), (), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
+
+
 class Associator:
     """Online association of keyframe pedestrians to tracks (see the module docstring).
 
@@ -158,6 +195,7 @@ class Associator:
         self._valid = np.zeros(0, dtype=bool)
         self._hits = np.zeros(0, dtype=np.int64)
         self._missed = np.zeros(0, dtype=np.int64)
+        self._last: list[Pedestrian] = []   # per row: the track's last detection (id, class for predictions)
 
     @property
     def tracks(self) -> dict[int, Track]:
@@ -213,7 +251,10 @@ class Associator:
             ids[unmatched] = self._next_id + np.arange(unmatched.size)
             self._next_id += unmatched.size
         self._start(ids[unmatched], feet[unmatched], heights[unmatched], widths[unmatched], time_s)
+        self._last.extend(pedestrians[i] for i in unmatched.tolist())
         row[unmatched] = old + np.arange(unmatched.size)
+        for i in np.flatnonzero(matched).tolist():
+            self._last[row[i]] = pedestrians[i]
         track_ids = self._ids[row]
         velocities = self._vel[row].reshape(n, 2)
         valid = self._valid[row]
@@ -229,6 +270,23 @@ class Associator:
         self.last_time = time_s
         return Association(track_ids, velocities, valid, dropped)
 
+    def missed(self, time_s: float) -> Missed:
+        """The followed tracks missed at the keyframe just associated (``time_s``), up to ``keep_missed``
+        keyframes in a row (see :class:`Missed`); call after :meth:`update`."""
+        keep = self.params.keep_missed
+        if keep == 0 or self._ids.size == 0:
+            return Missed.none()
+        rows = np.flatnonzero((self._missed >= 1) & (self._missed <= keep) & self._valid & (self._hits >= 2))
+        if rows.size == 0:
+            return Missed.none()
+        foot = self.predicted_feet(time_s)[rows]
+        peds = []
+        for r, (fx, fy) in zip(rows.tolist(), foot.tolist(), strict=True):
+            last = self._last[r]
+            w, h = float(self._width[r]), float(self._height[r])
+            peds.append(Pedestrian(last.id, Box(fx - w / 2.0, fy - h, w, h), 0.0, last.class_name, last.visibility))
+        return Missed(self._ids[rows].copy(), tuple(peds), self._vel[rows].copy(), self._missed[rows].copy())
+
     def _start(self, ids: NDArray[np.int64], feet: NDArray[np.float64], heights: NDArray[np.float64],
                widths: NDArray[np.float64], time_s: float) -> None:
         k = ids.size
@@ -243,6 +301,7 @@ class Associator:
         self._missed = np.concatenate([self._missed, np.zeros(k, dtype=np.int64)])
 
     def _keep(self, keep: NDArray[np.bool_]) -> None:
+        self._last = [p for p, k in zip(self._last, keep.tolist(), strict=True) if k]
         for name in ('_ids', '_foot', '_height', '_width', '_seen', '_vel', '_valid', '_hits', '_missed'):
             setattr(self, name, getattr(self, name)[keep])
 

@@ -86,6 +86,9 @@ class GroupingParams:
         The association's gate (box heights), its growth per second unseen (heights/s), the smallest box-height
         ratio of a match, the seconds a track is kept unseen (also how long a lost group's id is remembered)
         and the velocity smoothing time constant (s); see :mod:`zone_group_ros.grouping.association`.
+    assoc_keep_missed
+        Keyframes a followed pedestrian that the detector misses stays in its group as a prediction (tracks
+        through misses; 0: off); see :mod:`zone_group_ros.grouping.temporal`.
     temporal_tau
         Forgetting time constant of the pair evidence, seconds.
     temporal_prior
@@ -137,6 +140,7 @@ class GroupingParams:
     assoc_min_height_ratio: float = _DEFAULTS['assoc_min_height_ratio']
     assoc_max_age: float = _DEFAULTS['assoc_max_age']
     assoc_velocity_tau: float = _DEFAULTS['assoc_velocity_tau']
+    assoc_keep_missed: int = _DEFAULTS['assoc_keep_missed']
     temporal_tau: float = _DEFAULTS['temporal_tau']
     temporal_prior: float = _DEFAULTS['temporal_prior']
     temporal_current_weight: float = _DEFAULTS['temporal_current_weight']
@@ -159,7 +163,7 @@ class GroupingParams:
     def _association_values(self) -> dict[str, Any]:
         return {'mode': self.track_ids, 'gate': self.assoc_gate, 'gate_speed': self.assoc_gate_speed,
                 'min_height_ratio': self.assoc_min_height_ratio, 'max_age': self.assoc_max_age,
-                'velocity_tau': self.assoc_velocity_tau}
+                'velocity_tau': self.assoc_velocity_tau, 'keep_missed': self.assoc_keep_missed}
 
     @property
     def association_params(self) -> Any:

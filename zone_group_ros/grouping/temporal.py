@@ -33,6 +33,16 @@ Beyond the paper, which groups each keyframe on its own. Per keyframe, strictly 
 
 The result's labels are these persistent group ids (not 0..K-1 as for the single-frame methods).
 
+Tracks through misses (issue 20): a track the association has followed (matched at least once, so its velocity
+is known) that the detector misses takes part in the keyframe as a prediction for up to ``assoc_keep_missed``
+keyframes in a row (:meth:`~zone_group_ros.grouping.association.Associator.missed`): its box of the last
+sighting moved by its velocity. It is observed with the others (step 2; in no base cluster), so its pairs keep
+their evidence, it is clustered (step 4), so it can hold a group together, and it counts for its group's id
+(step 5). A prediction that ends up in a group with at least one detection is reported as a member of that group
+(:attr:`TemporalResult.missed`, :attr:`TemporalResult.predicted_members`); its id is the one of its last
+detection (``-1 - track id`` when a detection of this keyframe has that id). ``grouping.pedestrians`` and the
+labels stay the detections'. ``assoc_keep_missed`` 0 is the grouping without it, exactly.
+
 Crowds (issue 21): nothing above needs an n x n array. Only *close* pairs and pairs of one base cluster can
 observe more than 0; the close ones come from a neighbour index over foot points by height band
 (:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within
@@ -73,7 +83,8 @@ These are six scenes of three kinds; the margins are small, so other cameras may
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,7 +92,7 @@ from scipy.cluster.hierarchy import linkage
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import squareform
 
-from zone_group_ros.grouping.association import Association, AssociationParams, Associator
+from zone_group_ros.grouping.association import Association, AssociationParams, Associator, Missed
 from zone_group_ros.grouping.clustering import relabel_first_appearance
 from zone_group_ros.grouping.groups import GroupingParams, GroupingResult, build_groups, group_frame
 from zone_group_ros.grouping.neighbours import DENSE_BELOW, all_pairs, components, euclidean, pairs_within_heights
@@ -95,6 +106,12 @@ class TemporalResult:
 
     grouping: GroupingResult
     association: Association
+    #: The missed tracks kept in a group with a detected member at this keyframe (tracks through misses): their
+    #: predicted pedestrians are members of ``grouping.groups`` (not of ``grouping.pedestrians``, which holds
+    #: the detections); empty when ``assoc_keep_missed`` is 0.
+    missed: Missed = field(default_factory=Missed.none)
+    #: Group id -> the ids of its predicted members (a subset of the group's ``member_ids``).
+    predicted_members: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
 
 
 class TemporalGrouper:
@@ -154,26 +171,35 @@ class TemporalGrouper:
         kept = base.pedestrians
         assoc = self.associator.update(kept, time_s)
         self._release(assoc.dropped)
+        n = len(kept)
+        missed = _inside(self.associator.missed(time_s), frame) if n else Missed.none()
+        both = _with_missed(assoc, missed)   # detections first, then the missed tracks' predictions
         dt = 0.0 if self.last_time is None else time_s - self.last_time
         self.last_time = time_s
         weight = min(dt, p.temporal_max_dt)
-        slots = self._pairs.begin(time_s, decay_factor(dt, p.temporal_tau), weight, assoc.track_ids.tolist())
-        n = len(kept)
+        slots = self._pairs.begin(time_s, decay_factor(dt, p.temporal_tau), weight, both.track_ids.tolist())
         if n == 0:
             self._forget_groups(time_s)
             return TemporalResult(base, assoc)   # no pedestrians: no groups
-        feet = np.array([q.box.foot for q in kept], dtype=np.float64).reshape(n, 2)
-        heights = np.array([q.box.h for q in kept], dtype=np.float64)
-        i, j, observation = self._observations(feet, heights, base.labels, assoc)
+        everyone = (*kept, *missed.pedestrians)
+        total = len(everyone)
+        feet = np.array([q.box.foot for q in everyone], dtype=np.float64).reshape(total, 2)
+        heights = np.array([q.box.h for q in everyone], dtype=np.float64)
+        # a prediction is in no base cluster of its own keyframe (labels after the base clusters' own)
+        base_labels = np.concatenate([base.labels, base.labels.size + np.arange(total - n)]) if total > n \
+            else base.labels
+        i, j, observation = self._observations(feet, heights, base_labels, both)
         lo, hi = np.minimum(slots[i], slots[j]), np.maximum(slots[i], slots[j])
         seen = np.zeros(self._pairs.slot_capacity, dtype=bool)
         seen[slots] = True
         position = self._pairs.observe(lo, hi, observation, weight, seen,
                                        p.temporal_current_weight + p.temporal_prior)
         labels = self._cluster(slots, feet, heights, position, observation)
-        ids = self._persistent_ids(labels, assoc.track_ids, time_s)
-        grouping = replace(base, labels=ids, groups=build_groups(kept, ids, base.zones))
-        return TemporalResult(grouping, assoc)
+        ids = self._persistent_ids(labels, both.track_ids, time_s)
+        if total == n:
+            grouping = replace(base, labels=ids, groups=build_groups(kept, ids, base.zones))
+            return TemporalResult(grouping, assoc)
+        return _result_with_missed(base, assoc, missed, ids)
 
     def _observations(self, feet: NDArray[np.float64], heights: NDArray[np.float64], base_labels: NDArray[np.int64],
                       assoc: Association) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
@@ -410,6 +436,58 @@ def _match_groups(labels: NDArray[np.int64], previous: NDArray[np.int64], sizes:
             if good[r, c]:
                 chosen[int(r_ids[r])] = int(gids[c_ids[c]])
     return chosen
+
+
+def _inside(missed: Missed, frame: Frame) -> Missed:
+    """The predictions whose foot point is inside the image (one that walked out is not kept; size unknown:
+    all)."""
+    width, height = frame.image_width, frame.image_height
+    if missed.track_ids.size == 0 or width <= 0 or height <= 0:
+        return missed
+    keep = [0 <= q.box.foot[0] < width and 0 <= q.box.foot[1] <= height for q in missed.pedestrians]
+    if all(keep):
+        return missed
+    rows = np.flatnonzero(keep)
+    return Missed(missed.track_ids[rows], tuple(missed.pedestrians[r] for r in rows.tolist()),
+                  missed.velocities[rows], missed.missed_keyframes[rows])
+
+
+def _with_missed(assoc: Association, missed: Missed) -> Association:
+    """The association of the detections followed by the missed tracks (their velocities are known)."""
+    if missed.track_ids.size == 0:
+        return assoc
+    m = missed.track_ids.size
+    return Association(np.concatenate([assoc.track_ids, missed.track_ids]),
+                       np.concatenate([assoc.velocities, missed.velocities]),
+                       np.concatenate([assoc.velocity_valid, np.ones(m, dtype=bool)]), assoc.dropped)
+
+
+def _result_with_missed(base: GroupingResult, assoc: Association, missed: Missed,
+                        ids: NDArray[np.int64]) -> TemporalResult:
+    """The keyframe's result when missed tracks took part: a prediction stays (as a member of its group) only
+    in a group with at least one detection; a group of predictions alone is not reported."""
+    n = len(base.pedestrians)
+    detected_ids = ids[:n]
+    with_detection = np.isin(ids[n:], detected_ids)
+    rows = np.flatnonzero(with_detection)
+    # a prediction's id is the one of its last detection, unless a detection of this keyframe has that id
+    taken = {q.id for q in base.pedestrians}
+    predicted = []
+    for r in rows.tolist():
+        q = missed.pedestrians[r]
+        predicted.append(q if q.id not in taken else replace(q, id=-1 - int(missed.track_ids[r])))
+        taken.add(predicted[-1].id)
+    kept_missed = Missed(missed.track_ids[rows], tuple(predicted), missed.velocities[rows],
+                         missed.missed_keyframes[rows])
+    members = (*base.pedestrians, *predicted)
+    labels = np.concatenate([detected_ids, ids[n:][rows]])
+    zones = np.concatenate([base.zones, np.full(rows.size, -1, dtype=np.int64)])
+    groups = build_groups(members, labels, zones)
+    by_group: dict[int, list[int]] = {}
+    for q, gid in zip(predicted, ids[n:][rows].tolist(), strict=True):
+        by_group.setdefault(int(gid), []).append(q.id)
+    grouping = replace(base, labels=detected_ids, groups=groups)
+    return TemporalResult(grouping, assoc, kept_missed, {g: tuple(v) for g, v in by_group.items()})
 
 
 def group_sequence(frames: dict[int, Frame], params: GroupingParams, frame_rate: float, *,

@@ -137,3 +137,17 @@ def tracked_frame_to_msg(frame: Any, header: Header) -> GroupArray:
     ]
     msg.lost_group_ids = [int(i) for i in frame.lost_ids]
     return msg
+
+
+def predicted_pedestrians_to_msg(missed: Any) -> list[PedestrianMsg]:
+    """The missed tracks kept by the temporal grouping (``zone_group_ros.grouping.association.Missed``) as
+    Pedestrian messages: predicted box, score 0, ``predicted`` set, ``missed_keyframes``, track id and velocity
+    (ground unknown)."""
+    out = []
+    for k, p in enumerate(missed.pedestrians):
+        out.append(PedestrianMsg(id=int(p.id), box=box_to_msg(p.box), score=float(p.score),
+                                 class_name=p.class_name, visibility=float(p.visibility),
+                                 track_id=int(missed.track_ids[k]), velocity_x=float(missed.velocities[k, 0]),
+                                 velocity_y=float(missed.velocities[k, 1]), predicted=True,
+                                 missed_keyframes=int(missed.missed_keyframes[k])))
+    return out

@@ -46,7 +46,13 @@ from zone_group_ros.grouping.groups import TEMPORAL, GroupingParams, group_frame
 from zone_group_ros.grouping.parameters import GROUPING_PARAMETERS
 from zone_group_ros.grouping.temporal import TemporalGrouper
 from zone_group_ros.ros import ground as ground_ros
-from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg, stamp_to_sec, tracked_pedestrians_to_msg
+from zone_group_ros.ros.conversions import (
+    frame_from_msg,
+    groups_to_msg,
+    predicted_pedestrians_to_msg,
+    stamp_to_sec,
+    tracked_pedestrians_to_msg,
+)
 from zone_group_ros.ros.node_base import (
     callback_errors,
     check_parameter_change,
@@ -169,12 +175,13 @@ class GroupingNode(Node):
         start = time.perf_counter()
         groups: tuple[Any, ...] = ()
         tracks: dict[int, tuple[int, float, float]] = {}   # index in frame.pedestrians -> track id, vx, vy
+        kept: Any = None   # temporal: the keyframe's result (missed tracks kept in their groups)
         temporal = params.method == TEMPORAL
         estimate = self._ground.locate_pedestrians(frame.boxes_xywh())
         ground = None if estimate is None else np.where(estimate.valid[:, None], estimate.position, np.nan)
         try:
             if temporal:
-                groups, tracks = self._group_temporal(frame, stamp_to_sec(msg.header))
+                groups, tracks, kept = self._group_temporal(frame, stamp_to_sec(msg.header))
             else:
                 groups = group_frame(frame, params, ground=ground).groups
         except (ZoneGroupError, ValueError) as exc:
@@ -189,14 +196,21 @@ class GroupingNode(Node):
                             image_width=msg.image_width or params.image_width,
                             image_height=msg.image_height or params.image_height, persistent_ids=temporal)
         self._ground.fill_groups_from_members(out, frame.ids(), estimate)
+        if kept is not None and kept.predicted_members:   # tracks through misses
+            for g in out.groups:
+                g.predicted_member_ids = [int(m) for m in kept.predicted_members.get(int(g.id), ())]
         self._pub.publish(out)
         located = tracked_pedestrians_to_msg(frame, msg.header, tracks)  # frame order = estimate order
         self._ground.fill_pedestrians(located, estimate)
+        if kept is not None:
+            located.pedestrians.extend(predicted_pedestrians_to_msg(kept.missed))   # after the estimate's rows
         self._ped_pub.publish(located)
         self.messages_out += 1
 
-    def _group_temporal(self, frame: Any, stamp: float) -> tuple[tuple[Any, ...], dict[int, tuple[int, float, float]]]:
-        """One keyframe of the temporal grouping; resets (with a warning) when the stamp goes back."""
+    def _group_temporal(self, frame: Any, stamp: float) -> tuple[tuple[Any, ...], dict[int, tuple[int, float, float]],
+                                                                  Any]:
+        """One keyframe of the temporal grouping (groups, tracks, the result); resets (with a warning) when the
+        stamp goes back."""
         last = self._temporal.last_time
         if last is not None and stamp < last:
             self.get_logger().warning(f'stamp went back from {last:.3f} to {stamp:.3f} s (replay restarted?): '
@@ -210,7 +224,7 @@ class GroupingNode(Node):
         assoc = result.association
         tracks = {index[id(p)]: (int(assoc.track_ids[k]), float(assoc.velocities[k, 0]), float(assoc.velocities[k, 1]))
                   for k, p in enumerate(kept)}
-        return result.grouping.groups, tracks
+        return result.grouping.groups, tracks, result
 
     # ------------------------------------------------------------------ diagnostics
 
