@@ -148,7 +148,7 @@ def _burst(dense: bool, rng_seed: int) -> dict[str, float]:
 
 def _message_burst(method: str, size: int, rng_seed: int) -> dict[str, float]:
     """The grouping node's callback (in this process, no DDS peer) on 50-person messages, one ``size``-person
-    message, then 50-person ones again: wall ms of each callback and the process RSS."""
+    message, then 50-person ones again: wall and process CPU ms of each callback and the process RSS."""
     import numpy as np
     import rclpy
     from std_msgs.msg import Header
@@ -163,7 +163,7 @@ def _message_burst(method: str, size: int, rng_seed: int) -> dict[str, float]:
     rclpy.init(args=['--ros-args', '-p', f'method:={method}', '-p', 'image_width:=1920', '-p', 'image_height:=1080'])
     try:
         node = GroupingNode()
-        wall, rss = [], []
+        wall, cpu, rss = [], [], []
         for k in range(40):
             frame = small[k]
             if k == 20:
@@ -172,15 +172,17 @@ def _message_burst(method: str, size: int, rng_seed: int) -> dict[str, float]:
             header = Header(frame_id='camera')
             header.stamp.sec, header.stamp.nanosec = 1000 + k // 3, (k % 3) * 333_333_333
             msg = frame_to_msg(frame, header)
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             node._on_pedestrians(msg)
             wall.append((time.perf_counter() - start) * 1e3)
+            cpu.append((time.process_time() - start_cpu) * 1e3)
             rss.append(_rss_mb())
         errors = node.failed_messages
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
     return {'before_ms': float(np.median(wall[10:20])), 'burst_ms': wall[20], 'after_ms': float(np.median(wall[30:])),
+            'burst_cpu_ms': cpu[20], 'before_cpu_ms': float(np.median(cpu[10:20])),
             'rss_before': rss[19], 'rss_peak': rss[20], 'rss_after': rss[-1], 'failed': float(errors)}
 
 
@@ -230,7 +232,7 @@ def run_crowd(args: argparse.Namespace) -> int:
     for method in ('z-dbscan', 'temporal'):
         m = _message_burst(method, 2000, args.seed)
         print(f"grouping node, {method}, one 2000-pedestrian message among 50-pedestrian ones: answered in "
-              f"{m['burst_ms']:.0f} ms wall (50-person ones {m['before_ms']:.1f} ms before, {m['after_ms']:.1f} ms "
+              f"{m['burst_ms']:.0f} ms wall, {m['burst_cpu_ms']:.0f} ms CPU (50-person ones {m['before_cpu_ms']:.1f} ms CPU; wall {m['before_ms']:.1f} ms before, {m['after_ms']:.1f} ms "
               f"after; target 500 ms); RSS {m['rss_before']:.0f} -> {m['rss_peak']:.0f} -> {m['rss_after']:.0f} MB; "
               f"failed messages {m['failed']:.0f}; load {os.getloadavg()[0]:.2f}", flush=True)
     return 0

@@ -96,8 +96,9 @@ _TEMPORAL = (
     _spec('assoc_max_age', 2.0, 'temporal: seconds a track (and a lost group id) is kept unseen, >= 0',
           minimum=0.0),
     _spec('assoc_velocity_tau', 0.5, 'temporal: time constant of the velocity smoothing, seconds, > 0', **_OPEN),
-    _spec('assoc_keep_missed', 2, 'temporal: keyframes a followed pedestrian the detector misses stays in its group, '
-          'predicted from its velocity (tracks through misses), in [0, 1000]; 0: off', minimum=0, maximum=1000),
+    _spec('assoc_keep_missed', 0, 'temporal: keyframes a followed pedestrian the detector misses stays in its group, '
+          'predicted from its velocity (tracks through misses), in [0, 1000]; 0: off (the default: 1 moved two '
+          'docs/results.md scores in the 4th decimal)', minimum=0, maximum=1000),
     _spec('temporal_tau', 10.0, 'temporal: forgetting time constant of the pair evidence, seconds, > 0', **_OPEN),
     _spec('temporal_prior', 0.5, 'temporal: seconds of "not together" each pair starts with, >= 0', minimum=0.0),
     _spec('temporal_current_weight', 0.5, 'temporal: extra seconds of weight of the current keyframe observation, '

@@ -41,7 +41,14 @@ their evidence, it is clustered (step 4), so it can hold a group together, and i
 (step 5). A prediction that ends up in a group with at least one detection is reported as a member of that group
 (:attr:`TemporalResult.missed`, :attr:`TemporalResult.predicted_members`); its id is the one of its last
 detection (``-1 - track id`` when a detection of this keyframe has that id). ``grouping.pedestrians`` and the
-labels stay the detections'. ``assoc_keep_missed`` 0 is the grouping without it, exactly.
+labels stay the detections'. ``assoc_keep_missed`` 0 (the default) is the grouping without it, exactly.
+Measured (mean ARI / F1@2/3, ground-truth boxes, 0 -> 1 -> 2 keyframes): seq_eth 0.7684 / 0.8145 -> 0.7679 /
+0.8146 -> 0.7665 / 0.8142; students03 0.7963 / 0.7687 -> 0.7963 / 0.7683 -> 0.7964 / 0.7680; zara01 0.8800 ->
+0.8802 (1 and 2); MOT17-02 0.7550 -> 0.7557 -> 0.7559; KITTI-0013 and the synthetic scene unchanged; MOT17-02
+public detections 0.6345 -> 0.6340 -> 0.6345 (5 keyframes: 0.6375). The scores count detections only, so the
+members kept do not show in them; what does lift the detector-box score is the motion test (on those
+detections ``temporal_max_speed_diff`` 1.0 gave 0.6946, ``assoc_gate`` 0.5 gave 0.7132, against Z-DBSCAN's
+0.6934), which the defaults keep for the ground-truth scenes they were tuned on.
 
 Crowds (issue 21): nothing above needs an n x n array. Only *close* pairs and pairs of one base cluster can
 observe more than 0; the close ones come from a neighbour index over foot points by height band

@@ -83,6 +83,21 @@ RESET_PARAMETER = ParamTable((
 #: Everything the grouping node declares itself (the camera parameters, ros/ground.py, come beside them).
 PARAMETERS: ParamTable = GROUPING_PARAMETERS + NODE_PARAMETERS + RESET_PARAMETER
 _WARN_PERIOD = 5.0  # seconds between repeated warnings of one kind
+#: After a message with (or a keyframe dropping the tracks of) at least this many pedestrians the freed heap is
+#: given back to the system (_trim_heap).
+_TRIM_ABOVE = 500
+
+
+def _trim_heap() -> None:
+    """Give the freed heap back to the system (glibc ``malloc_trim``; nothing elsewhere). After a crowd message
+    the grouping's arrays are freed, but glibc, which raises its mmap threshold once big blocks are freed, keeps
+    them in the process: a 2000-person message left 80 MB resident for good without this."""
+    try:
+        import ctypes
+
+        ctypes.CDLL('libc.so.6').malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 class GroupingNode(Node):
@@ -206,6 +221,8 @@ class GroupingNode(Node):
             located.pedestrians.extend(predicted_pedestrians_to_msg(kept.missed))   # after the estimate's rows
         self._ped_pub.publish(located)
         self.messages_out += 1
+        if len(frame.pedestrians) >= _TRIM_ABOVE or (kept is not None and len(kept.association.dropped) >= _TRIM_ABOVE):
+            _trim_heap()   # a crowd came, or its tracks were just dropped
 
     def _group_temporal(self, frame: Any, stamp: float) -> tuple[tuple[Any, ...], dict[int, tuple[int, float, float]],
                                                                   Any]:
