@@ -92,7 +92,7 @@ def test_a_moving_patch_on_a_still_background_is_followed_not_the_background() -
 
 
 def test_the_factory_and_the_group_tracker_use_it() -> None:
-    assert isinstance(make_tracker('flow', 0.5), FlowTracker)
+    assert isinstance(make_tracker('flow-box', 0.5), FlowTracker)
     base = texture(4)
     with GroupTracker(TrackingConfig(backend='flow', keyframe_interval=20, scale=1.0, threads=1, buffer_size=30)) as gt:
         out = gt.on_frame(1.0, base) + gt.on_keyframe_groups(1.0, [Group(0, Box(100, 80, 90, 120), (0,))])

@@ -81,13 +81,14 @@ def _resize(image: NDArray[np.uint8], width: int) -> tuple[NDArray[np.uint8], fl
     return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA), factor  # type: ignore[return-value]
 
 
-def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0) -> list[BenchFrame]:
-    """The synthetic street (rendered at ``width`` x 9/16 width): exact boxes on every frame, given on keyframes."""
+def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0, crowd: int = 0) -> list[BenchFrame]:
+    """The synthetic street (rendered at ``width`` x 9/16 width): exact boxes on every frame, given on keyframes;
+    with ``crowd`` > 0 the crowd scene of about that many people."""
     from zone_group_ros.datasets.synth import iter_frame_images
     from zone_group_ros.datasets.synth_scene import SynthConfig, simulate
 
     height = int(round(width * 9 / 16))
-    scene = simulate(SynthConfig(frames=frames, width=width, height=height, seed=seed, fps=10.0))
+    scene = simulate(SynthConfig(frames=frames, width=width, height=height, seed=seed, fps=10.0, crowd=crowd))
     truth = scene.annotations()
     out = []
     for index, image in iter_frame_images(scene):
@@ -310,10 +311,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--threads', type=int, default=1, help='tracker threads (default 1)')
     parser.add_argument('--mot', type=Path, default=DEFAULT_MOT, help='MOT17 folder of sequences, or one sequence (default ../shared/data/mot17)')
     parser.add_argument('--no-synthetic', action='store_true', help='skip the synthetic scene')
+    parser.add_argument('--crowd', type=int, nargs='*', default=[], metavar='PEOPLE',
+                        help='also the synthetic crowd scene of about PEOPLE people at every width (e.g. '
+                        '--crowd 40 200: groups vs cost; 200 people hold about 90 groups)')
     parser.add_argument('--no-mot', action='store_true', help='skip the MOT17 scene')
-    parser.add_argument('--backends', default='csrt,kcf,flow',
-                        help='comma-separated node trackers (csrt, kcf, flow) and bench-only variants '
-                        f'({", ".join(BENCH_VARIANTS)}); default csrt,kcf,flow')
+    parser.add_argument('--backends', default='csrt,kcf,flow,flow-box',
+                        help='comma-separated node trackers (csrt, kcf, flow: all groups in one pass, flow-box: '
+                        'the same median flow per group) and bench-only variants '
+                        f'({", ".join(BENCH_VARIANTS)}); default csrt,kcf,flow,flow-box')
     parser.add_argument('--scales', default='1.0,0.5', help='comma-separated (default 1.0,0.5)')
     parser.add_argument('--modes', default='groups,individuals',
                         help='comma-separated: groups, individuals (default both: the paper\'s comparison)')
@@ -342,8 +347,8 @@ def run(args: Any) -> int:
     from zone_group_ros.tracking.visual import TRACKER_BACKENDS
 
     widths = _split(args.widths, 'widths', int)
-    if args.frames < 2 or args.interval < 1 or min(widths) < 64:
-        raise ConfigError('need --frames >= 2, --interval >= 1 and --widths >= 64')
+    if args.frames < 2 or args.interval < 1 or min(widths) < 64 or any(n < 1 for n in args.crowd):
+        raise ConfigError('need --frames >= 2, --interval >= 1, --widths >= 64 and --crowd >= 1')
     backends = _split(args.backends, 'backends', str, TRACKER_BACKENDS + BENCH_VARIANTS)
     scales = _split(args.scales, 'scales', float)
     if not all(math.isfinite(s) and 0.0 < s <= 1.0 for s in scales):
@@ -361,6 +366,8 @@ def run(args: Any) -> int:
     for width in widths:
         if not args.no_synthetic:
             scenes[f'synthetic-{width}'] = [synthetic_scene(args.frames, width, args.interval)]
+        for people in args.crowd:
+            scenes[f'crowd{people}-{width}'] = [synthetic_scene(args.frames, width, args.interval, crowd=people)]
         if seqs:
             scenes[f'MOT17-{width}'] = [mot_scene(p, args.frames, width, args.interval) for p in seqs]
     if not scenes:

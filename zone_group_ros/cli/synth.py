@@ -32,6 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--fps', type=float, default=10.0, help='frame rate written to seqinfo.ini (default: 10)')
     parser.add_argument('--groups', type=int, default=9,
                         help='walking groups kept in the scene at once, alone walkers included (default: 9)')
+    parser.add_argument('--crowd', type=int, default=0, metavar='PEOPLE',
+                        help='a crowd scene instead: about PEOPLE people in view (e.g. 200 or 1000, 50+ groups; '
+                             'use --size 1920x1080), walking anywhere on the street; --groups is then ignored '
+                             '(default: 0, the street scene)')
     parser.add_argument('--quality', type=int, default=90, help='JPEG quality 1-100 (default: 90)')
     parser.add_argument('--noise', type=float, default=3.0, help='sensor noise sigma in grey levels (default: 3)')
     parser.add_argument('--name', default='SYNTH-01', help='sequence name in seqinfo.ini (default: SYNTH-01)')
@@ -59,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f'--hog-check must be >= 0, got {args.hog_check}')
     width, height = args.size
     config = SynthConfig(frames=args.frames, width=width, height=height, fps=args.fps, seed=args.seed,
-                         groups=args.groups, jpeg_quality=args.quality, noise_sigma=args.noise, name=args.name)
+                         groups=args.groups, crowd=args.crowd, jpeg_quality=args.quality, noise_sigma=args.noise, name=args.name)
     start = time.perf_counter()
     with tqdm(total=config.frames, unit='frame', desc='synth', disable=args.no_progress) as bar:
         result = generate_sequence(args.out, config, progress=bar.update)

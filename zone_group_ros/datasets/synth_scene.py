@@ -44,6 +44,11 @@ ZEBRA_Z = (12.0, 15.5)
 SIDE_LEG_SWING = 0.4
 SIDE_HIP_DX = 0.03
 SIDE_TORSO_W = 0.1
+#: Crowd scenes: least distance (metres) between the reference points of two groups when one is placed (less
+#: in a crowd too dense for it: 0.9 x the square root of the street area per group).
+CROWD_GAP_M = 1.6
+#: Crowd scenes: people kept in play per person asked for (some of them are beside or behind the view).
+CROWD_IN_PLAY = 1.15
 #: Standard deviation (grey levels) of the static per-pixel grain of the background texture.
 BACKGROUND_GRAIN = 4.0
 
@@ -100,7 +105,13 @@ class Camera:
 
 @dataclass(frozen=True, slots=True)
 class SynthConfig:
-    """What to generate. ``groups`` is the number of walking groups the scene keeps in play at once."""
+    """What to generate. ``groups`` is the number of walking groups the scene keeps in play at once.
+
+    ``crowd`` > 0 makes a crowd scene instead (issue #21.4): about that many people (``groups`` is then
+    ignored: groups of the usual sizes are kept in play until they hold about ``crowd`` people) walk
+    anywhere on the street, road included (a pedestrian street), in all three directions, with at least
+    ``CROWD_GAP_M`` between the reference points of two groups when one is placed.
+    """
 
     frames: int = 150
     width: int = 1280
@@ -115,6 +126,15 @@ class SynthConfig:
     jpeg_quality: int = 90
     noise_sigma: float = 3.0
     name: str = 'SYNTH-01'
+    crowd: int = 0
+
+    @property
+    def groups_in_play(self) -> int:
+        """Groups kept in play: ``groups``, or with ``crowd`` as many as hold about that many people."""
+        if self.crowd <= 0:
+            return self.groups
+        mean = sum(s * p for s, p in zip(GROUP_SIZES, GROUP_SIZE_P, strict=True))
+        return max(1, int(round(CROWD_IN_PLAY * self.crowd / mean)))
 
     def __post_init__(self) -> None:
         checks = [
@@ -124,6 +144,7 @@ class SynthConfig:
             (self.fps > 0.0 and math.isfinite(self.fps), f'fps must be positive, got {self.fps}'),
             (self.seed >= 0, f'seed must be >= 0, got {self.seed}'),
             (0 <= self.groups <= 60, f'groups must be in [0, 60], got {self.groups}'),
+            (0 <= self.crowd <= 5000, f'crowd must be in [0, 5000] people, got {self.crowd}'),
             (20.0 <= self.hfov_deg <= 120.0, f'hfov_deg must be in [20, 120], got {self.hfov_deg}'),
             (0.5 <= self.eye_height <= 3.0, f'eye_height must be in [0.5, 3], got {self.eye_height}'),
             (1.0 <= self.near_z < self.far_z <= 200.0,
@@ -295,6 +316,8 @@ class _Spawner:
         """One new group at ``frame``, entering the view, or at ``progress`` (0..1) along its path; None if
         the chosen lane has no room. ``kind`` forces the lane kind, ``near`` a crossing close to the camera."""
         rng, cam, cfg = self.rng, self.camera, self.config
+        if cfg.crowd > 0:
+            return self._spawn_crowd(frame, active, progress)
         n = int(rng.choice(GROUP_SIZES, p=GROUP_SIZE_P))
         drawn = str(rng.choice(['toward', 'away', 'cross'], p=[0.36, 0.26, 0.38]))
         kind = drawn if kind is None else kind
@@ -347,6 +370,49 @@ class _Spawner:
             self.next_person += 1
         return group
 
+    def _members(self, group: WalkingGroup, offsets: list[tuple[float, float]]) -> WalkingGroup:
+        """Add one walker per formation offset (across, along the walking direction) to ``group``."""
+        side, kind = group.side, group.kind
+        for across, along in offsets:
+            if kind == 'cross':
+                ox, oz = -side * along + 0.5 * across, across
+            else:
+                ox, oz = across, (along if kind == 'away' else -along)
+            height = float(np.clip(self.rng.normal(1.72, 0.08), 1.5, 1.95))
+            group.members.append(Walker(self.next_person, group.id, ox, oz, height, _random_look(self.rng)))
+            self.next_person += 1
+        return group
+
+    def _spawn_crowd(self, frame: int, active: list[WalkingGroup], progress: float | None) -> WalkingGroup | None:
+        """A crowd group anywhere between the facades (``progress`` given) or entering the view (None);
+        None when it would start within ``CROWD_GAP_M`` of another group."""
+        rng, cam, cfg, street = self.rng, self.camera, self.config, self.street
+        n = int(rng.choice(GROUP_SIZES, p=GROUP_SIZE_P))
+        kind = str(rng.choice(['toward', 'away', 'cross'], p=[0.36, 0.26, 0.38]))
+        offsets = _formation(n, float(rng.uniform(0.6, 0.8)), float(rng.uniform(0.8, 1.0)), rng)
+        side = 1 if rng.random() < 0.5 else -1
+        speed = float(rng.uniform(0.9, 1.5))
+        lo, hi = street.left_facade + 0.8, street.right_facade - 0.8
+        if kind == 'cross':
+            z = cfg.near_z + 1.0 + (min(cfg.far_z, 30.0) - cfg.near_z - 1.0) * float(rng.random())
+            x_out = cam.half_view_x(z) + 1.5
+            x0 = float(rng.uniform(-x_out, x_out)) if progress is not None else -side * x_out
+            z0, vx, vz = z, side * speed, 0.0
+        else:
+            x0 = float(rng.uniform(lo, hi))
+            z_in, z_out = (cfg.far_z + 4.0, 2.0) if kind == 'toward' else (2.0, cfg.far_z + 6.0)
+            z0 = z_in if progress is None else z_in + progress * (z_out - z_in)
+            vx, vz = 0.0, (-speed if kind == 'toward' else speed)
+        area = (hi - lo) * (min(cfg.far_z, 30.0) - cfg.near_z)
+        gap = min(CROWD_GAP_M, 0.9 * math.sqrt(area / cfg.groups_in_play))
+        for g in active:
+            gx, gz = g.position(frame, cfg.fps)
+            if abs(gx - x0) < gap and abs(gz - z0) < gap:
+                return None
+        group = WalkingGroup(self.next_group, kind, side, frame, x0, z0, vx, vz)
+        self.next_group += 1
+        return self._members(group, offsets)
+
     def finished(self, group: WalkingGroup, frame: int) -> bool:
         """True once every member has left along its path."""
         gx, gz = group.position(frame, self.config.fps)
@@ -366,6 +432,8 @@ def visible_fractions(boxes_far_to_near: Sequence[Box], width: int, height: int)
     Exact area of the union of rectangles by coordinate compression (numpy broadcasting over the cells).
     """
     out: list[float] = []
+    # all boxes as (x1, y1, x2, y2) once: a crowd frame holds hundreds, a Python loop over the pairs is slow
+    corners = np.array([[o.x, o.y, o.x2, o.y2] for o in boxes_far_to_near], dtype=np.float64).reshape(-1, 4)
     for i, b in enumerate(boxes_far_to_near):
         area = b.w * b.h
         x1, y1 = max(b.x, 0.0), max(b.y, 0.0)
@@ -373,8 +441,9 @@ def visible_fractions(boxes_far_to_near: Sequence[Box], width: int, height: int)
         if area <= 0.0 or x2 <= x1 or y2 <= y1:
             out.append(0.0)
             continue
-        occ = np.array([[max(o.x, x1), max(o.y, y1), min(o.x2, x2), min(o.y2, y2)]
-                        for o in boxes_far_to_near[i + 1:]], dtype=np.float64).reshape(-1, 4)
+        later = corners[i + 1:]
+        occ = np.stack([np.maximum(later[:, 0], x1), np.maximum(later[:, 1], y1), np.minimum(later[:, 2], x2),
+                        np.minimum(later[:, 3], y2)], axis=1).reshape(-1, 4)
         occ = occ[(occ[:, 2] > occ[:, 0]) & (occ[:, 3] > occ[:, 1])]
         inside = (x2 - x1) * (y2 - y1)
         if len(occ) == 0:
@@ -404,7 +473,10 @@ def simulate(config: SynthConfig) -> SynthScene:
     # right sidewalk at mid depth (both in front of far people): the case the zone method is for.
     openers: list[tuple[str | None, bool, float]] = [('cross', True, float(rng.uniform(0.35, 0.6))),
                                                       ('toward', False, float(rng.uniform(0.6, 0.8)))]
-    while len(active) < config.groups and tries < 20 * max(config.groups, 1):
+    target = config.groups_in_play
+    if config.crowd > 0:
+        openers = []
+    while len(active) < target and tries < 20 * max(target, 1):
         tries += 1
         kind, near, progress = openers.pop(0) if openers else (None, False, float(rng.uniform(0.05, 0.95)))
         g = spawner.spawn(1, active, progress, kind, near)
@@ -415,7 +487,13 @@ def simulate(config: SynthConfig) -> SynthScene:
     # While the scene is short of groups, a new one arrives with probability 0.25 a frame.
     for frame in range(1, config.frames + 1):
         active = [g for g in active if not spawner.finished(g, frame)]
-        if frame > 1 and len(active) < config.groups and rng.random() < 0.25:
+        if frame > 1 and len(active) < config.groups and rng.random() < 0.25 and config.crowd <= 0:
+            g = spawner.spawn(frame, active, None)
+            if g is not None:
+                active.append(g)
+                groups.append(g)
+        # a crowd refills faster: one try per missing group (at most 1 + target / 20 a frame)
+        for _ in range(min(target - len(active), 1 + target // 20) if frame > 1 and config.crowd > 0 else 0):
             g = spawner.spawn(frame, active, None)
             if g is not None:
                 active.append(g)

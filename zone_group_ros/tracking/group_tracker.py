@@ -63,8 +63,9 @@ from zone_group_ros.tracking.config import (
     TrackingConfig,
     TrackingStats,
 )
+from zone_group_ros.tracking.flow_pass import update_trackers
 from zone_group_ros.tracking.matching import PERSISTENT_ID_METHODS, match_given_ids, match_groups
-from zone_group_ros.tracking.visual import TrackerFactory, VisualTracker, make_tracker
+from zone_group_ros.tracking.visual import TrackerFactory, TrackerMaker, VisualTracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
 _STAMP_TOLERANCE = 1e-6  # seconds; stamps are matched with this tolerance (float sec + nsec * 1e-9)
@@ -152,13 +153,13 @@ class GroupTracker:
     config : TrackingConfig
         Settings (validated here).
     tracker_factory : callable, optional
-        (backend, scale) -> VisualTracker; ``make_tracker`` (OpenCV) by default. Tests pass fakes.
+        (backend, scale) -> VisualTracker; ``TrackerMaker()`` (OpenCV, flow boxes in one pass) by default.
     """
 
     def __init__(self, config: TrackingConfig | None = None, tracker_factory: TrackerFactory | None = None) -> None:
         self.config = config if config is not None else TrackingConfig()
         self.config.validate()
-        self._factory: TrackerFactory = tracker_factory if tracker_factory is not None else make_tracker
+        self._factory: TrackerFactory = tracker_factory if tracker_factory is not None else TrackerMaker()
         self._buffer: deque[_Frame] = deque(maxlen=self.config.buffer_size)
         self._pending: _Frame | None = None
         self._early: dict[float, tuple[list[Group], str, list[Pedestrian] | None]] = {}
@@ -543,7 +544,8 @@ class GroupTracker:
             if t.scale not in works:
                 works[t.scale] = self._work_image(frame, t.scale)
             jobs.extend((t, key, tr, works[t.scale]) for key, tr in t.trackers.items())
-        results: list[Box | None] = self._map(lambda job: _safe_update(job[2], job[3]), jobs)
+        results = update_trackers([j[2] for j in jobs], [j[3] for j in jobs],  # flow: one pass for all boxes
+                                  lambda pairs: self._map(lambda pair: _safe_update(*pair), pairs))
         self.stats.tracker_updates += len(jobs)
         new_boxes: dict[int, dict[int, Box]] = {t.id: {} for t in active}
         for (t, key, _tr, _w), res in zip(jobs, results, strict=True):

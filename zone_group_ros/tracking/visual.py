@@ -1,5 +1,6 @@
 """Single-object visual trackers (the ``VisualTracker`` protocol) and the default factory: OpenCV CSRT and KCF,
-and the median-flow tracker of ``zone_group_ros.tracking.flow``."""
+the one-pass median flow of ``zone_group_ros.tracking.flow_pass`` (``flow``) and the per-box median-flow tracker
+of ``zone_group_ros.tracking.flow`` (``flow-box``)."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ from numpy.typing import NDArray
 
 from zone_group_ros.errors import TrackingError
 from zone_group_ros.tracking.flow import FlowTracker
+from zone_group_ros.tracking.flow_pass import FlowPass
 from zone_group_ros.types import Box
 
-TRACKER_BACKENDS: tuple[str, ...] = ('csrt', 'kcf', 'flow')
+TRACKER_BACKENDS: tuple[str, ...] = ('csrt', 'kcf', 'flow', 'flow-box')
 _MIN_WORK_BOX = 2  # pixels: OpenCV trackers refuse smaller boxes
 
 
@@ -70,17 +72,38 @@ class OpenCVTracker:
 
 def make_tracker(backend: str, scale: float = 1.0) -> VisualTracker:
     """The default tracker factory: a tracker of the given backend (``TRACKER_BACKENDS``) for frames scaled by
-    ``scale``: ``OpenCVTracker`` for csrt and kcf, ``FlowTracker`` for flow (which needs no scale: it
-    downsamples each box to its own template size).
+    ``scale``: ``OpenCVTracker`` for csrt and kcf, ``FlowTracker`` for flow-box (which needs no scale: it
+    downsamples each box to its own template size), and for flow a box of a ``FlowPass`` of its own (use
+    ``TrackerMaker`` so that the boxes of a frame share one pass).
 
     Raises
     ------
     TrackingError
         On an unknown backend.
     """
-    if backend == 'flow':
+    if backend == 'flow-box':
         return FlowTracker()
+    if backend == 'flow':
+        return FlowPass().member()
     if backend not in TRACKER_BACKENDS:
         raise TrackingError(f'unknown tracker backend {backend!r} (choose from {", ".join(TRACKER_BACKENDS)})')
     return OpenCVTracker(backend, scale)
 
+
+
+class TrackerMaker:
+    """The ``GroupTracker``'s default factory: ``make_tracker``, except that its ``flow`` trackers share one
+    ``FlowPass``, so that all boxes of a frame are tracked in one pass (``flow_pass.update_trackers``)."""
+
+    def __init__(self) -> None:
+        self.flow_pass = FlowPass()
+
+    def __call__(self, backend: str, scale: float = 1.0) -> VisualTracker:
+        """A tracker of ``backend`` (``TRACKER_BACKENDS``).
+
+        Raises
+        ------
+        TrackingError
+            On an unknown backend.
+        """
+        return self.flow_pass.member() if backend == 'flow' else make_tracker(backend, scale)
