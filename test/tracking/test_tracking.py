@@ -334,3 +334,22 @@ def test_keyframe_counter_resynchronises_when_the_detector_counted_differently()
         out += tr.on_frame(stamp(i), blank())
     assert [o.index for o in out] == list(range(19))
     assert tr.pending_index == 19  # the next keyframe is now expected on the detector's count
+
+
+def test_a_per_frame_cap_updates_the_longest_waiting_groups_and_coasts_the_others() -> None:
+    created: list[FakeTracker] = []
+    config = paper_config(keyframe_interval=20, max_groups_per_frame=2)
+    tr = GroupTracker(config, fake_factory(created, dx=1.0))
+    groups = [g(i, 10 + 50 * i, 10, 20, 20, (i,)) for i in range(3)]
+    out = tr.on_frame(stamp(0), blank()) + tr.on_keyframe_groups(stamp(0), groups)
+    for i in range(1, 4):
+        out += tr.on_frame(stamp(i), blank())
+    assert [tk.updates for tk in created] == [2, 2, 2]  # 2 a frame over 3 frames: each group twice, in turn
+    coasted = [[tg.group.id for tg in o.groups if tg.source == GroupSource.COASTED] for o in out[1:]]
+    assert coasted == [[2], [1], [0]]  # the groups that had their turn most recently wait
+    assert all(len(o.groups) == 3 for o in out) and tr.stats.capped_groups == 3
+    assert out[1].groups[2].group.box == groups[2].box  # a coasted group keeps its last box
+    uncapped = GroupTracker(paper_config(keyframe_interval=20, max_groups_per_frame=0), fake_factory([], dx=1.0))
+    out = uncapped.on_frame(stamp(0), blank()) + uncapped.on_keyframe_groups(stamp(0), groups)
+    out += uncapped.on_frame(stamp(1), blank())
+    assert uncapped.stats.capped_groups == 0 and all(tg.source == GroupSource.TRACKED for tg in out[-1].groups)

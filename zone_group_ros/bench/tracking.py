@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from zone_group_ros.types import Box, Frame, Pedestrian
+from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 DEFAULT_MOT = Path(__file__).resolve().parents[2] / '..' / 'shared' / 'data' / 'mot17'
 
@@ -43,6 +43,7 @@ class BenchFrame:
     stamp: float
     pedestrians: Frame | None
     truth: Frame | None = None
+    groups: tuple[Group, ...] | None = None  # the true groups (crowd scenes): tracked instead of clustering
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,11 +91,25 @@ def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0, crowd
     height = int(round(width * 9 / 16))
     scene = simulate(SynthConfig(frames=frames, width=width, height=height, seed=seed, fps=10.0, crowd=crowd))
     truth = scene.annotations()
+    labels = scene.group_labels()
     out = []
     for index, image in iter_frame_images(scene):
         k = index - 1
-        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if k % interval == 0 else None, truth[index]))
+        key = k % interval == 0
+        groups = _true_groups(truth[index], labels[index]) if crowd > 0 and key else None
+        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if key else None, truth[index], groups))
     return out
+
+
+def _true_groups(frame: Frame, labels: dict[int, int], min_visibility: float = 0.25) -> tuple[Group, ...]:
+    """The scene's groups on a frame (union box of the members at least ``min_visibility`` visible): a crowd
+    is tracked as its true groups, since the clustering joins a dense crowd into a few large groups."""
+    members: dict[int, list[Pedestrian]] = {}
+    for p in frame.pedestrians:
+        if p.visibility >= min_visibility and p.id in labels:
+            members.setdefault(labels[p.id], []).append(p)
+    return tuple(Group(gid, Box.union([p.box for p in peds]), tuple(p.id for p in peds))
+                 for gid, peds in sorted(members.items()))
 
 
 def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[BenchFrame]:
@@ -229,8 +244,10 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
                 if bf.pedestrians is not None:
                     result = group_frame(bf.pedestrians, params)
                     t1 = time.perf_counter()  # the clustering is not tracking time
-                    outs += tracker.on_keyframe_groups(bf.stamp, result.groups, 'z-dbscan',
-                                                       pedestrians=result.pedestrians)
+                    groups = list(bf.groups) if bf.groups is not None else result.groups
+                    outs += tracker.on_keyframe_groups(bf.stamp, groups, 'z-dbscan',
+                                                       pedestrians=bf.pedestrians.pedestrians
+                                                       if bf.groups is not None else result.pedestrians)
                     key_ms.append(1e3 * (time.perf_counter() - t1))
                 else:
                     frame_ms.append(1e3 * (time.perf_counter() - t0))

@@ -47,6 +47,8 @@ SIDE_TORSO_W = 0.1
 #: Crowd scenes: least distance (metres) between the reference points of two groups when one is placed (less
 #: in a crowd too dense for it: 0.9 x the square root of the street area per group).
 CROWD_GAP_M = 1.6
+#: Crowd scenes: least camera height (metres).
+CROWD_EYE_HEIGHT_M = 6.0
 #: Crowd scenes: people kept in play per person asked for (some of them are beside or behind the view).
 CROWD_IN_PLAY = 1.15
 #: Standard deviation (grey levels) of the static per-pixel grain of the background texture.
@@ -109,8 +111,11 @@ class SynthConfig:
 
     ``crowd`` > 0 makes a crowd scene instead (issue #21.4): about that many people (``groups`` is then
     ignored: groups of the usual sizes are kept in play until they hold about ``crowd`` people) walk
-    anywhere on the street, road included (a pedestrian street), in all three directions, with at least
-    ``CROWD_GAP_M`` between the reference points of two groups when one is placed.
+    anywhere between the facades, road included (a pedestrian street), in all three directions, with at least ``CROWD_GAP_M`` between the reference
+    points of two groups when one is placed. A crowd is seen from a raised camera (at least
+    ``CROWD_EYE_HEIGHT_M``, a camera on a pole or a first floor): from eye height the nearest people of a crowd
+    hide almost everyone else (at 200 people only ~20 are a quarter visible), from 6 m most are seen. People
+    stand between the depth where their feet enter the image and 2.5 x that depth.
     """
 
     frames: int = 150
@@ -386,24 +391,25 @@ class _Spawner:
     def _spawn_crowd(self, frame: int, active: list[WalkingGroup], progress: float | None) -> WalkingGroup | None:
         """A crowd group anywhere between the facades (``progress`` given) or entering the view (None);
         None when it would start within ``CROWD_GAP_M`` of another group."""
-        rng, cam, cfg, street = self.rng, self.camera, self.config, self.street
+        rng, cam, cfg = self.rng, self.camera, self.config
         n = int(rng.choice(GROUP_SIZES, p=GROUP_SIZE_P))
         kind = str(rng.choice(['toward', 'away', 'cross'], p=[0.36, 0.26, 0.38]))
         offsets = _formation(n, float(rng.uniform(0.6, 0.8)), float(rng.uniform(0.8, 1.0)), rng)
         side = 1 if rng.random() < 0.5 else -1
         speed = float(rng.uniform(0.9, 1.5))
-        lo, hi = street.left_facade + 0.8, street.right_facade - 0.8
+        z_lo, z_hi = crowd_depths(cfg, cam)
+        lo, hi = self.street.left_facade + 0.8, self.street.right_facade - 0.8  # between the facades
         if kind == 'cross':
-            z = cfg.near_z + 1.0 + (min(cfg.far_z, 30.0) - cfg.near_z - 1.0) * float(rng.random())
-            x_out = cam.half_view_x(z) + 1.5
-            x0 = float(rng.uniform(-x_out, x_out)) if progress is not None else -side * x_out
+            z = float(rng.uniform(z_lo, z_hi))
+            x_out = min(cam.half_view_x(z) + 1.5, max(-lo, hi))
+            x0 = float(rng.uniform(lo, hi)) if progress is not None else -side * x_out
             z0, vx, vz = z, side * speed, 0.0
         else:
-            x0 = float(rng.uniform(lo, hi))
-            z_in, z_out = (cfg.far_z + 4.0, 2.0) if kind == 'toward' else (2.0, cfg.far_z + 6.0)
+            z_in, z_out = (z_hi + 2.0, z_lo - 2.0) if kind == 'toward' else (z_lo - 2.0, z_hi + 2.0)
             z0 = z_in if progress is None else z_in + progress * (z_out - z_in)
+            x0 = float(rng.uniform(lo, hi))
             vx, vz = 0.0, (-speed if kind == 'toward' else speed)
-        area = (hi - lo) * (min(cfg.far_z, 30.0) - cfg.near_z)
+        area = (z_hi - z_lo) * (hi - lo)
         gap = min(CROWD_GAP_M, 0.9 * math.sqrt(area / cfg.groups_in_play))
         for g in active:
             gx, gz = g.position(frame, cfg.fps)
@@ -416,6 +422,9 @@ class _Spawner:
     def finished(self, group: WalkingGroup, frame: int) -> bool:
         """True once every member has left along its path."""
         gx, gz = group.position(frame, self.config.fps)
+        if self.config.crowd > 0 and group.kind != 'cross':
+            z_lo, z_hi = crowd_depths(self.config, self.camera)
+            return not z_lo - 2.5 <= gz <= z_hi + 2.5
         if group.kind == 'toward':
             return gz + max(m.offset_z for m in group.members) < 2.0
         if group.kind == 'away':
@@ -424,6 +433,12 @@ class _Spawner:
             max(gx + m.offset_x for m in group.members)
         z_max = max(group.z0 + m.offset_z for m in group.members)
         return group.side * nearest_edge > self.camera.half_view_x(z_max) + 1.5
+
+
+def crowd_depths(config: SynthConfig, camera: Camera) -> tuple[float, float]:
+    """Depths (metres) between which crowd groups walk: from where the feet enter the image to 2.5 x that."""
+    z_lo = max(config.near_z, 1.05 * camera.focal * camera.eye_height / max(camera.height - camera.cy, 1.0))
+    return z_lo, 2.5 * z_lo
 
 
 def visible_fractions(boxes_far_to_near: Sequence[Box], width: int, height: int) -> list[float]:
@@ -463,7 +478,8 @@ def visible_fractions(boxes_far_to_near: Sequence[Box], width: int, height: int)
 def simulate(config: SynthConfig) -> SynthScene:
     """Run the walking simulation and project everyone: deterministic for ``config.seed``."""
     rng = np.random.default_rng(config.seed)
-    camera = Camera.from_fov(config.width, config.height, config.hfov_deg, config.eye_height)
+    eye = max(config.eye_height, CROWD_EYE_HEIGHT_M) if config.crowd > 0 else config.eye_height
+    camera = Camera.from_fov(config.width, config.height, config.hfov_deg, eye)
     street = Street()
     spawner = _Spawner(config, camera, street, rng)
     groups: list[WalkingGroup] = []

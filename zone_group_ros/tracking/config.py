@@ -22,9 +22,9 @@ class GroupSource(IntEnum):
 
 #: The tracker's parameters (the tracker node's names; the single source of TrackingConfig's defaults).
 TRACKING_PARAMETERS = ParamTable((
-    ParamSpec('tracker', 'flow', 'visual tracker: flow (default: median-flow LK, ~1-2 ms a group, the best box IoU '
-              'of the three on the synthetic scene and MOT17), csrt (the paper\'s, 50-100x slower), kcf; new '
-              'trackers use it', choices=TRACKER_BACKENDS),
+    ParamSpec('tracker', 'flow', 'visual tracker: flow (default: median-flow LK on all groups of a frame in one '
+              'pass, ~0.2-0.5 ms a group at 1080p), flow-box (the same per group, ~1.5 ms a group), csrt (the '
+              'paper\'s, 50-100x slower), kcf; new trackers use it', choices=TRACKER_BACKENDS),
     ParamSpec('scale', 0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it; JPEG images '
               'are decoded at 1/2, 1/4 or 1/8 when the scale allows (see decode_reduced); 1.0 is the paper\'s '
               'full-resolution tracking', minimum=0.0, exclusive_minimum=True, maximum=1.0),
@@ -46,6 +46,10 @@ TRACKING_PARAMETERS = ParamTable((
               'of a late keyframe, >= 0', minimum=0),
     ParamSpec('track_individuals', False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
               'comparison); needs the pedestrians topic'),
+    ParamSpec('max_groups_per_frame', 100, 'most groups whose trackers are updated on one frame (0: no cap); '
+              'above it the groups updated longest ago go first and the others keep their last box, published as '
+              'coasted (source COASTED) and counted in capped_groups: a crowd costs at most this many updates a '
+              'frame (the flow tracker: ~0.2-0.5 ms a group at 1080p), >= 0', minimum=0),
     ParamSpec('keyframe_interval', 10, 'the first image and every Nth after it are keyframes (frame counter % N '
               '== 0, as the detector node counts); 0: do not hold frames back, >= 0', minimum=0),
 ))
@@ -85,6 +89,9 @@ class TrackingConfig:
         When a keyframe's groups arrive after frames following it were already published (late results),
         the restarted trackers are updated on at most this many of those frames, evenly spaced and ending on
         the newest (the others are skipped: their outputs are out, re-tracking them only costs time); 0 = all.
+    max_groups_per_frame : int
+        Most groups updated on one frame (0 = no cap); the others, those updated most recently, keep their
+        last box and are output as COASTED (``TrackingStats.capped_groups``).
     """
 
     backend: str = _DEFAULTS['tracker']
@@ -98,6 +105,7 @@ class TrackingConfig:
     velocity_smoothing: float = _DEFAULTS['velocity_smoothing']
     track_individuals: bool = _DEFAULTS['track_individuals']
     catchup_frames: int = _DEFAULTS['catchup_frames']
+    max_groups_per_frame: int = _DEFAULTS['max_groups_per_frame']
 
     def to_params(self) -> dict[str, Any]:
         """Parameter name -> value (the tracker node's names)."""
@@ -167,3 +175,4 @@ class TrackingStats:
     coasted_frames: int = 0
     groups_skipped: int = 0
     time_resets: int = 0
+    capped_groups: int = 0  # group-frames not updated because of max_groups_per_frame (coasted)

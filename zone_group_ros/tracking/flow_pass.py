@@ -69,7 +69,7 @@ class PassParams:
     grid: int = 6
     ring: int = 12
     win_size: int = 11
-    max_level: int = 3
+    max_level: int = 2
     min_eig: float = 1e-4
     template_size: int = 96
     min_points: int = 6

@@ -65,6 +65,7 @@ from zone_group_ros.tracking.config import (
 )
 from zone_group_ros.tracking.flow_pass import update_trackers
 from zone_group_ros.tracking.matching import PERSISTENT_ID_METHODS, match_given_ids, match_groups
+from zone_group_ros.tracking.overload import cap_updates
 from zone_group_ros.tracking.visual import TrackerFactory, TrackerMaker, VisualTracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
@@ -102,6 +103,7 @@ class _Track:
     misses: int = 0
     velocity: tuple[float, float] = (0.0, 0.0)
     has_velocity: bool = False
+    skipped: bool = False  # not updated on the last frame (max_groups_per_frame): output as coasted
 
     def box_at(self, index: int) -> Box:
         """The box at the newest recorded frame not after ``index`` (the oldest known otherwise)."""
@@ -110,7 +112,6 @@ class _Track:
             if i <= index:
                 best = box
         return best
-
 
 
 def _clip(box: Box, width: int, height: int) -> Box | None:
@@ -534,7 +535,7 @@ class GroupTracker:
         if frame.coast or frame.image is None:
             self.stats.coasted_frames += 1
             return
-        active = [t for t in self._tracks.values() if t.active]
+        active = cap_updates([t for t in self._tracks.values() if t.active], self.config.max_groups_per_frame, self.stats)
         if not active:
             return
         width, height = frame.size
@@ -580,9 +581,9 @@ class GroupTracker:
         keyframe = frame.index == self._keyframe_index
         source = GroupSource.DETECTED if keyframe else GroupSource.COASTED if frame.coast else GroupSource.TRACKED
         groups = tuple(
-            TrackedGroup(group=Group(t.id, t.box, t.member_ids, t.zone), source=source,
-                         age_frames=frame.index - t.first_index, age_sec=frame.stamp - t.first_stamp,
-                         velocity=t.velocity)
+            TrackedGroup(group=Group(t.id, t.box, t.member_ids, t.zone), source=GroupSource.COASTED if t.skipped
+                         and not keyframe else source, age_frames=frame.index - t.first_index,
+                         age_sec=frame.stamp - t.first_stamp, velocity=t.velocity)
             for t in sorted(self._tracks.values(), key=lambda t: t.id) if t.active
         )
         lost = tuple(self._lost_now) if not keyframe else ()

@@ -25,10 +25,10 @@ import math
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sized
 from dataclasses import dataclass
 from enum import Enum
-from typing import Generic, Literal, TypeVar
+from typing import Any, Generic, Literal, Protocol, TypeVar
 
 from zone_group_ros.errors import ConfigError
 
@@ -282,3 +282,31 @@ class LatencyBudget:
             self._pending_since = None
             return Release(coast=False, reason='timeout')
         return None
+
+
+class _Capped(Protocol):
+    id: int
+    last_stamp: float
+    skipped: bool
+    history: Sized  # the boxes tracked since its keyframe: fewer = fewer turns
+
+
+C = TypeVar('C', bound=_Capped)
+
+
+def cap_updates(tracks: list[C], cap: int, stats: Any) -> list[C]:
+    """The tracks to update on a frame under a per-frame cap (``max_groups_per_frame``; 0 = no cap).
+
+    The ``cap`` tracks updated longest ago (oldest ``last_stamp``, then fewest boxes in ``history``, then lowest
+    id) are kept, so that every track gets its turn in a round; the others get ``skipped = True`` (the group tracker outputs them with
+    their last box, as coasted) and are counted in ``stats.capped_groups``.
+    """
+    if cap <= 0 or len(tracks) <= cap:
+        for t in tracks:
+            t.skipped = False
+        return tracks
+    ordered = sorted(tracks, key=lambda t: (t.last_stamp, len(t.history), t.id))
+    for k, t in enumerate(ordered):
+        t.skipped = k >= cap
+    stats.capped_groups += len(ordered) - cap
+    return ordered[:cap]
