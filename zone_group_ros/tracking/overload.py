@@ -285,10 +285,16 @@ class LatencyBudget:
 
 
 class _Capped(Protocol):
-    id: int
-    last_stamp: float
     skipped: bool
-    history: Sized  # the boxes tracked since its keyframe: fewer = fewer turns
+
+    @property
+    def id(self) -> int: ...
+
+    @property
+    def last_stamp(self) -> float: ...
+
+    @property
+    def history(self) -> Sized: ...  # the boxes tracked since its keyframe: fewer = fewer turns
 
 
 C = TypeVar('C', bound=_Capped)
