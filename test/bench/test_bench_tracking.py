@@ -38,6 +38,20 @@ def test_bench_variants_and_flow_run_and_score_against_the_truth() -> None:
     assert 'individuals' not in bench.format_table(results)
 
 
+def test_a_crowd_scene_tracks_its_true_groups_in_one_pass_and_per_group_side_by_side() -> None:
+    scene = bench.synthetic_scene(frames=3, width=640, interval=3, crowd=200)
+    key = scene[0]
+    assert key.groups is not None and scene[1].groups is None and len(key.groups) >= 40
+    assert key.pedestrians is not None
+    visible = {p.id for p in key.pedestrians.pedestrians if p.visibility >= 0.25}
+    assert {m for g in key.groups for m in g.member_ids} == visible
+    results = bench.bench_tracking({'crowd': [scene]}, backends=('flow', 'flow-box'), scales=(0.5,), interval=3,
+                                   modes=('groups',))
+    assert [r.backend for r in results] == ['flow', 'flow-box']
+    assert all(r.tracked_frames == 2 and r.tracks_per_frame >= 30 for r in results)
+    assert all(0.0 <= r.iou <= 1.0 for r in results)
+
+
 def test_box_quality_by_hand() -> None:
     from zone_group_ros.tracking.group_tracker import GroupSource, TrackedFrame, TrackedGroup
     from zone_group_ros.types import Box, Frame, Group, Pedestrian
@@ -69,9 +83,11 @@ def test_bench_reads_the_real_mot17_frames() -> None:
 def test_run_rejects_bad_options() -> None:
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
-    with pytest.raises(ConfigError, match='need --frames >= 2, --interval >= 1 and --widths >= 64'):
+    with pytest.raises(ConfigError, match='need --frames >= 2, --interval >= 1, --widths >= 64 and --crowd >= 1'):
         bench.run(parser.parse_args(['--frames', '1']))
-    with pytest.raises(ConfigError, match=r"--backends: unknown 'mil' \(choose from csrt, kcf, flow, mosse, "):
+    with pytest.raises(ConfigError, match='--crowd >= 1'):
+        bench.run(parser.parse_args(['--crowd', '0']))
+    with pytest.raises(ConfigError, match=r"--backends: unknown 'mil' \(choose from csrt, kcf, flow, flow-box, mosse, "):
         bench.run(parser.parse_args(['--backends', 'flow,mil']))
     with pytest.raises(ConfigError, match=r'--scales must be in \(0, 1\], got 0.5,nan'):
         bench.run(parser.parse_args(['--scales', '0.5,nan']))

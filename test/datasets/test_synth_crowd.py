@@ -59,3 +59,38 @@ def test_the_cli_writes_a_crowd_sequence(tmp_path: Path, capsys: pytest.CaptureF
     labels = read_group_labels(out / 'groups.csv')
     assert len(gt[1].pedestrians) >= 150 and len(set(labels[1].values())) >= 50
     assert 'pedestrians' in capsys.readouterr().out
+
+
+def test_a_crowd_file_reads_the_same_through_the_fast_and_the_row_by_row_reader(tmp_path: Path,
+                                                                               crowd_scene,
+                                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    from zone_group_ros.datasets import mot
+    from zone_group_ros.datasets.groups_csv import write_group_labels
+
+    path = tmp_path / 'gt.txt'
+    mot.write_mot_boxes(path, crowd_scene.annotations())
+    fast = mot.read_mot_boxes(path, 1920, 1080)
+    assert mot._read_mot_fast(path, 1920, 1080) == fast and sum(len(f.pedestrians) for f in fast.values()) > 900
+    monkeypatch.setattr(mot, '_read_mot_fast', lambda *args: None)
+    assert mot.read_mot_boxes(path, 1920, 1080) == fast  # the same Frames, float for float
+    monkeypatch.undo()
+    spaced = tmp_path / 'spaced.txt'
+    spaced.write_text(path.read_text().replace(',', ' '))  # not for numpy's comma reader: the row-by-row one
+    assert mot._read_mot_fast(spaced, 1920, 1080) is None and mot.read_mot_boxes(spaced, 1920, 1080) == fast
+    labels = crowd_scene.group_labels()
+    write_group_labels(tmp_path / 'groups.csv', labels)
+    assert read_group_labels(tmp_path / 'groups.csv') == labels
+
+
+@pytest.mark.parametrize(('row', 'message'), [('1,2,3,4,0,6,1,1,1', 'box size'), ('0,2,3,4,5,6,1,1,1', 'below 1'),
+                                              ('1,2,3,4,5,6,1,99,1', 'unknown MOT class'),
+                                              ('1,2,3,nan,5,6,1,1,1', 'not finite'),
+                                              ('1,2.5,3,4,5,6,1,1,1', 'not an integer')])
+def test_a_bad_row_in_a_big_file_is_still_named_by_its_line(tmp_path: Path, row: str, message: str) -> None:
+    from zone_group_ros.datasets.mot import read_mot_boxes
+    from zone_group_ros.errors import DatasetError
+
+    path = tmp_path / 'gt.txt'
+    path.write_text('\n'.join(['1,1,10,10,5,5,1,1,1'] * 50 + [row]) + '\n')
+    with pytest.raises(DatasetError, match=rf'gt.txt:51: .*{message}'):
+        read_mot_boxes(path, 100, 100)

@@ -125,12 +125,12 @@ def test_seconds_are_bounded() -> None:
 
 
 def test_components_take_their_defaults_from_their_spec() -> None:
-    """One source of defaults: TrackingConfig() is the tracker node's default (flow, 0.5, 90 frames, 2 threads)."""
+    """One source of defaults: TrackingConfig() is the tracker node's default (flow, 0.5, 90 frames, 1 thread)."""
     config = TrackingConfig()
-    assert (config.backend, config.scale, config.buffer_size, config.threads) == ('flow', 0.5, 90, 2)
+    assert (config.backend, config.scale, config.buffer_size, config.threads) == ('flow', 0.5, 90, 1)
     assert config.to_params() == TRACKING_PARAMETERS.defaults()
     assert TrackingConfig.from_params({'tracker': 'csrt', 'scale': 1}).scale == 1.0
-    with pytest.raises(ConfigError, match=r"^tracker must be one of csrt, kcf, flow, got 'csrtt'$"):
+    with pytest.raises(ConfigError, match=r"^tracker must be one of csrt, kcf, flow, flow-box, got 'csrtt'$"):
         TrackingConfig(backend='csrtt').validate()
     assert GroupingParams().to_dict() == GROUPING_PARAMETERS.ros_defaults()
 

@@ -9,7 +9,9 @@ median / p95 per stage (detector: image -> /pedestrians, grouping: /pedestrians 
 -> /pedestrian_groups), CPU per node process (share of one core, from /proc/<pid>/stat) and the tracked-box IoU
 against the scene's truth (frames between keyframes, coasted ones included). ``--long`` adds one 60 s run at
 30 fps 1080p of the first tracker and reports the p95 latency of its first and last 10 s (bounded latency does
-not grow with the bag).
+not grow with the bag). ``--crowd`` runs the crowd scene instead (``zone-group synth --crowd``, 200 people or
+``--crowd-size``) at 1920x1080, 30 fps, with the ``ground_truth`` detector (the recorded truth published on every
+keyframe), so that the figures are those of grouping and tracking a crowd.
 
 Timings depend on the machine and on what else runs on it: the load average is printed with the table.
 """
@@ -57,25 +59,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='extra parameter overrides, e.g. tracker_node.max_latency=0.0')
     parser.add_argument('--long', action='store_true', help='also one 60 s run at 30 fps 1920x1080 (first tracker)')
     parser.add_argument('--long-duration', type=float, default=60.0, help='seconds of the --long run (default 60)')
+    parser.add_argument('--crowd', action='store_true', help='the crowd scene instead (zone-group synth --crowd, '
+                        '200 people, 50+ groups): 1920x1080 at 30 fps with the ground_truth detector, so that the '
+                        'figures are grouping and tracking only (--sizes, --rates and --detector are ignored)')
+    parser.add_argument('--crowd-size', type=int, default=200, metavar='N', help='people in the --crowd scene '
+                        '(default 200)')
     parser.add_argument('--work', type=Path, default=Path('out/bench_realtime'), help='scenes, bags, logs')
     parser.add_argument('--json', type=Path, help='write the figures as JSON here (zone-group report reads it)')
 
 
-def _scene_bag(work: Path, width: int, height: int, fps: float, frames: int) -> tuple[Path, Path]:
-    """(scene folder, bag) of the synthetic scene at this size and rate, generated once and cached."""
+def _scene_bag(work: Path, width: int, height: int, fps: float, frames: int, crowd: int = 0) -> tuple[Path, Path]:
+    """(scene folder, bag) of the synthetic scene (``crowd`` > 0: the crowd of that many people) at this size and
+    rate, generated once and cached."""
     from zone_group_ros.bags.convert import convert_sequence
     from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.datasets.synth import generate_sequence
     from zone_group_ros.datasets.synth_scene import SynthConfig
 
-    name = f'{width}x{height}_{fps:g}fps_{frames}'
+    name = f'{width}x{height}_{fps:g}fps_{frames}' + (f'_crowd{crowd}' if crowd > 0 else '')
     scene, bag = work / 'scenes' / name, work / 'bags' / name
     if not (scene / 'done').is_file():
         shutil.rmtree(scene, ignore_errors=True)
         shutil.rmtree(bag, ignore_errors=True)
         print(f'bench realtime: generating {name}', file=sys.stderr, flush=True)
-        generate_sequence(scene, SynthConfig(frames=frames, width=width, height=height, fps=fps))
+        generate_sequence(scene, SynthConfig(frames=frames, width=width, height=height, fps=fps, crowd=crowd))
         (scene / 'done').write_text('')
     if not bag.exists():
         seq = open_mot_sequence(scene)
@@ -113,7 +121,9 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     from zone_group_ros.settings.files import config_or_default, write_params
 
     frames = max(1, int(round(duration * fps)))
-    scene, bag = _scene_bag(args.work, size[0], size[1], fps, frames)
+    crowd = args.crowd_size if getattr(args, 'crowd', False) else 0
+    scene, bag = _scene_bag(args.work, size[0], size[1], fps, frames, crowd)
+    tag += f'_crowd{crowd}' if crowd else ''
     run_dir = args.work / 'runs' / f'{tracker}_{size[0]}x{size[1]}_{fps:g}fps{tag}'
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
@@ -178,8 +188,10 @@ def run(args: argparse.Namespace) -> int:
         if size is None:
             raise SystemExit(f'zone-group bench realtime: error: bad size {text!r} (want WxH)')
         sizes.append(size)
-    if args.duration <= 0 or any(not r > 0 for r in args.rates):
-        raise SystemExit('zone-group bench realtime: error: --duration and --rates must be positive')
+    if args.duration <= 0 or any(not r > 0 for r in args.rates) or args.crowd_size < 1:
+        raise SystemExit('zone-group bench realtime: error: --duration, --rates and --crowd-size must be positive')
+    if args.crowd:  # grouping and tracking of a crowd only: recorded truth instead of a detector
+        sizes, args.rates, args.detector = [(1920, 1080)], [30.0], 'ground_truth'
     result: dict[str, Any] = {'detector': args.detector, 'duration_s': args.duration, 'rows': [],
                               'when': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
                               'machine': {'cpus': os.cpu_count(), 'loadavg_before': _loadavg()}}

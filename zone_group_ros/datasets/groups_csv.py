@@ -49,9 +49,10 @@ def write_group_labels(path: Path, labels: Mapping[int, Mapping[int, int]]) -> N
     """Write ``{frame: {id: group}}`` as a ``frame,id,group`` CSV (frames and ids ascending)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    # what csv.writer writes for integers, joined in one string: a 1000-people crowd frame is 1000 rows
+    lines = ['frame,id,group\n']
+    for frame_no in sorted(labels):
+        frame, number = labels[frame_no], int(frame_no)
+        lines.extend(f'{number},{int(ped)},{int(frame[ped])}\n' for ped in sorted(frame))
     with path.open('w', encoding='utf-8', newline='') as fh:
-        writer = csv.writer(fh, lineterminator='\n')
-        writer.writerow(['frame', 'id', 'group'])
-        for frame_no in sorted(labels):
-            for ped in sorted(labels[frame_no]):
-                writer.writerow([int(frame_no), int(ped), int(labels[frame_no][ped])])
+        fh.write(''.join(lines))

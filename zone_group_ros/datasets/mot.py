@@ -129,6 +129,9 @@ def read_mot_boxes(path: Path, image_width: int = 0, image_height: int = 0) -> d
         non-positive box size or an unknown class; the message names the file and the line number.
     """
     path = Path(path)
+    fast = _read_mot_fast(path, image_width, image_height)
+    if fast is not None:
+        return fast
     frames: dict[int, Frame] = {}
     for line_no, cols in box_rows(path, lambda text: [c for c in re.split(r'[,\s]+', text) if c]):
         if len(cols) not in (7, 8, 9, 10):
@@ -154,6 +157,51 @@ def read_mot_boxes(path: Path, image_width: int = 0, image_height: int = 0) -> d
                 vis = parse_float(cols[8], path, line_no, 'visibility')
         add_pedestrian(frames, frame_no, Pedestrian(id=track_id, box=Box(x, y, w, h), score=conf, class_name=str(cls),
                                           visibility=vis), image_width, image_height)
+    return dict(sorted(frames.items()))
+
+
+#: The fast reader takes only values below this magnitude (far inside Box.problem's +-2**52 px).
+_FAST_LIMIT = 1e15
+
+
+def _read_mot_fast(path: Path, image_width: int, image_height: int) -> dict[int, Frame] | None:
+    """``read_mot_boxes`` for a well-formed file, parsed by ``numpy.loadtxt`` in one call (issue #21.5: a crowd
+    file of 1000 people a frame cost ~20 ms a frame row by row); None when anything is unusual (another
+    separator, a bad value, a check that fails), and the row-by-row reader then reads it or names the line."""
+    import io
+
+    import numpy as np
+
+    text = read_text(path)
+    if not text.strip():
+        return {}
+    try:
+        data = np.loadtxt(io.StringIO(text), delimiter=',', comments=None, ndmin=2, dtype=np.float64)
+    except ValueError:
+        return None
+    if data.shape[0] == 0 or data.shape[1] not in (7, 8, 9, 10):
+        return None if data.shape[0] else {}
+    frame_col, id_col = data[:, 0], data[:, 1]
+    ok = (np.isfinite(data).all() and bool((np.abs(data) < _FAST_LIMIT).all()) and bool((frame_col >= 1).all())
+          and bool((frame_col == np.round(frame_col)).all()) and bool((id_col == np.round(id_col)).all())
+          and bool((data[:, 4] > 0).all()) and bool((data[:, 5] > 0).all()))
+    classes: list[str] = ['-1'] * data.shape[0]
+    visibility: list[float] = [-1.0] * data.shape[0]
+    if ok and data.shape[1] in (8, 9):
+        cls = data[:, 7]
+        ok = bool((cls == np.round(cls)).all()) and all(c == -1 or int(c) in MOT_CLASSES for c in np.unique(cls))
+        classes = [str(c) for c in cls.astype(np.int64).tolist()]
+        if data.shape[1] == 9:
+            visibility = data[:, 8].tolist()
+    if not ok:
+        return None
+    frames: dict[int, Frame] = {}
+    rows = zip(frame_col.astype(np.int64).tolist(), id_col.astype(np.int64).tolist(), data[:, 2].tolist(),
+               data[:, 3].tolist(), data[:, 4].tolist(), data[:, 5].tolist(), data[:, 6].tolist(), classes,
+               visibility, strict=True)
+    for frame_no, track_id, x, y, w, h, conf, cls_name, vis in rows:
+        add_pedestrian(frames, frame_no, Pedestrian(id=track_id, box=Box(x, y, w, h), score=conf,
+                                                    class_name=cls_name, visibility=vis), image_width, image_height)
     return dict(sorted(frames.items()))
 
 

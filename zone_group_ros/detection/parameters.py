@@ -51,7 +51,9 @@ DETECTOR_PARAMETERS = ParamTable((
               read_only=True),
     ParamSpec('score_threshold', -1.0, f'least detection score, unbounded (finite); negative: the backend\'s '
               f'default ({_THRESHOLDS}; recorded: keep every pedestrian)'),
-    ParamSpec('max_detections', 100, 'most pedestrians per keyframe, >= 1', minimum=1),
+    ParamSpec('max_detections', 1000, 'most pedestrians per keyframe (the highest scores are kept), >= 1; the '
+              'default does not cut a crowd (zone-group synth --crowd 1000; MOT17-04 has ~50 a frame): a cut '
+              'crowd loses its lowest-scored people before grouping sees them', minimum=1),
     ParamSpec('classes', ('person',), 'class names kept (COCO names for fasterrcnn; onnx: the model\'s, see '
               'class_names); [\'*\'] keeps every class', kind='string_array'),
     ParamSpec('tiling', False, 'ssdlite: also detect on overlapping tiles and merge with NMS (finds smaller '

@@ -28,8 +28,9 @@ TRACKING_PARAMETERS = ParamTable((
     ParamSpec('scale', 0.5, 'track on the image resized by this factor, in (0, 1]; new trackers use it; JPEG images '
               'are decoded at 1/2, 1/4 or 1/8 when the scale allows (see decode_reduced); 1.0 is the paper\'s '
               'full-resolution tracking', minimum=0.0, exclusive_minimum=True, maximum=1.0),
-    ParamSpec('threads', 2, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL), '
-              '>= 1', minimum=1),
+    ParamSpec('threads', 1, 'threads updating the trackers of one frame in parallel (OpenCV releases the GIL), '
+              '>= 1; flow tracks all groups in one pass and does not use them; for csrt, kcf and flow-box 2 '
+              'threads on 2 cores cost more CPU than 1 and are not faster (docs/tracker.md)', minimum=1),
     ParamSpec('max_misses', 3, 'retire a group id after this many keyframes in a row without a match, >= 1',
               minimum=1),
     ParamSpec('min_match_score', 0.3, 'least member_weight * Jaccard + (1 - member_weight) * IoU that keeps a '
