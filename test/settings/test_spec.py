@@ -151,9 +151,9 @@ def test_cross_field_checks_are_named_beside_the_spec() -> None:
 def test_detector_arguments_come_from_the_spec() -> None:
     values = DETECTOR_PARAMETERS.ros_defaults()
     assert detector_arguments('hog', values) == {'score_threshold': None, 'classes': ('person',),
-                                                 'max_detections': 100, 'scale': 1.05, 'upscale': 1.0}
+                                                 'max_detections': 1000, 'scale': 1.05, 'upscale': 1.0}
     assert detector_arguments('fasterrcnn', values)['max_size'] == 1333
     assert detector_arguments('ssdlite', values, live=True) == {'score_threshold': None, 'classes': ('person',),
-                                                                'max_detections': 100, 'tiling': False}
+                                                                'max_detections': 1000, 'tiling': False}
     with pytest.raises(ConfigError, match=r"^device must be"):
         validate(DETECTOR_PARAMETERS, {'device': 'gpu'})

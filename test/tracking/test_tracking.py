@@ -302,12 +302,12 @@ def test_bad_input_errors() -> None:
         tr.on_keyframe_groups(1.0, [Group(3, Box(0, 0, 0, 5), (1,))])
     with pytest.raises(TrackingError, match="unknown OpenCV tracker backend 'flow' \\(choose from csrt, kcf\\)"):
         OpenCVTracker('flow')  # flow is a backend of make_tracker, not an OpenCV tracker
-    with pytest.raises(TrackingError, match="unknown tracker backend 'mil' \\(choose from csrt, kcf, flow\\)"):
+    with pytest.raises(TrackingError, match="unknown tracker backend 'mil' \\(choose from csrt, kcf, flow, flow-box\\)"):
         make_tracker('mil')
 
 
 @pytest.mark.parametrize(('kwargs', 'message'), [
-    ({'backend': 'mil'}, "^tracker must be one of csrt, kcf, flow, got 'mil'$"),
+    ({'backend': 'mil'}, "^tracker must be one of csrt, kcf, flow, flow-box, got 'mil'$"),
     ({'scale': 0.0}, r'^scale must be in \(0, 1\], got 0.0$'),
     ({'threads': 0}, '^threads must be >= 1, got 0$'),
     ({'buffer_size': 0}, '^buffer_size must be >= 1, got 0$'),
