@@ -199,3 +199,15 @@ def test_update_trackers_mixes_passes_and_other_trackers() -> None:
     assert out[1] == BOXES[2]
     for o, b in ((out[0], BOXES[0]), (out[2], BOXES[1])):
         assert o is not None and close(o, Box(b.x + 5.0, b.y, b.w, b.h), 0.5)
+
+
+def test_threads_starting_the_trackers_share_one_grey_image_and_one_pass() -> None:
+    base = texture(13)
+    maker = TrackerMaker()
+    groups = [Group(i, b, (i,)) for i, b in enumerate(BOXES)]
+    with GroupTracker(TrackingConfig(backend='flow', keyframe_interval=20, scale=1.0, threads=2, buffer_size=30),
+                      maker) as gt:
+        gt.on_frame(1.0, base)
+        gt.on_keyframe_groups(1.0, groups)
+        out = gt.on_frame(1.1, warp(base, tx=2.0))
+    assert maker.flow_pass.passes == 1 and len(out[0].groups) == 3

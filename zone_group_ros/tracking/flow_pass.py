@@ -32,6 +32,7 @@ that is not an (H, W) or (H, W, 3) uint8 array raises ``TrackingError``.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -182,6 +183,7 @@ class FlowPass:
         self.params = params if params is not None else PassParams()
         self.params.validate()
         self._last: tuple[NDArray[np.uint8], NDArray[np.uint8]] | None = None
+        self._lock = threading.Lock()
         self.passes = 0  # LK passes run (one forward and one backward call each)
         g = self.params.grid
         u = (np.arange(g, dtype=np.float32) + 0.5) / g
@@ -209,17 +211,18 @@ class FlowPass:
         TrackingError
             When the image is not an (H, W) or (H, W, 3) uint8 array.
         """
-        if self._last is not None and self._last[0] is image:
-            return self._last[1]
-        _check_image(image)
-        if image.ndim == 3:
-            gray: NDArray[Any] = (cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.shape[2] == 3
-                                  else image[:, :, 0])
-        else:
-            gray = image
-        gray = np.ascontiguousarray(gray)
-        self._last = (image, gray)
-        return gray
+        with self._lock:  # the group tracker may start its trackers from a thread pool: one conversion each
+            if self._last is not None and self._last[0] is image:
+                return self._last[1]
+            _check_image(image)
+            if image.ndim == 3:
+                gray: NDArray[Any] = (cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.shape[2] == 3
+                                      else image[:, :, 0])
+            else:
+                gray = image
+            gray = np.ascontiguousarray(gray)
+            self._last = (image, gray)
+            return gray
 
     def update(self, members: Sequence[PassMember], image: NDArray[np.uint8]) -> list[Box | None]:
         """Track every member into ``image``: one LK pass per previous image they share (normally one).
