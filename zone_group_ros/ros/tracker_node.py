@@ -391,6 +391,7 @@ class TrackerNode(Node):
             'groups_outside_image': str(st.groups_skipped), 'tracker_failures': str(st.tracker_failures),
             'time_resets': str(c.time_resets), **callback_errors(self).values(),
         }
+        values['capped_groups'] = str(st.capped_groups)  # group-frames coasted by max_groups_per_frame
         problems = [f'{k} {values[k]}' for k in ('skipped_frames', 'callback_errors', 'time_resets') if values[k] != '0']
         budget = float(self._values['max_latency'])
         if budget > 0 and lag > budget:
