@@ -125,12 +125,12 @@ def test_seconds_are_bounded() -> None:
 
 
 def test_components_take_their_defaults_from_their_spec() -> None:
-    """One source of defaults: TrackingConfig() is the tracker node's default (flow, 0.5, 90 frames, 2 threads)."""
+    """One source of defaults: TrackingConfig() is the tracker node's default (flow, 0.5, 90 frames, 1 thread)."""
     config = TrackingConfig()
-    assert (config.backend, config.scale, config.buffer_size, config.threads) == ('flow', 0.5, 90, 2)
+    assert (config.backend, config.scale, config.buffer_size, config.threads) == ('flow', 0.5, 90, 1)
     assert config.to_params() == TRACKING_PARAMETERS.defaults()
     assert TrackingConfig.from_params({'tracker': 'csrt', 'scale': 1}).scale == 1.0
-    with pytest.raises(ConfigError, match=r"^tracker must be one of csrt, kcf, flow, got 'csrtt'$"):
+    with pytest.raises(ConfigError, match=r"^tracker must be one of csrt, kcf, flow, flow-box, got 'csrtt'$"):
         TrackingConfig(backend='csrtt').validate()
     assert GroupingParams().to_dict() == GROUPING_PARAMETERS.ros_defaults()
 
@@ -151,9 +151,9 @@ def test_cross_field_checks_are_named_beside_the_spec() -> None:
 def test_detector_arguments_come_from_the_spec() -> None:
     values = DETECTOR_PARAMETERS.ros_defaults()
     assert detector_arguments('hog', values) == {'score_threshold': None, 'classes': ('person',),
-                                                 'max_detections': 100, 'scale': 1.05, 'upscale': 1.0}
+                                                 'max_detections': 1000, 'scale': 1.05, 'upscale': 1.0}
     assert detector_arguments('fasterrcnn', values)['max_size'] == 1333
     assert detector_arguments('ssdlite', values, live=True) == {'score_threshold': None, 'classes': ('person',),
-                                                                'max_detections': 100, 'tiling': False}
+                                                                'max_detections': 1000, 'tiling': False}
     with pytest.raises(ConfigError, match=r"^device must be"):
         validate(DETECTOR_PARAMETERS, {'device': 'gpu'})

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from zone_group_ros.types import Box, Frame, Pedestrian
+from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 DEFAULT_MOT = Path(__file__).resolve().parents[2] / '..' / 'shared' / 'data' / 'mot17'
 
@@ -43,6 +43,7 @@ class BenchFrame:
     stamp: float
     pedestrians: Frame | None
     truth: Frame | None = None
+    groups: tuple[Group, ...] | None = None  # the true groups (crowd scenes): tracked instead of clustering
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,19 +82,34 @@ def _resize(image: NDArray[np.uint8], width: int) -> tuple[NDArray[np.uint8], fl
     return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA), factor  # type: ignore[return-value]
 
 
-def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0) -> list[BenchFrame]:
-    """The synthetic street (rendered at ``width`` x 9/16 width): exact boxes on every frame, given on keyframes."""
+def synthetic_scene(frames: int, width: int, interval: int, seed: int = 0, crowd: int = 0) -> list[BenchFrame]:
+    """The synthetic street (rendered at ``width`` x 9/16 width): exact boxes on every frame, given on keyframes;
+    with ``crowd`` > 0 the crowd scene of about that many people."""
     from zone_group_ros.datasets.synth import iter_frame_images
     from zone_group_ros.datasets.synth_scene import SynthConfig, simulate
 
     height = int(round(width * 9 / 16))
-    scene = simulate(SynthConfig(frames=frames, width=width, height=height, seed=seed, fps=10.0))
+    scene = simulate(SynthConfig(frames=frames, width=width, height=height, seed=seed, fps=10.0, crowd=crowd))
     truth = scene.annotations()
+    labels = scene.group_labels()
     out = []
     for index, image in iter_frame_images(scene):
         k = index - 1
-        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if k % interval == 0 else None, truth[index]))
+        key = k % interval == 0
+        groups = _true_groups(truth[index], labels[index]) if crowd > 0 and key else None
+        out.append(BenchFrame(image.copy(), k / 10.0, truth[index] if key else None, truth[index], groups))
     return out
+
+
+def _true_groups(frame: Frame, labels: dict[int, int], min_visibility: float = 0.25) -> tuple[Group, ...]:
+    """The scene's groups on a frame (union box of the members at least ``min_visibility`` visible): a crowd
+    is tracked as its true groups, since the clustering joins a dense crowd into a few large groups."""
+    members: dict[int, list[Pedestrian]] = {}
+    for p in frame.pedestrians:
+        if p.visibility >= min_visibility and p.id in labels:
+            members.setdefault(labels[p.id], []).append(p)
+    return tuple(Group(gid, Box.union([p.box for p in peds]), tuple(p.id for p in peds))
+                 for gid, peds in sorted(members.items()))
 
 
 def mot_scene(seq_dir: Path, frames: int, width: int, interval: int) -> list[BenchFrame]:
@@ -228,8 +244,10 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
                 if bf.pedestrians is not None:
                     result = group_frame(bf.pedestrians, params)
                     t1 = time.perf_counter()  # the clustering is not tracking time
-                    outs += tracker.on_keyframe_groups(bf.stamp, result.groups, 'z-dbscan',
-                                                       pedestrians=result.pedestrians)
+                    groups = list(bf.groups) if bf.groups is not None else result.groups
+                    outs += tracker.on_keyframe_groups(bf.stamp, groups, 'z-dbscan',
+                                                       pedestrians=bf.pedestrians.pedestrians
+                                                       if bf.groups is not None else result.pedestrians)
                     key_ms.append(1e3 * (time.perf_counter() - t1))
                 else:
                     frame_ms.append(1e3 * (time.perf_counter() - t0))
@@ -310,10 +328,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--threads', type=int, default=1, help='tracker threads (default 1)')
     parser.add_argument('--mot', type=Path, default=DEFAULT_MOT, help='MOT17 folder of sequences, or one sequence (default ../shared/data/mot17)')
     parser.add_argument('--no-synthetic', action='store_true', help='skip the synthetic scene')
+    parser.add_argument('--crowd', type=int, nargs='*', default=[], metavar='PEOPLE',
+                        help='also the synthetic crowd scene of about PEOPLE people at every width (e.g. '
+                        '--crowd 40 200: groups vs cost; 200 people hold about 90 groups)')
     parser.add_argument('--no-mot', action='store_true', help='skip the MOT17 scene')
-    parser.add_argument('--backends', default='csrt,kcf,flow',
-                        help='comma-separated node trackers (csrt, kcf, flow) and bench-only variants '
-                        f'({", ".join(BENCH_VARIANTS)}); default csrt,kcf,flow')
+    parser.add_argument('--backends', default='csrt,kcf,flow,flow-box',
+                        help='comma-separated node trackers (csrt, kcf, flow: all groups in one pass, flow-box: '
+                        'the same median flow per group) and bench-only variants '
+                        f'({", ".join(BENCH_VARIANTS)}); default csrt,kcf,flow,flow-box')
     parser.add_argument('--scales', default='1.0,0.5', help='comma-separated (default 1.0,0.5)')
     parser.add_argument('--modes', default='groups,individuals',
                         help='comma-separated: groups, individuals (default both: the paper\'s comparison)')
@@ -342,8 +364,8 @@ def run(args: Any) -> int:
     from zone_group_ros.tracking.visual import TRACKER_BACKENDS
 
     widths = _split(args.widths, 'widths', int)
-    if args.frames < 2 or args.interval < 1 or min(widths) < 64:
-        raise ConfigError('need --frames >= 2, --interval >= 1 and --widths >= 64')
+    if args.frames < 2 or args.interval < 1 or min(widths) < 64 or any(n < 1 for n in args.crowd):
+        raise ConfigError('need --frames >= 2, --interval >= 1, --widths >= 64 and --crowd >= 1')
     backends = _split(args.backends, 'backends', str, TRACKER_BACKENDS + BENCH_VARIANTS)
     scales = _split(args.scales, 'scales', float)
     if not all(math.isfinite(s) and 0.0 < s <= 1.0 for s in scales):
@@ -361,6 +383,8 @@ def run(args: Any) -> int:
     for width in widths:
         if not args.no_synthetic:
             scenes[f'synthetic-{width}'] = [synthetic_scene(args.frames, width, args.interval)]
+        for people in args.crowd:
+            scenes[f'crowd{people}-{width}'] = [synthetic_scene(args.frames, width, args.interval, crowd=people)]
         if seqs:
             scenes[f'MOT17-{width}'] = [mot_scene(p, args.frames, width, args.interval) for p in seqs]
     if not scenes:

@@ -63,8 +63,10 @@ from zone_group_ros.tracking.config import (
     TrackingConfig,
     TrackingStats,
 )
+from zone_group_ros.tracking.flow_pass import update_trackers
 from zone_group_ros.tracking.matching import PERSISTENT_ID_METHODS, match_given_ids, match_groups
-from zone_group_ros.tracking.visual import TrackerFactory, VisualTracker, make_tracker
+from zone_group_ros.tracking.overload import cap_updates
+from zone_group_ros.tracking.visual import TrackerFactory, TrackerMaker, VisualTracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
 _STAMP_TOLERANCE = 1e-6  # seconds; stamps are matched with this tolerance (float sec + nsec * 1e-9)
@@ -101,6 +103,7 @@ class _Track:
     misses: int = 0
     velocity: tuple[float, float] = (0.0, 0.0)
     has_velocity: bool = False
+    skipped: bool = False  # not updated on the last frame (max_groups_per_frame): output as coasted
 
     def box_at(self, index: int) -> Box:
         """The box at the newest recorded frame not after ``index`` (the oldest known otherwise)."""
@@ -109,7 +112,6 @@ class _Track:
             if i <= index:
                 best = box
         return best
-
 
 
 def _clip(box: Box, width: int, height: int) -> Box | None:
@@ -152,13 +154,13 @@ class GroupTracker:
     config : TrackingConfig
         Settings (validated here).
     tracker_factory : callable, optional
-        (backend, scale) -> VisualTracker; ``make_tracker`` (OpenCV) by default. Tests pass fakes.
+        (backend, scale) -> VisualTracker; ``TrackerMaker()`` (OpenCV, flow boxes in one pass) by default.
     """
 
     def __init__(self, config: TrackingConfig | None = None, tracker_factory: TrackerFactory | None = None) -> None:
         self.config = config if config is not None else TrackingConfig()
         self.config.validate()
-        self._factory: TrackerFactory = tracker_factory if tracker_factory is not None else make_tracker
+        self._factory: TrackerFactory = tracker_factory if tracker_factory is not None else TrackerMaker()
         self._buffer: deque[_Frame] = deque(maxlen=self.config.buffer_size)
         self._pending: _Frame | None = None
         self._early: dict[float, tuple[list[Group], str, list[Pedestrian] | None]] = {}
@@ -533,7 +535,7 @@ class GroupTracker:
         if frame.coast or frame.image is None:
             self.stats.coasted_frames += 1
             return
-        active = [t for t in self._tracks.values() if t.active]
+        active = cap_updates([t for t in self._tracks.values() if t.active], self.config.max_groups_per_frame, self.stats)
         if not active:
             return
         width, height = frame.size
@@ -543,7 +545,8 @@ class GroupTracker:
             if t.scale not in works:
                 works[t.scale] = self._work_image(frame, t.scale)
             jobs.extend((t, key, tr, works[t.scale]) for key, tr in t.trackers.items())
-        results: list[Box | None] = self._map(lambda job: _safe_update(job[2], job[3]), jobs)
+        results = update_trackers([j[2] for j in jobs], [j[3] for j in jobs],  # flow: one pass for all boxes
+                                  lambda pairs: self._map(lambda pair: _safe_update(*pair), pairs))
         self.stats.tracker_updates += len(jobs)
         new_boxes: dict[int, dict[int, Box]] = {t.id: {} for t in active}
         for (t, key, _tr, _w), res in zip(jobs, results, strict=True):
@@ -578,9 +581,9 @@ class GroupTracker:
         keyframe = frame.index == self._keyframe_index
         source = GroupSource.DETECTED if keyframe else GroupSource.COASTED if frame.coast else GroupSource.TRACKED
         groups = tuple(
-            TrackedGroup(group=Group(t.id, t.box, t.member_ids, t.zone), source=source,
-                         age_frames=frame.index - t.first_index, age_sec=frame.stamp - t.first_stamp,
-                         velocity=t.velocity)
+            TrackedGroup(group=Group(t.id, t.box, t.member_ids, t.zone), source=GroupSource.COASTED if t.skipped
+                         and not keyframe else source, age_frames=frame.index - t.first_index,
+                         age_sec=frame.stamp - t.first_stamp, velocity=t.velocity)
             for t in sorted(self._tracks.values(), key=lambda t: t.id) if t.active
         )
         lost = tuple(self._lost_now) if not keyframe else ()
