@@ -129,3 +129,51 @@ def test_ctrl_c_cancels_outstanding_tasks(seqs: list[Path]) -> None:
     assert time.perf_counter() - start < 90  # the sleeping tasks were cancelled, not waited for
     # the cancelled tasks' workers are gone: a new task gets a CPU again
     assert ray.get(ray.remote(lambda: 42).remote(), timeout=60) == 42
+
+
+def _with_assigned_resources(job: Job, options: BatchOptions) -> dict[str, Any]:
+    entry = run_job(job, options)
+    entry['assigned'] = ray.get_runtime_context().get_assigned_resources()
+    return entry
+
+
+@pytest.mark.parametrize('options, cpus_per_task, expected', [
+    (BatchOptions(methods=('z-dbscan',)), None, {'CPU': 1.0}),
+    (BatchOptions(methods=('z-dbscan',), replay=True), None, {'CPU': 2.0}),  # a replay: the pipeline's processes
+    (BatchOptions(methods=('z-dbscan',)), 2.0, {'CPU': 2.0}),
+])
+def test_tasks_get_the_resources_they_declare(tmp_path: Path, seqs: list[Path], options: BatchOptions,
+                                              cpus_per_task: float | None, expected: dict[str, float]) -> None:
+    config = RayConfig.for_options(options, cpus_per_task=cpus_per_task)
+    results = run_batch(make_jobs(seqs[:1], [{}]), options, tmp_path / 'out', ray_config=config, progress=False,
+                        work=_with_assigned_resources)
+    assert results['inputs'][0]['assigned'] == expected  # what Ray reserved for the running task
+
+
+@pytest.mark.parametrize('boxes, device, gpus, expected', [
+    ('fasterrcnn', 'cuda', 1.0, {'num_cpus': 1.0, 'num_gpus': 1.0}),
+    ('onnx', 'cuda:1', 0.5, {'num_cpus': 1.0, 'num_gpus': 0.5}),
+    ('onnx', 'tensorrt', 1.0, {'num_cpus': 1.0, 'num_gpus': 1.0}),
+    ('fasterrcnn', 'cpu', 1.0, {'num_cpus': 1.0, 'num_gpus': 0.0}),
+    ('hog', 'cuda', 1.0, {'num_cpus': 1.0, 'num_gpus': 0.0}),  # HOG runs on the CPU whatever --device says
+])
+def test_gpu_backends_declare_gpus(boxes: str, device: str, gpus: float, expected: dict[str, float]) -> None:
+    options = BatchOptions(boxes=boxes, device=device)
+    assert RayConfig.for_options(options, gpus_per_task=gpus).resources() == expected
+
+
+def test_gpu_batch_without_a_gpu_fails_with_one_line(tmp_path: Path, seqs: list[Path],
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    if ray.cluster_resources().get('GPU'):
+        pytest.skip('this machine has a GPU: the check has nothing to refuse')
+    start = time.perf_counter()
+    code = main(['batch', str(seqs[0]), '--boxes', 'fasterrcnn', '--device', 'cuda', '--out', str(tmp_path / 'o'),
+                 '--no-progress'])
+    assert code == 2
+    assert time.perf_counter() - start < 60  # refused at once, not queued for a GPU that never comes
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith('zone-group batch: error: no Ray node can run a task: each asks for 1 CPU, 1 GPU, '
+                             'the largest node has 2 CPU, 0 GPU; use --device cpu')
+    too_big = main(['batch', str(seqs[0]), '--cpus-per-task', '3', '--out', str(tmp_path / 'o'), '--no-progress'])
+    assert too_big == 2 and 'each asks for 3 CPU' in capsys.readouterr().err

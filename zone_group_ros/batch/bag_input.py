@@ -16,6 +16,7 @@ from __future__ import annotations
 import itertools
 import statistics
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +33,27 @@ from zone_group_ros.evaluation.sequence import SequenceBoxes, match_to_truth
 from zone_group_ros.types import Box, Frame, Pedestrian
 
 
+@dataclass(frozen=True)
+class BagInput:
+    """A converted bag's boxes, group labels (``None`` without ``/ground_truth/groups``), where the labels came
+    from, and its frame numbers by stamp (ns; what a recording of its replay is matched by)."""
+
+    boxes: SequenceBoxes
+    labels: dict[int, dict[int, int]] | None
+    labels_source: str
+    numbers: dict[int, int]
+
+
 def load_bag(path: Path, boxes: str, detector_params: Mapping[str, Any]) -> tuple[
         SequenceBoxes, dict[int, dict[int, int]] | None, str]:
-    """Read a converted bag's boxes and group labels.
+    """The boxes, the labels (``None`` without ``/ground_truth/groups``) and where the labels came from
+    (:func:`read_bag`)."""
+    data = read_bag(path, boxes, detector_params)
+    return data.boxes, data.labels, data.labels_source
 
-    Returns
-    -------
-    tuple
-        The boxes, the labels (``None`` without ``/ground_truth/groups``) and where the labels came from.
+
+def read_bag(path: Path, boxes: str, detector_params: Mapping[str, Any]) -> BagInput:
+    """Read a converted bag's boxes and group labels.
 
     Raises
     ------
@@ -93,7 +107,7 @@ def load_bag(path: Path, boxes: str, detector_params: Mapping[str, Any]) -> tupl
             labels_source = f'{path} {TOPIC_GT_GROUPS}'
     sized = {n: Frame(f.index, f.pedestrians, f.image_width or width, f.image_height or height)
              for n, f in frames.items()}
-    return SequenceBoxes(name, sized, width, height, source, rate), labels, labels_source
+    return BagInput(SequenceBoxes(name, sized, width, height, source, rate), labels, labels_source, number)
 
 
 def _frame(number: int, msg: Any) -> Frame:

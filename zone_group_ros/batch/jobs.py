@@ -42,6 +42,12 @@ class BatchOptions:
         Filter the boxes (classes, consider flag, far-away) before grouping, as ``evaluate-sequence``.
     single_thread
         One thread each for OpenCV, BLAS and OpenMP in the task (the default, in both runners).
+    replay
+        Bags through the launched pipeline (``zone-group launch``, one per bag and method) instead of the offline
+        core: :mod:`~zone_group_ros.batch.replay`.
+    replay_rate, domain_ids, replay_dir
+        Replay: the playback rate, the ROS_DOMAIN_IDs the tasks take theirs from (``first, last``, inclusive),
+        and where each replay's parameters, recording and node logs are kept (``DIR/replay``).
     """
 
     boxes: str = 'gt'
@@ -54,19 +60,24 @@ class BatchOptions:
     frames: tuple[int, int] | None = None
     apply_filter: bool = True
     single_thread: bool = True
+    replay: bool = False
+    replay_rate: float = 1.0
+    domain_ids: tuple[int, int] = (215, 232)
+    replay_dir: Path | None = None
 
     @property
     def uses_gpu(self) -> bool:
-        """True when the detector backend runs on a GPU (a GPU backend and a ``cuda`` device)."""
-        return self.boxes in GPU_BACKENDS and self.device.startswith('cuda')
+        """True when the detector backend runs on a GPU (a GPU backend and a ``cuda`` / ``tensorrt`` device)."""
+        return self.boxes in GPU_BACKENDS and self.device.startswith(('cuda', 'tensorrt'))
 
     def describe(self) -> dict[str, Any]:
         """The options as JSON-able values (written to ``results.json`` and compared by ``--resume``)."""
         out = asdict(self)
-        for key in ('config', 'labels_dir', 'kitti_images'):
+        for key in ('config', 'labels_dir', 'kitti_images', 'replay_dir'):
             out[key] = str(out[key]) if out[key] is not None else None
         out['methods'] = list(self.methods)
         out['frames'] = list(self.frames) if self.frames is not None else None
+        out['domain_ids'] = list(self.domain_ids)
         out['detector_params'] = dict(self.detector_params)
         return out
 
@@ -85,12 +96,15 @@ class Job:
         Unique within the run: the stem of the job's result file ``DIR/results/<key>.json``.
     setting
         ``{'node.param': value}`` of the sweep (empty without ``--set``).
+    index
+        Position in the run (0, 1, ...): a replay takes its ROS_DOMAIN_ID from it.
     """
 
     path: Path
     name: str
     key: str
     setting: Mapping[str, Any] = field(default_factory=dict)
+    index: int = 0
 
 
 def make_jobs(paths: Sequence[Path], settings: Sequence[Mapping[str, Any]]) -> list[Job]:
@@ -106,7 +120,7 @@ def make_jobs(paths: Sequence[Path], settings: Sequence[Mapping[str, Any]]) -> l
             base += '-' + hashlib.sha1(str(Path(path).resolve()).encode()).hexdigest()[:8]
         for setting in settings or [{}]:
             key = base if not setting else f'{base}__{_safe(setting_label(setting))}'
-            jobs.append(Job(Path(path), name, key, dict(setting)))
+            jobs.append(Job(Path(path), name, key, dict(setting), len(jobs)))
     return jobs
 
 

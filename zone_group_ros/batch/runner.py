@@ -48,6 +48,9 @@ BATCH_JSON = 'batch.json'
 RAY_ENV_DEFAULTS = {'RAY_USAGE_STATS_ENABLED': '0', 'RAY_agent_register_timeout_ms': '300000'}
 
 WorkFn = Callable[[Job, BatchOptions], dict[str, Any]]
+#: CPUs a replay task declares by default: the launched detector, tracker (2 threads) and grouping nodes, the
+#: player and the recorder are busy at once, and a 2-core machine runs one replay at a time with them.
+REPLAY_CPUS = 2.0
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,7 @@ class RayConfig:
     max_retries
         Retries of a task whose worker died (not of a failed input).
     cpus_per_task, gpus_per_task
-        Resources declared by each task.
+        Resources declared by each task (:meth:`for_options` derives them from the options).
     """
 
     address: str | None = None
@@ -72,6 +75,19 @@ class RayConfig:
     max_retries: int = 3
     cpus_per_task: float = 1.0
     gpus_per_task: float = 0.0
+
+    @classmethod
+    def for_options(cls, options: BatchOptions, *, cpus_per_task: float | None = None, gpus_per_task: float = 1.0,
+                    **kwargs: Any) -> RayConfig:
+        """The config whose tasks declare what a job of ``options`` uses: ``cpus_per_task`` CPUs (default 1, and
+        :data:`REPLAY_CPUS` for a replay, whose pipeline is several busy processes) and ``gpus_per_task`` GPUs
+        for a GPU backend on a GPU device (else none)."""
+        cpus = cpus_per_task if cpus_per_task is not None else (REPLAY_CPUS if options.replay else 1.0)
+        return cls(cpus_per_task=cpus, gpus_per_task=gpus_per_task if options.uses_gpu else 0.0, **kwargs)
+
+    def resources(self) -> dict[str, float]:
+        """What each task asks Ray for (``ray.remote`` options)."""
+        return {'num_cpus': self.cpus_per_task, 'num_gpus': self.gpus_per_task}
 
 
 @dataclass
@@ -190,8 +206,9 @@ def run_ray(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[dict[
 
     started = ray_init(config)
     try:
-        task = ray.remote(work).options(num_cpus=config.cpus_per_task, num_gpus=config.gpus_per_task,
-                                        max_retries=config.max_retries, retry_exceptions=False)
+        check_feasible(ray, config)
+        task = ray.remote(work).options(**config.resources(), max_retries=config.max_retries,
+                                        retry_exceptions=False)
         options_ref = ray.put(options)
         by_ref = {task.remote(job, options_ref): job for job in jobs}
         pending = list(by_ref)
@@ -208,6 +225,29 @@ def run_ray(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[dict[
     finally:
         if started:
             ray.shutdown()
+
+
+def check_feasible(ray: Any, config: RayConfig) -> None:
+    """Refuse a run whose tasks no Ray node can take (Ray would queue them and wait forever for, say, a GPU).
+
+    Raises
+    ------
+    BatchError
+        One line: what a task asks for and what the largest node has.
+    """
+    need = {'CPU': config.cpus_per_task, 'GPU': config.gpus_per_task}
+    try:
+        nodes = [n.get('Resources', {}) for n in ray.nodes() if n.get('Alive')]
+    except Exception:  # noqa: BLE001 - a Ray Client without node listing: the cluster's totals instead
+        nodes = [ray.cluster_resources()]
+    if any(all(node.get(k, 0.0) >= v for k, v in need.items() if v > 0) for node in nodes):
+        return
+    has = ', '.join(f'{max((n.get(k, 0.0) for n in nodes), default=0.0):g} {k}' for k in need)
+    asks = ', '.join(f'{v:g} {k}' for k, v in need.items() if v > 0)
+    hint = ('use --device cpu, or a Ray cluster with GPU nodes' if config.gpus_per_task > 0 else
+            'lower --cpus-per-task, or raise --num-cpus')
+    raise BatchError(f'no Ray node can run a task: each asks for {asks}, the largest node has {has}; {hint} '
+                     '(Ray would wait for them forever)')
 
 
 def _gather(ray: Any, ref: Any, job: Job) -> dict[str, Any]:

@@ -74,7 +74,7 @@ def run_job(job: Job, options: BatchOptions) -> dict[str, Any]:
     entry = base_entry(job)
     try:
         with single_threaded(options.single_thread):
-            entry.update(_evaluate(job, options))
+            entry.update(_replay(job, options) if options.replay else _evaluate(job, options))
         entry['status'] = 'ok'
     except ZoneGroupError as exc:
         entry['error'] = str(exc)
@@ -99,6 +99,12 @@ def detector_params(options: BatchOptions, setting: Mapping[str, Any]) -> dict[s
     if 'device' in accepted:
         params.setdefault('device', options.device)
     return params
+
+
+def _replay(job: Job, options: BatchOptions) -> dict[str, Any]:
+    from zone_group_ros.batch.replay import replay_job
+
+    return replay_job(job, options)
 
 
 def _evaluate(job: Job, options: BatchOptions) -> dict[str, Any]:

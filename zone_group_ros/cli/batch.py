@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 USAGE_ERROR = 2
 INTERRUPTED = 130
@@ -70,11 +71,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--frames', type=_frames, metavar='A:B', help='only frames A..B of every input')
     parser.add_argument('--no-filter', action='store_true', help='group every valid box (no object filtering)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--cpus-per-task', type=float, help='CPUs a Ray task declares (default 1; 2 with --replay)')
+    parser.add_argument('--replay', action='store_true', help='bags: play each through the launched pipeline '
+                        '(zone-group launch, one per method) and score its recorded /pedestrian_groups')
+    parser.add_argument('--replay-rate', type=float, default=1.0, help='--replay: playback rate (default 1.0)')
+    parser.add_argument('--domain-ids', default='215:232', metavar='A:B',
+                        help='--replay: the ROS_DOMAIN_IDs the tasks take theirs from (default 215:232)')
 
 
 def _usage(message: str) -> int:
     print(f'zone-group batch: error: {message}', file=sys.stderr)
     return USAGE_ERROR
+
+
+def _replay_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The replay fields of BatchOptions (BatchError for a bad --domain-ids, --replay-rate or --frames)."""
+    import math
+
+    from zone_group_ros.batch.replay import parse_domain_ids
+    from zone_group_ros.errors import BatchError
+
+    domain_ids = parse_domain_ids(args.domain_ids)
+    if not (math.isfinite(args.replay_rate) and args.replay_rate > 0):
+        raise BatchError(f'--replay-rate must be a positive number, got {args.replay_rate}')
+    if args.cpus_per_task is not None and not (math.isfinite(args.cpus_per_task) and args.cpus_per_task > 0):
+        raise BatchError(f'--cpus-per-task must be a positive number, got {args.cpus_per_task}')
+    if not args.replay:
+        return {}
+    if args.frames is not None:
+        raise BatchError('--frames does not apply to --replay (the pipeline plays the whole bag)')
+    return {'replay': True, 'replay_rate': args.replay_rate, 'domain_ids': domain_ids,
+            'replay_dir': args.out / 'replay'}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -106,9 +133,10 @@ def run(args: argparse.Namespace) -> int:
         detector_params = {'weights_path': args.weights_path} if args.weights_path else {}
         options = BatchOptions(boxes=args.boxes, methods=tuple(methods), config=args.config,
                                detector_params=detector_params, device=args.device, labels_dir=args.labels_dir,
-                               kitti_images=args.kitti_images, frames=args.frames, apply_filter=not args.no_filter)
-        config = RayConfig(address=args.address, num_cpus=args.num_cpus, max_retries=args.max_retries,
-                           gpus_per_task=args.gpus_per_task if options.uses_gpu else 0.0)
+                               kitti_images=args.kitti_images, frames=args.frames, apply_filter=not args.no_filter,
+                               **_replay_options(args))
+        config = RayConfig.for_options(options, cpus_per_task=args.cpus_per_task, gpus_per_task=args.gpus_per_task,
+                                       address=args.address, num_cpus=args.num_cpus, max_retries=args.max_retries)
         jobs = make_jobs(paths, settings)
         results = run_batch(jobs, options, args.out, serial=args.serial, resume=args.resume, ray_config=config,
                             progress=not args.no_progress)
