@@ -314,3 +314,78 @@ def test_kitti_label_file_with_groups_beside_it(tmp_path: Path, seqs: list[Path]
     assert unlabelled['status'] == 'failed' and 'group labels not found' in unlabelled['error']
     hog = run_batch(jobs[:1], BatchOptions(boxes='hog'), tmp_path / 'hog', serial=True, progress=False)
     assert 'needs the KITTI images' in hog['inputs'][0]['error']
+
+
+@pytest.mark.parametrize('boxes', ['fasterrcnn', 'onnx'])
+def test_serial_gpu_batch_without_a_gpu_fails_with_one_line(tmp_path: Path, seqs: list[Path], boxes: str,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    import onnxruntime
+    import torch
+
+    if torch.cuda.is_available() or 'CUDAExecutionProvider' in onnxruntime.get_available_providers():
+        pytest.skip('this machine has a GPU stack: the check has nothing to refuse')
+    code = main(['batch', str(seqs[0]), '--boxes', boxes, '--device', 'cuda', '--serial', '--out',
+                 str(tmp_path / 'o'), '--no-progress'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f'zone-group batch: error: --boxes {boxes} --device cuda: ')
+    assert not (tmp_path / 'o' / 'results.json').exists()
+
+
+def test_progress_bar_counts_the_inputs(tmp_path: Path, seqs: list[Path], capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(['batch', *map(str, seqs), '--serial', '--methods', 'z-dbscan', '--out', str(tmp_path / 'o')]) == 0
+    err = capsys.readouterr().err
+    assert 'batch: 100%' in err and '3/3' in err
+    assert main(['batch', *map(str, seqs), '--serial', '--methods', 'z-dbscan', '--out', str(tmp_path / 'o'),
+                 '--no-progress']) == 0
+    assert '3/3' not in capsys.readouterr().err
+
+
+def test_timeout_fails_the_slow_input_only(tmp_path: Path, seqs: list[Path], monkeypatch: pytest.MonkeyPatch) -> None:
+    import time
+
+    from zone_group_ros.batch import work
+
+    evaluate = work._evaluate
+
+    def slow_second(job: Job, options: BatchOptions) -> dict[str, Any]:
+        if job.name == 'synth-01':
+            time.sleep(60)
+        return evaluate(job, options)
+
+    monkeypatch.setattr(work, '_evaluate', slow_second)
+    start = time.perf_counter()
+    results = run_batch(make_jobs(seqs, [{}]), BatchOptions(methods=('z-dbscan',), timeout=2.0), tmp_path / 'o',
+                        serial=True, progress=False)
+    assert time.perf_counter() - start < 40
+    assert [e['status'] for e in results['inputs']] == ['ok', 'failed', 'ok']
+    assert results['inputs'][1]['error'] == 'timed out after 2 s (--timeout)'
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_signal_writes_what_is_done_and_resume_finishes(tmp_path: Path, sig: str) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    seqs = make_sequences(tmp_path / 'seqs', 6, 8, (320, 180))
+    out = tmp_path / 'out'
+    args = ['batch', *map(str, seqs), '--serial', '--boxes', 'hog', '--methods', 'z-dbscan', '--out', str(out),
+            '--no-progress']
+    proc = subprocess.Popen([str(Path(sys.executable).parent / 'zone-group'), *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not any((out / 'results').glob('*.json')) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err[-2000:]
+    assert 'batch: interrupted:' in err and 'Traceback' not in err
+    first = _results(out)
+    done = len(first['inputs'])
+    assert first['run']['interrupted'] is True and 1 <= done < 6
+    assert len(first['run']['pending']) == 6 - done
+    assert main([*args, '--resume']) == 0
+    second = _results(out)
+    assert second['run']['skipped'] == done and second['overall']['ok'] == 6

@@ -48,6 +48,8 @@ class BatchOptions:
     replay_rate, domain_ids, replay_dir
         Replay: the playback rate, the ROS_DOMAIN_IDs the tasks take theirs from (``first, last``, inclusive),
         and where each replay's parameters, recording and node logs are kept (``DIR/replay``).
+    timeout
+        Seconds an input's work may take before it is ``failed`` (``None``: no limit).
     """
 
     boxes: str = 'gt'
@@ -64,6 +66,7 @@ class BatchOptions:
     replay_rate: float = 1.0
     domain_ids: tuple[int, int] = (215, 232)
     replay_dir: Path | None = None
+    timeout: float | None = None
 
     @property
     def uses_gpu(self) -> bool:

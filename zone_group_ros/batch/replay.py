@@ -145,18 +145,34 @@ def run_launch(bag: Path, params: Path, folder: Path, rate: float, domain: int, 
     """
     shutil.rmtree(folder / 'record', ignore_errors=True)
     command = launch_command(bag, params, folder, rate)
+    proc = subprocess.Popen(command, env=_launch_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=_die_with_parent())
     try:
-        done = subprocess.run(command, env=_launch_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              text=True, timeout=timeout, check=False, preexec_fn=_die_with_parent())
+        _, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
+        stop_launch(proc)
         raise BatchError(f'zone-group launch ran past {timeout:.0f} s (ROS_DOMAIN_ID {domain}); node logs in '
                          f'{folder / "logs"}') from None
-    (folder / 'launch.log').write_text(done.stderr, encoding='utf-8')
-    if done.returncode != 0:
-        errors = [line for line in done.stderr.splitlines() if 'error' in line.lower()]
-        last = (errors or done.stderr.strip().splitlines() or [''])[-1].strip()
-        raise BatchError(f'zone-group launch exited with {done.returncode} (ROS_DOMAIN_ID {domain}): {last} '
+    except BaseException:  # Ctrl-C, SIGTERM, --timeout: the launch stops its nodes before this task gives up
+        stop_launch(proc)
+        raise
+    (folder / 'launch.log').write_text(stderr, encoding='utf-8')
+    if proc.returncode != 0:
+        errors = [line for line in stderr.splitlines() if 'error' in line.lower()]
+        last = (errors or stderr.strip().splitlines() or [''])[-1].strip()
+        raise BatchError(f'zone-group launch exited with {proc.returncode} (ROS_DOMAIN_ID {domain}): {last} '
                          f'(logs in {folder})')
+
+
+def stop_launch(proc: subprocess.Popen[str], grace: float = 40.0) -> None:
+    """SIGINT the launch (it stops its nodes, which run in sessions of their own), SIGKILL it after ``grace`` s."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.communicate(timeout=grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
 
 
 def read_replay(record: Path, numbers: Mapping[int, int], topic: str) -> tuple[list[Any], dict[int, Any], list[str]]:

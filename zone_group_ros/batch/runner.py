@@ -34,7 +34,7 @@ from typing import Any
 from zone_group_ros.batch.aggregate import aggregate
 from zone_group_ros.batch.jobs import BatchOptions, Job, options_digest
 from zone_group_ros.batch.settings import setting_label
-from zone_group_ros.batch.work import THREAD_ENV, failed_entry, run_job
+from zone_group_ros.batch.work import THREAD_ENV, check_local_gpu, failed_entry, run_job
 from zone_group_ros.errors import BatchError
 
 RESULTS_JSON = 'results.json'
@@ -169,10 +169,9 @@ def run_serial(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[di
     """Run the jobs one after the other in this process; returns True if Ctrl-C stopped it."""
     for job in jobs:
         try:
-            entry = work(job, options)
-        except KeyboardInterrupt:
+            on_done(work(job, options))
+        except KeyboardInterrupt:  # in the work or while its entry is written (atomically: all or nothing)
             return True
-        on_done(entry)
     return False
 
 
@@ -273,6 +272,8 @@ def run_batch(jobs: Sequence[Job], options: BatchOptions, out: Path, *, serial: 
     dict
         What was written to ``out/results.json`` (``run.interrupted`` is True after Ctrl-C).
     """
+    if serial:
+        check_local_gpu(options)
     store = ResultStore(out, options, resume)
     outcome = Outcome(entries=store.done(jobs) if resume else {})
     todo = [j for j in jobs if j.key not in outcome.entries]

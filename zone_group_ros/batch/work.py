@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
+import threading
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import replace
@@ -21,7 +23,7 @@ from typing import Any
 
 from zone_group_ros.batch.jobs import BatchOptions, Job
 from zone_group_ros.batch.settings import grouping_params, split_setting
-from zone_group_ros.errors import ZoneGroupError
+from zone_group_ros.errors import BatchError, ZoneGroupError
 
 #: Keys of an entry that depend on the machine and the moment, not on the work: left out when runs are compared.
 TIMING_KEYS = ('seconds', 'worker')
@@ -55,6 +57,34 @@ def single_threaded(enabled: bool = True) -> Iterator[None]:
         cv2.setNumThreads(previous)
 
 
+class TaskTimeout(BatchError):
+    """An input's work ran past ``--timeout``."""
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`TaskTimeout` in the block once it has run ``seconds`` (``None``: no limit).
+
+    A SIGALRM timer, so only in the main thread (where ``--serial`` and Ray's workers run the tasks; elsewhere
+    the block runs unlimited). Python code is interrupted at once, a native call (a detector's forward pass)
+    when it returns.
+    """
+    if not seconds or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_alarm(signum: int, frame: Any) -> None:
+        raise TaskTimeout(f'timed out after {seconds:g} s (--timeout)')
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 def base_entry(job: Job) -> dict[str, Any]:
     """The keys every entry has, before the work (status ``failed`` until it succeeds)."""
     return {'name': job.name, 'key': job.key, 'path': str(job.path), 'kind': '', 'settings': dict(job.setting),
@@ -73,7 +103,7 @@ def run_job(job: Job, options: BatchOptions) -> dict[str, Any]:
     start = time.perf_counter()
     entry = base_entry(job)
     try:
-        with single_threaded(options.single_thread):
+        with time_limit(options.timeout), single_threaded(options.single_thread):
             entry.update(_replay(job, options) if options.replay else _evaluate(job, options))
         entry['status'] = 'ok'
     except ZoneGroupError as exc:
@@ -83,6 +113,32 @@ def run_job(job: Job, options: BatchOptions) -> dict[str, Any]:
     entry['seconds'] = round(time.perf_counter() - start, 3)
     entry['worker'] = os.getpid()
     return entry
+
+
+def check_local_gpu(options: BatchOptions) -> None:
+    """A ``--serial`` run on a GPU device: refuse it at once when this machine's libraries see no GPU, rather than
+    failing every input with the same error after loading it.
+
+    Raises
+    ------
+    BatchError
+        One line: what was asked and what is missing.
+    """
+    if not options.uses_gpu:
+        return
+    if options.boxes == 'fasterrcnn':
+        import torch
+
+        if not torch.cuda.is_available():
+            raise BatchError(f'--boxes fasterrcnn --device {options.device}: torch sees no CUDA GPU on this machine '
+                             '(torch.cuda.is_available() is False); use --device cpu')
+        return
+    from zone_group_ros.detection.onnx_yolo import execution_providers
+
+    try:
+        execution_providers(options.device)
+    except ZoneGroupError as exc:
+        raise BatchError(f'--boxes onnx --device {options.device}: {exc}') from None
 
 
 def detector_params(options: BatchOptions, setting: Mapping[str, Any]) -> dict[str, Any]:

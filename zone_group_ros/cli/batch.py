@@ -10,7 +10,10 @@ inputs and a partial ``results.json`` are written).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +74,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--frames', type=_frames, metavar='A:B', help='only frames A..B of every input')
     parser.add_argument('--no-filter', action='store_true', help='group every valid box (no object filtering)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--timeout', type=float, metavar='S',
+                        help='an input whose work runs past S seconds fails (default: no limit)')
     parser.add_argument('--cpus-per-task', type=float, help='CPUs a Ray task declares (default 1; 2 with --replay)')
     parser.add_argument('--replay', action='store_true', help='bags: play each through the launched pipeline '
                         '(zone-group launch, one per method) and score its recorded /pedestrian_groups')
@@ -84,8 +89,26 @@ def _usage(message: str) -> int:
     return USAGE_ERROR
 
 
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c() -> Iterator[None]:
+    """SIGTERM (a job scheduler, ``kill``) stops the run as Ctrl-C does: the finished inputs are written."""
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _replay_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The replay fields of BatchOptions (BatchError for a bad --domain-ids, --replay-rate or --frames)."""
+    """The replay and timeout fields of BatchOptions (BatchError for a bad --domain-ids, --replay-rate, --frames,
+    --cpus-per-task or --timeout)."""
     import math
 
     from zone_group_ros.batch.replay import parse_domain_ids
@@ -96,12 +119,14 @@ def _replay_options(args: argparse.Namespace) -> dict[str, Any]:
         raise BatchError(f'--replay-rate must be a positive number, got {args.replay_rate}')
     if args.cpus_per_task is not None and not (math.isfinite(args.cpus_per_task) and args.cpus_per_task > 0):
         raise BatchError(f'--cpus-per-task must be a positive number, got {args.cpus_per_task}')
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise BatchError(f'--timeout must be a positive number of seconds, got {args.timeout}')
     if not args.replay:
-        return {}
+        return {'timeout': args.timeout}
     if args.frames is not None:
         raise BatchError('--frames does not apply to --replay (the pipeline plays the whole bag)')
     return {'replay': True, 'replay_rate': args.replay_rate, 'domain_ids': domain_ids,
-            'replay_dir': args.out / 'replay'}
+            'replay_dir': args.out / 'replay', 'timeout': args.timeout}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -138,8 +163,9 @@ def run(args: argparse.Namespace) -> int:
         config = RayConfig.for_options(options, cpus_per_task=args.cpus_per_task, gpus_per_task=args.gpus_per_task,
                                        address=args.address, num_cpus=args.num_cpus, max_retries=args.max_retries)
         jobs = make_jobs(paths, settings)
-        results = run_batch(jobs, options, args.out, serial=args.serial, resume=args.resume, ray_config=config,
-                            progress=not args.no_progress)
+        with _sigterm_as_ctrl_c():
+            results = run_batch(jobs, options, args.out, serial=args.serial, resume=args.resume, ray_config=config,
+                                progress=not args.no_progress)
     except (BatchError, ConfigError) as exc:
         return _usage(str(exc))
     print(format_table(results))
