@@ -177,3 +177,23 @@ def test_gpu_batch_without_a_gpu_fails_with_one_line(tmp_path: Path, seqs: list[
                              'the largest node has 2 CPU, 0 GPU; use --device cpu')
     too_big = main(['batch', str(seqs[0]), '--cpus-per-task', '3', '--out', str(tmp_path / 'o'), '--no-progress'])
     assert too_big == 2 and 'each asks for 3 CPU' in capsys.readouterr().err
+
+
+def _sleep_under_time_limit(job: Job, options: BatchOptions) -> dict[str, Any]:
+    from zone_group_ros.batch.work import TaskTimeout, failed_entry, time_limit
+
+    entry = failed_entry(job, 'the time limit did not fire')
+    try:
+        with time_limit(options.timeout):
+            time.sleep(60)
+    except TaskTimeout as exc:
+        entry['error'] = str(exc)
+    return entry
+
+
+def test_timeout_fires_in_a_ray_task(tmp_path: Path, seqs: list[Path]) -> None:
+    start = time.perf_counter()
+    results = run_batch(make_jobs(seqs[:1], [{}]), BatchOptions(timeout=2.0), tmp_path / 'o', progress=False,
+                        work=_sleep_under_time_limit)
+    assert results['inputs'][0]['error'] == 'timed out after 2 s (--timeout)'  # Ray runs tasks in the main thread
+    assert time.perf_counter() - start < 40

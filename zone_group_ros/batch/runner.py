@@ -44,8 +44,12 @@ BATCH_JSON = 'batch.json'
 #: Environment defaults of a Ray started here. No usage statistics are sent anywhere (Ray would report to its
 #: developers' server by default). The raylet waits this long (ms) for its dashboard agent, a Python process, to
 #: start: Ray's 30 s default is too short on a loaded 2-core machine (seen here at load 10: 32 s, and the raylet
-#: aborts "timed out during startup").
-RAY_ENV_DEFAULTS = {'RAY_USAGE_STATS_ENABLED': '0', 'RAY_agent_register_timeout_ms': '300000'}
+#: aborts "timed out during startup"). Ray starts its workers at niceness 15 (``worker_niceness``): on a machine
+#: shared with other work they then get a small share of the CPUs, far less than the ``--serial`` reference at the
+#: user's own niceness (seen here: 2 niced workers at load 15 ran slower than 1 serial process), so a local Ray of
+#: this command runs its workers at 0, as the user asked for the work.
+RAY_ENV_DEFAULTS = {'RAY_USAGE_STATS_ENABLED': '0', 'RAY_agent_register_timeout_ms': '300000',
+                    'RAY_worker_niceness': '0'}
 
 WorkFn = Callable[[Job, BatchOptions], dict[str, Any]]
 #: CPUs a replay task declares by default: the launched detector, tracker (2 threads) and grouping nodes, the

@@ -39,6 +39,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--num-cpus', type=int, default=None, help="CPUs of the local Ray (default: the machine's)")
     parser.add_argument('--work', type=Path, default=None, help='folder for the sequences and results '
                         '(default: a temporary folder, removed afterwards)')
+    parser.add_argument('--fault-boxes', default='gt',
+                        help='boxes of the fault run (one corrupt input among the sequences; default gt: the '
+                             'failure handling does not depend on the boxes)')
+    parser.add_argument('--no-timing', action='store_true', help='only the fault run')
+    parser.add_argument('--no-fault', action='store_true', help='only the timed runs')
 
 
 def _load() -> str:
@@ -64,40 +69,76 @@ def make_sequences(root: Path, count: int, frames: int, size: tuple[int, int]) -
     return paths
 
 
+def fault_run(work: Path, paths: list[Path], boxes: str, methods: str) -> bool:
+    """``zone-group batch`` (a child process, on a local Ray) over the sequences with one replaced by a corrupt
+    copy (a gt.txt that is not UTF-8); prints the ok / failed counts, the exit status and the error lines, and
+    returns whether they are what the issue asks (all but one ok, exactly one error line, exit status 1)."""
+    import json
+    import subprocess
+
+    bad = work / 'corrupt' / f'{paths[len(paths) // 2].name}-corrupt'
+    shutil.rmtree(bad.parent, ignore_errors=True)
+    shutil.copytree(paths[len(paths) // 2], bad)
+    (bad / 'gt' / 'gt.txt').write_bytes(b'\xff\xfe not a MOT file\n')
+    inputs = [str(bad) if i == len(paths) // 2 else str(p) for i, p in enumerate(paths)]
+    exe = Path(sys.executable).parent / 'zone-group'
+    start = time.perf_counter()
+    done = subprocess.run([str(exe) if exe.exists() else 'zone-group', 'batch', *inputs, '--boxes', boxes,
+                           '--methods', methods, '--out', str(work / 'fault'), '--no-progress'],
+                          capture_output=True, text=True, check=False)
+    results = json.loads((work / 'fault' / 'results.json').read_text(encoding='utf-8'))
+    errors = [line for line in done.stderr.splitlines() if line.startswith('batch: error:')]
+    overall = results['overall']
+    print(f'fault run ({len(inputs)} inputs, one corrupt, --boxes {boxes}, Ray, {time.perf_counter() - start:.1f} s): '
+          f'{overall["ok"]} ok, {overall["failed"]} failed, exit status {done.returncode}, {len(errors)} error '
+          f'line(s) ({_load()})', flush=True)
+    for line in errors:
+        print(f'  {line}')
+    return overall['ok'] == len(inputs) - 1 and len(errors) == 1 and done.returncode == 1
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print its figures."""
-    from zone_group_ros.batch.jobs import BatchOptions, make_jobs
-    from zone_group_ros.batch.runner import RayConfig, comparable, run_batch
-    from zone_group_ros.grouping.groups import BOX_METHODS
-
     work = args.work or Path(tempfile.mkdtemp(prefix='zone-group-batch-bench-'))
     try:
         start = time.perf_counter()
         paths = make_sequences(work / 'sequences', args.sequences, args.frames, args.size)
         print(f'{len(paths)} sequences of {args.frames} frames {args.size[0]}x{args.size[1]} ready in '
               f'{time.perf_counter() - start:.1f} s ({_load()})', flush=True)
-        methods = BOX_METHODS if args.methods == 'all' else tuple(args.methods.split(','))
-        options = BatchOptions(boxes=args.boxes, methods=tuple(methods))
-        jobs = make_jobs(paths, [{}])
-        print(f'serial: start ({_load()})', flush=True)
-        serial = run_batch(jobs, options, work / 'serial', serial=True, progress=False)
-        print(f'serial: {serial["run"]["seconds"]:.1f} s ({_load()})', flush=True)
-        start = time.perf_counter()
-        ray_results = run_batch(jobs, options, work / 'ray', ray_config=RayConfig(num_cpus=args.num_cpus),
-                                progress=False)
-        ray_seconds = time.perf_counter() - start  # Ray's start and shutdown included
-        print(f'ray:    {ray_seconds:.1f} s, {ray_results["run"]["seconds"]:.1f} s of it in run_batch '
-              f'({_load()})', flush=True)
-        same = comparable(serial) == comparable(ray_results)
-        ok = serial['overall']['ok'], ray_results['overall']['ok']
-        ratio = ray_seconds / serial['run']['seconds'] if serial['run']['seconds'] else float('nan')
-        print(f'batch bench: {len(jobs)} inputs, --boxes {args.boxes}: serial {serial["run"]["seconds"]:.1f} s, '
-              f'ray {ray_seconds:.1f} s, ratio {ratio:.2f} (target <= 0.65 on 2 cores); results identical: '
-              f'{"yes" if same else "NO"}; ok {ok[0]}/{ok[1]} of {len(jobs)}; {_load()}')
-        return 0 if same else 1
+        same = True if args.no_timing else timed_runs(args, work, paths)
+        faults_ok = True if args.no_fault else fault_run(work, paths, args.fault_boxes, args.methods)
+        return 0 if same and faults_ok else 1
     finally:
         if args.work is None:
             shutil.rmtree(work, ignore_errors=True)
+
+
+def timed_runs(args: argparse.Namespace, work: Path, paths: list[Path]) -> bool:
+    """Serial, then a local Ray (its start and shutdown timed with it); prints both and returns whether the
+    results are identical."""
+    from zone_group_ros.batch.jobs import BatchOptions, make_jobs
+    from zone_group_ros.batch.runner import RayConfig, comparable, run_batch
+    from zone_group_ros.grouping.groups import BOX_METHODS
+
+    methods = BOX_METHODS if args.methods == 'all' else tuple(args.methods.split(','))
+    options = BatchOptions(boxes=args.boxes, methods=tuple(methods))
+    jobs = make_jobs(paths, [{}])
+    print(f'serial: start ({_load()})', flush=True)
+    serial = run_batch(jobs, options, work / 'serial', serial=True, progress=False)
+    print(f'serial: {serial["run"]["seconds"]:.1f} s ({_load()})', flush=True)
+    start = time.perf_counter()
+    ray_results = run_batch(jobs, options, work / 'ray', ray_config=RayConfig(num_cpus=args.num_cpus),
+                            progress=False)
+    ray_seconds = time.perf_counter() - start  # Ray's start and shutdown included
+    print(f'ray:    {ray_seconds:.1f} s, {ray_results["run"]["seconds"]:.1f} s of it in run_batch '
+          f'({_load()})', flush=True)
+    same = comparable(serial) == comparable(ray_results)
+    ok = serial['overall']['ok'], ray_results['overall']['ok']
+    ratio = ray_seconds / serial['run']['seconds'] if serial['run']['seconds'] else float('nan')
+    print(f'batch bench: {len(jobs)} inputs, --boxes {args.boxes}: serial {serial["run"]["seconds"]:.1f} s, '
+          f'ray {ray_seconds:.1f} s, ratio {ratio:.2f} (target <= 0.65 on 2 cores); results identical: '
+          f'{"yes" if same else "NO"}; ok {ok[0]}/{ok[1]} of {len(jobs)}; {_load()}', flush=True)
+    return same
 
 
 def main(argv: list[str] | None = None) -> int:
