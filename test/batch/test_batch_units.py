@@ -389,3 +389,23 @@ def test_signal_writes_what_is_done_and_resume_finishes(tmp_path: Path, sig: str
     assert main([*args, '--resume']) == 0
     second = _results(out)
     assert second['run']['skipped'] == done and second['overall']['ok'] == 6
+
+
+def test_results_csv_has_a_row_per_input_and_method(tmp_path: Path, seqs: list[Path]) -> None:
+    import csv
+
+    bad = tmp_path / 'corrupt'
+    shutil.copytree(seqs[0], bad)
+    (bad / 'gt' / 'gt.txt').write_text('1,2,not,a,number\n')
+    out = tmp_path / 'out'
+    assert main(['batch', str(seqs[1]), str(bad), str(seqs[2]), '--serial', '--methods', METHODS, '--out', str(out),
+                 '--no-progress']) == 1
+    with open(out / 'results.csv', newline='', encoding='utf-8') as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r['name'], r['method'], r['status']) for r in rows] == [
+        ('synth-01', 'z-dbscan', 'ok'), ('synth-01', 'kmeans', 'ok'), ('corrupt', '', 'failed'),
+        ('synth-02', 'z-dbscan', 'ok'), ('synth-02', 'kmeans', 'ok')]
+    entries = _results(out)['inputs']
+    assert float(rows[1]['ari']) == entries[0]['methods']['kmeans']['ari']
+    assert rows[2]['error'] == entries[1]['error'] != ''
+    assert rows[0]['setting'] == 'default'

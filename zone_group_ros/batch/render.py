@@ -115,3 +115,37 @@ def render_batch(results: dict[str, Any], *, per_input: bool = True) -> list[str
         lines += [f'- `{e.get("name", "?")}`: {e.get("error", "")}' for e in failed]
         lines.append('')
     return lines
+
+
+#: Columns of ``results.csv`` before the figures.
+CSV_COLUMNS = ('name', 'path', 'kind', 'setting', 'status', 'error', 'boxes', 'frames', 'method')
+
+
+def csv_rows(entries: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
+    """``results.csv``'s header and rows: one row per input, setting and method (a failed input: one row without a
+    method), the figures as columns in first-seen order (an undefined figure is empty)."""
+    figures: dict[str, None] = {}
+    rows: list[dict[str, Any]] = []
+    for entry in entries:
+        base = {'name': entry.get('name', ''), 'path': entry.get('path', ''), 'kind': entry.get('kind', ''),
+                'setting': setting_label(entry.get('settings', {})), 'status': entry.get('status', ''),
+                'error': entry.get('error', ''), 'boxes': entry.get('boxes', ''), 'frames': entry.get('frames', '')}
+        methods = entry.get('methods') or {}
+        if not methods:
+            rows.append({**base, 'method': ''})
+        for method, values in methods.items():
+            figures.update(dict.fromkeys(values))
+            rows.append({**base, 'method': method, **{k: ('' if v is None else v) for k, v in values.items()}})
+    return [*CSV_COLUMNS, *figures], rows
+
+
+def write_csv(path: Any, entries: Sequence[Mapping[str, Any]]) -> None:
+    """Write ``results.csv`` (:func:`csv_rows`) for spreadsheets and pandas, with the csv module (quoting errors
+    that hold commas or newlines)."""
+    import csv
+
+    header, rows = csv_rows(entries)
+    with open(path, 'w', newline='', encoding='utf-8') as handle:
+        writer = csv.DictWriter(handle, fieldnames=header, restval='')
+        writer.writeheader()
+        writer.writerows(rows)

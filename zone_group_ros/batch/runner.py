@@ -7,7 +7,7 @@ Output folder ``DIR``:
   ``--resume`` skips the inputs that are done and Ctrl-C or a crash of the driver loses no finished work;
 - ``DIR/results.json``: ``inputs`` (the entries, in the order of the inputs and settings), ``overall``
   (:func:`~zone_group_ros.batch.aggregate.aggregate`) and ``run`` (mode, wall time, whether it was interrupted
-  and which jobs were still pending).
+  and which jobs were still pending); ``DIR/results.csv``: the entries flat, one row per input, setting and method.
 
 ``--resume`` skips the jobs with an ``ok`` result; failed ones run again (the input may have been fixed since).
 
@@ -33,11 +33,13 @@ from typing import Any
 
 from zone_group_ros.batch.aggregate import aggregate
 from zone_group_ros.batch.jobs import BatchOptions, Job, options_digest
+from zone_group_ros.batch.render import write_csv
 from zone_group_ros.batch.settings import setting_label
 from zone_group_ros.batch.work import THREAD_ENV, check_local_gpu, failed_entry, run_job
 from zone_group_ros.errors import BatchError
 
 RESULTS_JSON = 'results.json'
+RESULTS_CSV = 'results.csv'
 RESULTS_DIR = 'results'
 BATCH_JSON = 'batch.json'
 
@@ -159,6 +161,9 @@ class ResultStore:
                    'run': {**run, 'interrupted': outcome.interrupted, 'pending': pending,
                            'settings': list(dict.fromkeys(setting_label(j.setting) for j in jobs))}}
         _write_json(self.out / RESULTS_JSON, results)
+        tmp = self.out / f'.{RESULTS_CSV}.{os.getpid()}.tmp'
+        write_csv(tmp, inputs)
+        os.replace(tmp, self.out / RESULTS_CSV)
         return results
 
 
