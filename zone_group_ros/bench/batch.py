@@ -4,9 +4,12 @@ zone_group_ros.bench.batch``).
 Makes N synthetic sequences (``zone-group synth``'s generator, seeds 0..N-1), then runs detect (``--boxes``,
 default hog) + group + score over them with ``--serial`` and on a local Ray (started and shut down inside the timed
 part), and prints both wall times, their ratio (Ray / serial; the issue's target is <= 0.65 on 2 cores) and
-whether the results are identical (every entry without its timing keys, and ``overall``). The load average is
-printed beside the figures: on a shared machine they are pessimistic. It asserts nothing. Like the ``zone-group
-bench`` modules it defines ``add_arguments`` and ``run`` (it can be registered there in one line).
+whether the results are identical (every entry without its timing keys, and ``overall``). Then the fault run:
+``zone-group batch`` as a child process on a local Ray over the same sequences with one replaced by a corrupt
+copy, printing how many are ok and failed, the exit status and the error lines (``--fault-boxes``, default gt).
+The load average is printed beside the figures: on a shared machine they are pessimistic. It asserts nothing;
+its exit status is 1 when the results differ or the fault run is not "all but one ok, one error line, exit 1".
+Like the ``zone-group bench`` modules it defines ``add_arguments`` and ``run``.
 """
 
 from __future__ import annotations
