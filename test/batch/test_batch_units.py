@@ -208,6 +208,8 @@ def test_resume_skips_done_inputs(tmp_path: Path, seqs: list[Path]) -> None:
     assert comparable(first) == comparable(second)
     other = ['batch', *map(str, seqs), '--serial', '--methods', 'kmeans', '--out', str(out), '--resume']
     assert main(other) == 2  # --resume over a run with other options
+    assert main([*args, '--resume', '--timeout', '600']) == 0  # a longer --timeout for what timed out is fine
+    assert _results(out)['run']['skipped'] == 3
 
 
 def test_sweep_makes_the_grid(tmp_path: Path, seqs: list[Path]) -> None:

@@ -135,6 +135,12 @@ def _safe(text: str) -> str:
     return safe
 
 
+#: Options that do not change an input's figures: ``--resume`` may give other values (a longer ``--timeout`` for
+#: the inputs that timed out, other ROS domains).
+NOT_DIGESTED = ('timeout', 'domain_ids')
+
+
 def options_digest(options: BatchOptions) -> str:
-    """A short digest of the options (``--resume`` refuses a folder written with other options)."""
-    return hashlib.sha1(json.dumps(options.describe(), sort_keys=True).encode()).hexdigest()[:16]
+    """A short digest of the options that make the results (``--resume`` refuses a folder written with others)."""
+    described = {k: v for k, v in options.describe().items() if k not in NOT_DIGESTED}
+    return hashlib.sha1(json.dumps(described, sort_keys=True).encode()).hexdigest()[:16]
