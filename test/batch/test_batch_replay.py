@@ -135,3 +135,38 @@ def test_two_bags_replayed_side_by_side_on_ray(tmp_path: Path, bags: list[Path],
         assert (Path(entry['replay']['dir']) / 'z-dbscan' / 'record').is_dir()
     # the two tasks overlapped in time (Ray ran them side by side, each with its own domain)
     assert results['run']['seconds'] < sum(e['seconds'] for e in entries)
+
+
+def test_launch_child_gets_sigint_when_its_task_dies(tmp_path: Path) -> None:
+    """The preexec hook of the launch: a task process killed outright (``ray.cancel(force=True)``) leaves no
+    launch behind; here the task is a Python process and the launch a ``sleep``, which SIGINT ends."""
+    import signal
+    import time
+
+    pid_file = tmp_path / 'child.pid'
+    task = subprocess.Popen([sys.executable, '-c', (
+        'import subprocess, sys, time\n'
+        'from zone_group_ros.batch.replay import _die_with_parent\n'
+        'child = subprocess.Popen(["sleep", "300"], preexec_fn=_die_with_parent())\n'
+        f'open({str(pid_file)!r}, "w").write(str(child.pid))\n'
+        'time.sleep(300)\n')])
+    deadline = time.monotonic() + 60
+    while not pid_file.is_file() or not pid_file.read_text():
+        assert time.monotonic() < deadline and task.poll() is None
+        time.sleep(0.05)
+    child = int(pid_file.read_text())
+    os.kill(child, 0)  # running
+    task.send_signal(signal.SIGKILL)
+    task.wait()
+    deadline = time.monotonic() + 20
+    while _alive(child):
+        assert time.monotonic() < deadline, 'the child outlived its parent'
+        time.sleep(0.05)
+
+
+def _alive(pid: int) -> bool:
+    """Running (not gone, not a zombie waiting for its new parent to reap it)."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
+    except (OSError, IndexError):
+        return False
