@@ -7,7 +7,7 @@ Output folder ``DIR``:
   ``--resume`` skips the inputs that are done and Ctrl-C or a crash of the driver loses no finished work;
 - ``DIR/results.json``: ``inputs`` (the entries, in the order of the inputs and settings), ``overall``
   (:func:`~zone_group_ros.batch.aggregate.aggregate`) and ``run`` (mode, wall time, whether it was interrupted
-  and which jobs were still pending).
+  and which jobs were still pending); ``DIR/results.csv``: the entries flat, one row per input, setting and method.
 
 ``--resume`` skips the jobs with an ``ok`` result; failed ones run again (the input may have been fixed since).
 
@@ -33,21 +33,30 @@ from typing import Any
 
 from zone_group_ros.batch.aggregate import aggregate
 from zone_group_ros.batch.jobs import BatchOptions, Job, options_digest
+from zone_group_ros.batch.render import write_csv
 from zone_group_ros.batch.settings import setting_label
-from zone_group_ros.batch.work import THREAD_ENV, failed_entry, run_job
+from zone_group_ros.batch.work import THREAD_ENV, check_local_gpu, failed_entry, run_job
 from zone_group_ros.errors import BatchError
 
 RESULTS_JSON = 'results.json'
+RESULTS_CSV = 'results.csv'
 RESULTS_DIR = 'results'
 BATCH_JSON = 'batch.json'
 
 #: Environment defaults of a Ray started here. No usage statistics are sent anywhere (Ray would report to its
 #: developers' server by default). The raylet waits this long (ms) for its dashboard agent, a Python process, to
 #: start: Ray's 30 s default is too short on a loaded 2-core machine (seen here at load 10: 32 s, and the raylet
-#: aborts "timed out during startup").
-RAY_ENV_DEFAULTS = {'RAY_USAGE_STATS_ENABLED': '0', 'RAY_agent_register_timeout_ms': '300000'}
+#: aborts "timed out during startup"). Ray starts its workers at niceness 15 (``worker_niceness``): on a machine
+#: shared with other work they then get a small share of the CPUs, far less than the ``--serial`` reference at the
+#: user's own niceness (seen here: 2 niced workers at load 15 ran slower than 1 serial process), so a local Ray of
+#: this command runs its workers at 0, as the user asked for the work.
+RAY_ENV_DEFAULTS = {'RAY_USAGE_STATS_ENABLED': '0', 'RAY_agent_register_timeout_ms': '300000',
+                    'RAY_worker_niceness': '0'}
 
 WorkFn = Callable[[Job, BatchOptions], dict[str, Any]]
+#: CPUs a replay task declares by default: the launched detector, tracker (2 threads) and grouping nodes, the
+#: player and the recorder are busy at once, and a 2-core machine runs one replay at a time with them.
+REPLAY_CPUS = 2.0
 
 
 @dataclass(frozen=True)
@@ -64,7 +73,7 @@ class RayConfig:
     max_retries
         Retries of a task whose worker died (not of a failed input).
     cpus_per_task, gpus_per_task
-        Resources declared by each task.
+        Resources declared by each task (:meth:`for_options` derives them from the options).
     """
 
     address: str | None = None
@@ -72,6 +81,19 @@ class RayConfig:
     max_retries: int = 3
     cpus_per_task: float = 1.0
     gpus_per_task: float = 0.0
+
+    @classmethod
+    def for_options(cls, options: BatchOptions, *, cpus_per_task: float | None = None, gpus_per_task: float = 1.0,
+                    **kwargs: Any) -> RayConfig:
+        """The config whose tasks declare what a job of ``options`` uses: ``cpus_per_task`` CPUs (default 1, and
+        :data:`REPLAY_CPUS` for a replay, whose pipeline is several busy processes) and ``gpus_per_task`` GPUs
+        for a GPU backend on a GPU device (else none)."""
+        cpus = cpus_per_task if cpus_per_task is not None else (REPLAY_CPUS if options.replay else 1.0)
+        return cls(cpus_per_task=cpus, gpus_per_task=gpus_per_task if options.uses_gpu else 0.0, **kwargs)
+
+    def resources(self) -> dict[str, float]:
+        """What each task asks Ray for (``ray.remote`` options)."""
+        return {'num_cpus': self.cpus_per_task, 'num_gpus': self.gpus_per_task}
 
 
 @dataclass
@@ -139,6 +161,9 @@ class ResultStore:
                    'run': {**run, 'interrupted': outcome.interrupted, 'pending': pending,
                            'settings': list(dict.fromkeys(setting_label(j.setting) for j in jobs))}}
         _write_json(self.out / RESULTS_JSON, results)
+        tmp = self.out / f'.{RESULTS_CSV}.{os.getpid()}.tmp'
+        write_csv(tmp, inputs)
+        os.replace(tmp, self.out / RESULTS_CSV)
         return results
 
 
@@ -153,10 +178,9 @@ def run_serial(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[di
     """Run the jobs one after the other in this process; returns True if Ctrl-C stopped it."""
     for job in jobs:
         try:
-            entry = work(job, options)
-        except KeyboardInterrupt:
+            on_done(work(job, options))
+        except KeyboardInterrupt:  # in the work or while its entry is written (atomically: all or nothing)
             return True
-        on_done(entry)
     return False
 
 
@@ -190,8 +214,9 @@ def run_ray(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[dict[
 
     started = ray_init(config)
     try:
-        task = ray.remote(work).options(num_cpus=config.cpus_per_task, num_gpus=config.gpus_per_task,
-                                        max_retries=config.max_retries, retry_exceptions=False)
+        check_feasible(ray, config)
+        task = ray.remote(work).options(**config.resources(), max_retries=config.max_retries,
+                                        retry_exceptions=False)
         options_ref = ray.put(options)
         by_ref = {task.remote(job, options_ref): job for job in jobs}
         pending = list(by_ref)
@@ -208,6 +233,29 @@ def run_ray(jobs: Sequence[Job], options: BatchOptions, on_done: Callable[[dict[
     finally:
         if started:
             ray.shutdown()
+
+
+def check_feasible(ray: Any, config: RayConfig) -> None:
+    """Refuse a run whose tasks no Ray node can take (Ray would queue them and wait forever for, say, a GPU).
+
+    Raises
+    ------
+    BatchError
+        One line: what a task asks for and what the largest node has.
+    """
+    need = {'CPU': config.cpus_per_task, 'GPU': config.gpus_per_task}
+    try:
+        nodes = [n.get('Resources', {}) for n in ray.nodes() if n.get('Alive')]
+    except Exception:  # noqa: BLE001 - a Ray Client without node listing: the cluster's totals instead
+        nodes = [ray.cluster_resources()]
+    if any(all(node.get(k, 0.0) >= v for k, v in need.items() if v > 0) for node in nodes):
+        return
+    has = ', '.join(f'{max((n.get(k, 0.0) for n in nodes), default=0.0):g} {k}' for k in need)
+    asks = ', '.join(f'{v:g} {k}' for k, v in need.items() if v > 0)
+    hint = ('use --device cpu, or a Ray cluster with GPU nodes' if config.gpus_per_task > 0 else
+            'lower --cpus-per-task, or raise --num-cpus')
+    raise BatchError(f'no Ray node can run a task: each asks for {asks}, the largest node has {has}; {hint} '
+                     '(Ray would wait for them forever)')
 
 
 def _gather(ray: Any, ref: Any, job: Job) -> dict[str, Any]:
@@ -233,6 +281,8 @@ def run_batch(jobs: Sequence[Job], options: BatchOptions, out: Path, *, serial: 
     dict
         What was written to ``out/results.json`` (``run.interrupted`` is True after Ctrl-C).
     """
+    if serial:
+        check_local_gpu(options)
     store = ResultStore(out, options, resume)
     outcome = Outcome(entries=store.done(jobs) if resume else {})
     todo = [j for j in jobs if j.key not in outcome.entries]
