@@ -260,9 +260,9 @@ def test_wildcard_sections_match_as_rcl_does(tmp_path: Path, monkeypatch: pytest
     assert _pattern('/*_node').match('/grouping_node') and not _pattern('/*_node').match('/ns/grouping_node')
     assert _pattern('/ns/**/grouping_node').match('/ns/x/grouping_node')
     assert not _pattern('/grouping').match('/grouping_node')
-    # a wildcard section applies (and its names are not checked: it serves every node)
+    # a wildcard section applies (another node's parameter is fine in it: it serves every node)
     path = tmp_path / 'all.yaml'
-    path.write_text('/**:\n  ros__parameters:\n    not_mine: 1\n    eps_ratio: 2\n', encoding='utf-8')
+    path.write_text('/**:\n  ros__parameters:\n    tracker: kcf\n    eps_ratio: 2\n', encoding='utf-8')
     from zone_group_ros.ros.params_file import check_params_file_sections
 
     rclpy.init(args=['test', '--ros-args', '--params-file', str(path)], domain_id=DOMAIN)

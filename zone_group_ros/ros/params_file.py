@@ -1,12 +1,15 @@
 """Check the ``--params-file`` files of a node's ROS arguments, so that a bad one is one clear line.
 
 rcl parses these files inside ``rclpy.init`` and answers a bad one with an RCLError (a traceback in a node);
-a file that parses but names no section for this node, or a misspelled parameter in the node's own section, is
+a file that parses but names no section for this node, or a misspelled parameter (in a file or a ``-p``), is
 applied silently as nothing at all. :func:`check_params_files` runs before ``rclpy.init`` and names the file
 and the line of what is wrong (missing, unreadable, not UTF-8, YAML syntax, no ``ros__parameters`` mapping,
 a list at the top); :func:`check_params_file_sections` runs once the node is built and refuses a file with no
-section for the node (by its fully qualified name, with rcl's ``*`` / ``**`` wildcards) and, in a section that
-names the node exactly, a parameter the node does not declare. Parameter *values* are checked by the nodes.
+section for the node (by its fully qualified name, with rcl's ``*`` / ``**`` wildcards), in a section that
+names the node exactly a parameter the node does not declare, and (:func:`check_parameter_overrides`) any
+other override the node does not declare: a ``-p`` name, or a wildcard-section (``/**:``) name that no node of
+the package declares (a wildcard section serves several nodes, so another node's parameter is fine there).
+Parameter *values* are checked by the nodes.
 
 The file grammar is rcl_yaml_param_parser's: nested mappings of namespace and node names down to a
 ``ros__parameters`` mapping, whose nested mappings are dotted parameter names. PyYAML (already a dependency)
@@ -16,7 +19,7 @@ reads the files; its composed node tree gives the line numbers.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +27,7 @@ from typing import Any
 import yaml
 
 from zone_group_ros.errors import ConfigError
+from zone_group_ros.settings.spec import unknown_parameter_message
 
 PARAMS_KEY = 'ros__parameters'
 
@@ -182,5 +186,60 @@ def check_params_file_sections(node: Any, paths: Sequence[Path]) -> None:
                 continue
             unknown = [p for p in section.parameters if not node.has_parameter(p)]
             if unknown:
-                raise ConfigError(f"parameter file {path}, line {section.line}: {name} has no parameter "
-                                  f"{', '.join(unknown)}")
+                raise ConfigError(f'parameter file {path}, line {section.line}: '
+                                  f'{unknown_parameter_message(name, unknown, _declared(node))}')
+    check_parameter_overrides(node, paths)
+
+
+def _declared(node: Any) -> list[str]:
+    return sorted(node.get_parameters_by_prefix('').keys()) if hasattr(node, 'get_parameters_by_prefix') else []
+
+
+#: Override names that a node declares only for some topics (rclpy's QoS overrides): not refused in a wildcard
+#: section, which may well serve a node without that topic.
+_PER_TOPIC_PREFIXES = ('qos_overrides.',)
+
+
+def package_parameter_names() -> set[str]:
+    """Every parameter a node of the package declares (the documented tables, ``ros/param_docs.py``), and
+    ``use_sim_time``: the names a wildcard section may hold for some other node."""
+    from zone_group_ros.ros.param_docs import tables
+
+    return {'use_sim_time'}.union(*(set(table) for _, _, table in tables()))
+
+
+def check_parameter_overrides(node: Any, paths: Sequence[Path],
+                              known: Callable[[], Iterable[str]] = package_parameter_names) -> None:
+    """Refuse a parameter override (``-p name:=value``, a parameter file's entry) that the built node does not
+    declare: rclpy keeps such an override silently and the node runs with its default.
+
+    A name that only a wildcard section (``/**:``, ``/*_node:``) of the node's parameter files sets is accepted
+    when another node of the package declares it (``known()``), or is a per-topic QoS override, since such a
+    section serves several nodes; every other unknown name is refused, with the closest declared name.
+
+    Raises
+    ------
+    ConfigError
+        ``/tracker_node has no parameter keyframe_intervall (did you mean keyframe_interval?)``, or for a
+        wildcard section ``parameter file F, line 1: /** sets keyframe_intervall, which no node declares ...``.
+    """
+    overrides = getattr(node, '_parameter_overrides', None)  # rclpy: every override that applies to this node
+    unknown = [n for n in (overrides or {}) if not node.has_parameter(n)]
+    if not unknown:
+        return
+    name = node.get_fully_qualified_name()
+    wild: dict[str, tuple[Path, Section]] = {}
+    for path in paths:
+        for section in read_sections(path):
+            if '*' in section.path and _pattern(section.path).match(name):
+                wild.update({p: (path, section) for p in section.parameters if p not in wild})
+    direct = [n for n in unknown if n not in wild]
+    if direct:
+        raise ConfigError(f'{unknown_parameter_message(name, direct, _declared(node))}; an unknown name is '
+                          f'refused (rclpy would ignore it and run with the default)')
+    names = set(known())
+    strays = [n for n in unknown if n not in names and not n.startswith(_PER_TOPIC_PREFIXES)]
+    if strays:
+        path, section = wild[strays[0]]
+        raise ConfigError(f'parameter file {path}, line {section.line}: {section.path} sets '
+                          f'{unknown_parameter_message("", strays, sorted(names))}')

@@ -19,8 +19,9 @@ when its description says "read at start-up", and a number with neither bound sa
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
@@ -277,6 +278,16 @@ def validate(table: ParamTable, values: Mapping[str, Any]) -> dict[str, Any]:
             if problem is not None:
                 raise ConfigError(problem)
     return out
+
+
+def unknown_parameter_message(owner: str, names: Sequence[str], known: Iterable[str]) -> str:
+    """The one wording of an unknown parameter name, with the closest known name when one is close:
+    ``/tracker_node has no parameter keyframe_intervall (did you mean keyframe_interval?)``; without an
+    ``owner``: ``keyframe_intervall, which no node declares (did you mean keyframe_interval?)``."""
+    listed = ', '.join(names)
+    text = f'{owner} has no parameter {listed}' if owner else f'{listed}, which no node declares'
+    close = difflib.get_close_matches(names[0], list(known), n=1, cutoff=0.75) if names else []
+    return f'{text} (did you mean {close[0]}?)' if close else text
 
 
 def seconds(name: str, default: float, description: str, *, zero_ok: bool = False,
