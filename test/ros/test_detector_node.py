@@ -146,7 +146,7 @@ def test_raw_images_hog_keyframes_and_bad_images(processes: Processes, driver: D
     bad_length = raw_msg(90, people_image())
     bad_length.data = bad_length.data[:-5]
     bad_encoding = raw_msg(91, people_image())
-    bad_encoding.encoding = 'yuv422'
+    bad_encoding.encoding = 'nv12'  # planar 4:2:0: not decoded
     n_frames = 8
     for i in range(n_frames):
         pub.publish(raw_msg(i, people_image(shift=2 * i)))

@@ -28,7 +28,9 @@ def test_error_class_is_a_zone_group_error() -> None:
 
 
 def test_supported_encodings() -> None:
-    assert SUPPORTED_ENCODINGS == ('8UC1', '8UC3', '8UC4', 'bgr8', 'bgra8', 'mono16', 'mono8', 'rgb8', 'rgba8')
+    assert SUPPORTED_ENCODINGS == ('16UC1', '8UC1', '8UC3', '8UC4', 'bayer_bggr8', 'bayer_gbrg8', 'bayer_grbg8',
+                                   'bayer_rggb8', 'bgr8', 'bgra8', 'mono16', 'mono8', 'rgb8', 'rgba8', 'uyvy',
+                                   'yuv422', 'yuv422_yuy2', 'yuyv')
 
 
 def test_bgr8_round_trip_owns_memory() -> None:
@@ -85,9 +87,9 @@ def test_list_payload_is_accepted() -> None:
 
 
 def test_unknown_encoding() -> None:
-    with pytest.raises(ImageDecodeError, match=r"^unsupported encoding 'yuv422' \(supported: 8UC1, 8UC3, 8UC4, "
-                                               r'bgr8, bgra8, mono16, mono8, rgb8, rgba8\)$'):
-        decode_raw(b'\0' * 40, 'yuv422', 5, 4, 10)
+    with pytest.raises(ImageDecodeError, match=r"^unsupported encoding 'nv12' \(supported: 16UC1, 8UC1, 8UC3, "
+                                               r'8UC4, bayer_bggr8, .*, yuv422_yuy2, yuyv\)$'):
+        decode_raw(b'\0' * 40, 'nv12', 5, 4, 10)
 
 
 def test_empty_encoding() -> None:

@@ -20,7 +20,9 @@ from zone_group_ros.errors import ImageDecodeError
 
 ImageBytes = bytes | bytearray | memoryview | array
 
-# encoding -> (channels, bytes per channel, cv2 conversion to BGR or None when already BGR)
+# encoding -> (channels, bytes per channel, cv2 conversion to BGR or None when already BGR). Packed YUV 4:2:2 has
+# 2 bytes per pixel (channels 2); a Bayer mosaic 1. ROS's ``yuv422`` is UYVY (sensor_msgs image_encodings.h); the
+# Bayer codes are cv_bridge's (OpenCV names a pattern by the second row's first two pixels: RGGB is BayerBG).
 _RAW_ENCODINGS: Final[dict[str, tuple[int, int, int | None]]] = {
     'bgr8': (3, 1, None),
     '8UC3': (3, 1, None),
@@ -31,7 +33,19 @@ _RAW_ENCODINGS: Final[dict[str, tuple[int, int, int | None]]] = {
     '8UC4': (4, 1, cv2.COLOR_BGRA2BGR),
     'rgba8': (4, 1, cv2.COLOR_RGBA2BGR),
     'mono16': (1, 2, cv2.COLOR_GRAY2BGR),
+    '16UC1': (1, 2, cv2.COLOR_GRAY2BGR),
+    'yuv422': (2, 1, cv2.COLOR_YUV2BGR_UYVY),
+    'uyvy': (2, 1, cv2.COLOR_YUV2BGR_UYVY),
+    'yuv422_yuy2': (2, 1, cv2.COLOR_YUV2BGR_YUY2),
+    'yuyv': (2, 1, cv2.COLOR_YUV2BGR_YUY2),
+    'bayer_rggb8': (1, 1, cv2.COLOR_BayerBG2BGR),
+    'bayer_bggr8': (1, 1, cv2.COLOR_BayerRG2BGR),
+    'bayer_gbrg8': (1, 1, cv2.COLOR_BayerGR2BGR),
+    'bayer_grbg8': (1, 1, cv2.COLOR_BayerGB2BGR),
 }
+#: Encodings whose pixels must be converted before a resize (neighbouring bytes are different colours).
+_CONVERT_FIRST: Final[frozenset[str]] = frozenset(
+    e for e, (channels, _, _) in _RAW_ENCODINGS.items() if channels == 2 or e.startswith('bayer_'))
 
 SUPPORTED_ENCODINGS: Final[tuple[str, ...]] = tuple(sorted(_RAW_ENCODINGS))
 
@@ -59,13 +73,15 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
     data
         The pixel bytes (``msg.data``: rclpy gives an ``array.array('B')``).
     encoding
-        One of ``SUPPORTED_ENCODINGS`` (bgr8, rgb8, mono8, bgra8, rgba8, mono16 and the 8UC1/8UC3/8UC4 aliases).
+        One of ``SUPPORTED_ENCODINGS``: bgr8, rgb8, mono8, bgra8, rgba8 (and the 8UC1/8UC3/8UC4 aliases), mono16
+        and 16UC1 (to 8 bits by the high byte), yuv422 (UYVY; alias uyvy) and yuv422_yuy2 (alias yuyv), and the
+        8-bit Bayer mosaics bayer_rggb8, bayer_bggr8, bayer_gbrg8, bayer_grbg8 (demosaiced by OpenCV).
     width, height
         Image size in pixels.
     step
         Row length in bytes; may exceed ``width`` x bytes per pixel (row padding, which is dropped).
     is_bigendian
-        Byte order of 16-bit encodings (mono16 is scaled to 8 bits by keeping the high byte).
+        Byte order of 16-bit encodings (mono16 / 16UC1 are scaled to 8 bits by keeping the high byte).
     scale
         Resize by this factor (0 < scale <= 1, INTER_AREA) straight from the message buffer: one pass, no full-size
         copy (the tracker's path).
@@ -78,15 +94,21 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
     Raises
     ------
     ImageDecodeError
-        On an unsupported encoding, a non-positive size, a step shorter than a row, or a data length other
-        than ``step * height``.
+        On an unsupported encoding, a non-positive size (or more than MAX_PIXELS), a step shorter than a row,
+        a data length other than ``step * height``, an odd width for YUV 4:2:2, or a Bayer image under 2x2.
     """
     if encoding not in _RAW_ENCODINGS:
         raise ImageDecodeError(
-            f"unsupported encoding '{encoding}' (supported: {', '.join(SUPPORTED_ENCODINGS)})")
+            f"unsupported encoding {encoding[:40]!r} (supported: {', '.join(SUPPORTED_ENCODINGS)})")
     if width <= 0 or height <= 0:
         raise ImageDecodeError(f'image size {width}x{height} is not positive')
+    if width * height > MAX_PIXELS:
+        raise ImageDecodeError(f'image size {width}x{height} is more than {MAX_PIXELS} pixels')
     channels, depth, conversion = _RAW_ENCODINGS[encoding]
+    if channels == 2 and width % 2:
+        raise ImageDecodeError(f'{encoding} needs an even width (two pixels share their U and V), got {width}')
+    if encoding.startswith('bayer_') and (width < 2 or height < 2):
+        raise ImageDecodeError(f'{encoding} needs at least 2x2 pixels, got {width}x{height}')
     row_bytes = width * channels * depth
     if step < row_bytes:
         raise ImageDecodeError(
@@ -102,6 +124,9 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
         pixels = rows.reshape(height, width, 2)[:, :, high]
     else:
         pixels = rows.reshape(height, width, channels) if channels > 1 else rows.reshape(height, width)
+    if encoding in _CONVERT_FIRST and conversion is not None:
+        pixels = cv2.cvtColor(np.ascontiguousarray(pixels), conversion)  # type: ignore[assignment]
+        conversion = None
     if scale < 1.0:
         size = (max(1, int(round(width * scale))), max(1, int(round(height * scale))))
         small = cv2.resize(pixels, size, interpolation=cv2.INTER_AREA)  # reads the view, writes a new array
