@@ -237,7 +237,7 @@ def test_errors(tmp_path: Path) -> None:
         OnnxYoloDetector(weights_path=good, score_threshold=float('nan'))
     with pytest.raises(ConfigError, match=r'^nms_iou must be in \(0, 1\], got inf$'):
         OnnxYoloDetector(weights_path=good, nms_iou=float('inf'))
-    with pytest.raises(ConfigError, match=r'^input_size must be an integer >= 0, got -1$'):
+    with pytest.raises(ConfigError, match=r'^input_size must be an integer in \[0, 4096\], got -1$'):
         OnnxYoloDetector(weights_path=good, input_size=-1)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Final
 
 from zone_group_ros.detection.base import (
@@ -16,7 +17,7 @@ from zone_group_ros.detection.fasterrcnn import FasterRCNNDetector
 from zone_group_ros.detection.hog import HOGDetector
 from zone_group_ros.detection.onnx_yolo import OnnxYoloDetector
 from zone_group_ros.detection.ssdlite import SSDLiteDetector
-from zone_group_ros.errors import ConfigError
+from zone_group_ros.errors import ConfigError, DetectorError
 
 # ---------------------------------------------------------------------------------------------------------------
 # Factory
@@ -27,6 +28,10 @@ _FACTORIES: Final[dict[str, Callable[..., Detector]]] = {
     'onnx': OnnxYoloDetector,
     'ssdlite': SSDLiteDetector,
 }
+
+
+#: The backend parameters that name a model file (checked to be a file, not a directory, before a backend loads).
+MODEL_FILE_PARAMETERS: Final[tuple[str, ...]] = ('weights_path', 'model_path')
 
 
 def backend_parameters(name: str) -> tuple[str, ...]:
@@ -51,7 +56,7 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
     ConfigError
         On an unknown backend, a parameter the backend does not take, or an invalid value.
     DetectorError
-        When the backend cannot be built (missing or unusable model file, torch or an execution provider not
+        When the backend cannot be built (missing, unusable or directory model file, torch or an execution provider not
         installed, bad weights).
     """
     accepted = backend_parameters(name)
@@ -61,4 +66,8 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
                           f"(it takes: {', '.join(accepted)})")
     if params.get('score_threshold', 0.0) is None:
         params['score_threshold'] = DEFAULT_SCORE_THRESHOLDS[name]
+    for key in MODEL_FILE_PARAMETERS:
+        path = Path(str(params.get(key) or ''))
+        if str(path) not in ('', '.', 'none') and path.exists() and not path.is_file():
+            raise DetectorError(f'{key} {path} exists but is not a file (a directory?): give the model file itself')
     return _FACTORIES[name](**params)

@@ -56,6 +56,11 @@ PAD_VALUE: Final[int] = 114
 MAX_NMS: Final[int] = 30000
 #: Largest stride of the YOLO heads: a dynamic model's input side must be a multiple of it.
 DEFAULT_STRIDE: Final[int] = 32
+#: Largest input side (pixels): 4096 x 4096 x 3 float32 is a 200 MB blob, far more than any exported YOLO model
+#: is trained for (640, 1280); beyond it a typo (65536) would be a memory error instead of a clear refusal.
+MAX_INPUT_SIZE: Final[int] = 4096
+#: Largest metadata ``stride`` accepted (YOLO heads use 8..64).
+MAX_STRIDE: Final[int] = 1024
 #: The 80 COCO class names in the order of Ultralytics' ``coco.yaml`` (class id = index). Written out rather than
 #: taken from torchvision's 91-entry list because torch is an optional dependency.
 COCO80: Final[tuple[str, ...]] = (
@@ -159,9 +164,28 @@ def metadata_names(meta: dict[str, str], source: str) -> tuple[str, ...] | None:
         raise DetectorError(f"{source}: metadata 'names' is not a Python literal: {text[:80]!r}") from exc
     if isinstance(value, (list, tuple)):
         value = dict(enumerate(value))
-    if not isinstance(value, dict) or sorted(value) != list(range(len(value))):
+    if not isinstance(value, dict) or not all(type(k) is int for k in value) \
+            or sorted(value) != list(range(len(value))):
         raise DetectorError(f"{source}: metadata 'names' must map class ids 0..C-1 to names, got {text[:80]!r}")
     return tuple(str(value[i]) for i in range(len(value)))
+
+
+def metadata_stride(meta: dict[str, str], source: str) -> int:
+    """The model's largest stride from Ultralytics' ``stride`` metadata (``'32'``); DEFAULT_STRIDE when absent.
+
+    Raises
+    ------
+    DetectorError
+        When the entry is there but is not an integer in [1, MAX_STRIDE].
+    """
+    text = meta.get('stride')
+    if text is None:
+        return DEFAULT_STRIDE
+    value = text.strip()
+    if not value.isdigit() or not 1 <= int(value) <= MAX_STRIDE:  # isdigit: also refuses '-1', '1e9', '8.5'
+        raise DetectorError(f"{source}: metadata 'stride' must be an integer in [1, {MAX_STRIDE}], got "
+                            f'{text[:40]!r}')
+    return int(value)
 
 
 class OnnxYoloDetector(Configurable):
@@ -207,8 +231,8 @@ class OnnxYoloDetector(Configurable):
         check_iou('nms_iou', nms_iou)
         if layout not in LAYOUTS:
             raise ConfigError(f"layout must be one of {', '.join(LAYOUTS)}, got '{layout}'")
-        if isinstance(input_size, bool) or not isinstance(input_size, int) or input_size < 0:
-            raise ConfigError(f'input_size must be an integer >= 0, got {input_size!r}')
+        if isinstance(input_size, bool) or not isinstance(input_size, int) or not 0 <= input_size <= MAX_INPUT_SIZE:
+            raise ConfigError(f'input_size must be an integer in [0, {MAX_INPUT_SIZE}], got {input_size!r}')
         if num_threads < 0:
             raise ConfigError(f'num_threads must be >= 0, got {num_threads}')
         if isinstance(class_names, str):
@@ -218,7 +242,8 @@ class OnnxYoloDetector(Configurable):
             raise ConfigError('the onnx backend needs weights_path: the exported .onnx model file')
         self.model_path = Path(weights_path)
         if not self.model_path.is_file():
-            raise DetectorError(f'ONNX model file {self.model_path} does not exist')
+            what = 'exists but is not a file (a directory?)' if self.model_path.exists() else 'does not exist'
+            raise DetectorError(f'ONNX model file {self.model_path} {what}')
         self.score_threshold = float(score_threshold)
         self.max_detections = int(max_detections)
         self.nms_iou = float(nms_iou)
@@ -271,6 +296,9 @@ class OnnxYoloDetector(Configurable):
             raise DetectorError(f'{self.model_path}: input {inp.name} has shape {shape}; expected [1, 3, H, W]')
         dtype = np.float16 if inp.type == 'tensor(float16)' else np.float32
         fixed_h, fixed_w = (d if isinstance(d, int) and d > 0 else None for d in shape[2:])
+        if max(fixed_h or 0, fixed_w or 0) > MAX_INPUT_SIZE:
+            raise DetectorError(f'{self.model_path}: input shape {shape} is larger than {MAX_INPUT_SIZE} pixels a '
+                                f'side')
         if fixed_h is not None and fixed_w is not None:
             if input_size and (input_size, input_size) != (fixed_w, fixed_h):
                 raise ConfigError(f'{self.model_path.name} takes a fixed {fixed_w}x{fixed_h} input; input_size '
@@ -280,7 +308,7 @@ class OnnxYoloDetector(Configurable):
             raise DetectorError(f'{self.model_path}: input shape {shape} has one fixed and one dynamic side; '
                                 f'export with both fixed or both dynamic')
         size = input_size or DEFAULT_DYNAMIC_SIZE
-        stride = int(meta.get('stride', DEFAULT_STRIDE)) if str(meta.get('stride', '')).isdigit() else DEFAULT_STRIDE
+        stride = metadata_stride(meta, self.model_path.name)
         if size % stride:
             raise ConfigError(f'input_size {size} is not accepted by {self.model_path.name}: it must be a multiple '
                               f'of the model stride {stride} (e.g. {max(stride, round(size / stride) * stride)})')
@@ -351,6 +379,9 @@ class OnnxYoloDetector(Configurable):
         allowed = None if not self.classes else [i for i, n in enumerate(self.class_names) if n in self.classes]
         if self.layout == 'end2end':
             rows = out[0].astype(np.float64)
+            raw_ids = rows[:, 5]
+            good_id = np.isfinite(raw_ids) & (raw_ids > -0.5) & (raw_ids < len(self.class_names) - 0.5)
+            rows = rows[good_id]  # a class id NaN, huge or negative is no class: the row is dropped
             boxes, scores, ids = rows[:, :4], rows[:, 4], rows[:, 5].round().astype(np.int64)
         else:
             pred = out[0]  # (4 + C, N)
@@ -365,7 +396,9 @@ class OnnxYoloDetector(Configurable):
         if allowed is not None:
             keep &= np.isin(ids, allowed)
         keep &= np.all(np.isfinite(boxes), axis=1) & np.isfinite(scores)
-        return boxes[keep], scores[keep], ids[keep]
+        # an empty or inverted box (negative width or height) is no detection, and in NMS it would suppress others
+        keep &= (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        return boxes[keep], np.minimum(scores[keep], 1.0), ids[keep]
 
     def _nms(self, boxes: FloatArray, scores: FloatArray, ids: NDArray[np.int64]) -> NDArray[np.intp]:
         order = np.argsort(-scores, kind='stable')[:MAX_NMS]

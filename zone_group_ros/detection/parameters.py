@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from typing import Any, Final
 
 from zone_group_ros.detection.base import BACKENDS, DEFAULT_BACKEND, DEFAULT_SCORE_THRESHOLDS, LIVE_SETTINGS
-from zone_group_ros.detection.onnx_yolo import LAYOUTS, parse_device
+from zone_group_ros.detection.onnx_yolo import LAYOUTS, MAX_INPUT_SIZE, parse_device
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.settings.spec import Check, ParamSpec, ParamTable
 
@@ -70,8 +70,8 @@ DETECTOR_PARAMETERS = ParamTable((
     ParamSpec('layout', 'auto', f"onnx: output layout, {', '.join(LAYOUTS)} (auto: [1, 4+C, N] is yolov8, "
               '[1, N, 6] end2end); read at start-up', choices=LAYOUTS, read_only=True),
     ParamSpec('input_size', 0, 'onnx: input side for a model with dynamic height and width, pixels, a multiple of '
-              '32, >= 0; 0: the model\'s fixed size, or 640 when dynamic; read at start-up', minimum=0,
-              read_only=True),
+              f'32, in [0, {MAX_INPUT_SIZE}]; 0: the model\'s fixed size, or 640 when dynamic; read at start-up',
+              minimum=0, maximum=MAX_INPUT_SIZE, read_only=True),
     ParamSpec('class_names', (), 'onnx: names of the model\'s classes by id; empty: the model\'s names metadata, '
               'else COCO\'s 80; read at start-up', kind='string_array', read_only=True),
     ParamSpec('nms_iou', 0.7, 'onnx (yolov8 layout): IoU above which the lower-scored box of a class is '
