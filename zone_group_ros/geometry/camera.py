@@ -30,6 +30,13 @@ from zone_group_ros.errors import GeometryError
 
 #: KITTI's colour cameras are 1.65 m above the ground (KITTI set-up description).
 KITTI_CAMERA_HEIGHT = 1.65
+#: Focal lengths a camera can have, pixels: a 1e-300 (or 1e30) focal length is a broken CameraInfo, not a lens.
+FOCAL_RANGE = (1.0, 1e6)
+#: Largest principal point coordinate and image side, pixels.
+MAX_PIXELS_SIDE = 1e6
+#: Largest distance of the camera from the frame ``P`` projects from (its translation column), metres: a stereo
+#: rig's baseline is well under a metre; 1e300 would put every ground point 1e297 m away.
+MAX_OFFSET = 100.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,7 +104,23 @@ class CameraModel:
         if self.fx <= 0 or self.fy <= 0:
             raise GeometryError(f'camera focal lengths must be positive, got fx={self.fx} fy={self.fy} (an '
                                 'all-zero CameraInfo K/P means an uncalibrated camera)')
-        object.__setattr__(self, 'offset', np.asarray(self.offset, dtype=np.float64).reshape(3))
+        low, high = FOCAL_RANGE
+        if not (low <= self.fx <= high and low <= self.fy <= high):
+            raise GeometryError(f'camera focal lengths must be in [{low:g}, {high:g}] pixels, got fx={self.fx} '
+                                f'fy={self.fy}')
+        if max(abs(self.cx), abs(self.cy)) > MAX_PIXELS_SIDE:
+            raise GeometryError(f'camera principal point must be within {MAX_PIXELS_SIDE:g} pixels, got '
+                                f'cx={self.cx} cy={self.cy}')
+        for name in ('width', 'height'):
+            side = getattr(self, name)
+            if isinstance(side, bool) or not isinstance(side, (int, np.integer)) or not 0 <= side <= MAX_PIXELS_SIDE:
+                raise GeometryError(f'camera image {name} must be an integer in [0, {MAX_PIXELS_SIDE:g}] pixels, '
+                                    f'got {side!r}')
+        offset = np.asarray(self.offset, dtype=np.float64).reshape(3)
+        if float(np.linalg.norm(offset)) > MAX_OFFSET:
+            raise GeometryError(f"CameraInfo P's translation puts the camera {float(np.linalg.norm(offset)):.3g} m "
+                                f'from its reference frame (at most {MAX_OFFSET:g} m)')
+        object.__setattr__(self, 'offset', offset)
         object.__setattr__(self, '_rotation', self.mounting.rotation)
 
     @property
@@ -128,10 +151,16 @@ class CameraModel:
                 raise GeometryError(f'CameraInfo P has non-finite values: {p_arr.reshape(-1).tolist()}')
             kk = p_arr[:, :3]
             _check_upper(kk, 'P')
-            offset = np.asarray(np.linalg.solve(kk, p_arr[:, 3]), dtype=np.float64)
+            try:
+                offset = np.asarray(np.linalg.solve(kk, p_arr[:, 3]), dtype=np.float64)
+            except np.linalg.LinAlgError:
+                raise GeometryError(f'CameraInfo P is singular: {p_arr.reshape(-1).tolist()}') from None
             return cls(float(kk[0, 0]), float(kk[1, 1]), float(kk[0, 2]), float(kk[1, 2]), mounting, offset,
                        int(width), int(height))
         if k_arr is None:
+            if p_arr is not None:
+                raise GeometryError('CameraInfo P is all zeros (uncalibrated camera) and K is missing: no ground '
+                                    'positions')
             raise GeometryError('no camera intrinsics: CameraInfo K and P are both missing')
         if not np.all(np.isfinite(k_arr)):
             raise GeometryError(f'CameraInfo K has non-finite values: {k_arr.reshape(-1).tolist()}')
@@ -164,8 +193,14 @@ class CameraModel:
 
         try:
             data = yaml.safe_load(Path(path).read_text(encoding='utf-8'))
-        except (OSError, yaml.YAMLError) as exc:
-            raise GeometryError(f'cannot read camera info {path}: {exc}') from None
+        except UnicodeDecodeError as exc:
+            raise GeometryError(f'cannot read camera info {path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} '
+                                f'at offset {exc.start}); expected a camera calibration YAML') from None
+        except OSError as exc:
+            raise GeometryError(f'cannot read camera info {path}: {exc.strerror or exc}') from None
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+            raise GeometryError(f'cannot read camera info {path}: not valid YAML: {problem}') from None
         if not isinstance(data, Mapping):
             raise GeometryError(f'{path}: not a camera info YAML mapping')
 
@@ -175,9 +210,9 @@ class CameraModel:
 
         try:
             return cls.from_matrices(entry('camera_matrix') or entry('k'), entry('projection_matrix') or entry('p'),
-                                     mounting, int(data.get('image_width', data.get('width', 0)) or 0),
-                                     int(data.get('image_height', data.get('height', 0)) or 0))
-        except (TypeError, ValueError) as exc:
+                                     mounting, _side(data, 'image_width', 'width', path),
+                                     _side(data, 'image_height', 'height', path))
+        except (TypeError, ValueError, OverflowError) as exc:
             raise GeometryError(f'{path}: {exc}') from None
 
     def with_mounting(self, mounting: Mounting) -> CameraModel:
@@ -228,6 +263,17 @@ class CameraModel:
         return np.stack([level[:, 2], -level[:, 0], -level[:, 1]], axis=1)
 
 
+def _side(data: Mapping[str, Any], key: str, alias: str, path: Path) -> int:
+    """An image side of a camera-info YAML: a whole number of pixels (``1.0e+400`` is refused, not an
+    OverflowError)."""
+    value = data.get(key, data.get(alias, 0)) or 0
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value != int(value) or not 0 <= value <= MAX_PIXELS_SIDE:
+        raise GeometryError(f'{path}: {key} must be a whole number of pixels in [0, {MAX_PIXELS_SIDE:g}], got '
+                            f'{value!r}')
+    return int(value)
+
+
 def _matrix(values: ArrayLike | None, shape: tuple[int, int], name: str) -> NDArray[np.float64] | None:
     if values is None:
         return None
@@ -243,9 +289,11 @@ def _matrix(values: ArrayLike | None, shape: tuple[int, int], name: str) -> NDAr
 
 
 def _check_upper(k: NDArray[np.float64], name: str) -> None:
-    if k[0, 0] <= 0 or k[1, 1] <= 0 or abs(k[2, 2] - 1.0) > 1e-6:
+    lower = max(abs(k[1, 0]), abs(k[2, 0]), abs(k[2, 1]))
+    if k[0, 0] <= 0 or k[1, 1] <= 0 or abs(k[2, 2] - 1.0) > 1e-6 or lower > 1e-6:
         raise GeometryError(f'CameraInfo {name} is not a pinhole intrinsic matrix (fx={k[0, 0]}, fy={k[1, 1]}, '
-                            f'[2,2]={k[2, 2]}; expected fx, fy > 0 and 1)')
+                            f'[2,2]={k[2, 2]}, below the diagonal {lower:g}; expected fx, fy > 0, 1 and zeros '
+                            f'below the diagonal)')
 
 
 def mounting_from_degrees(height: float, pitch_deg: float = 0.0, roll_deg: float = 0.0) -> Mounting:
