@@ -6,7 +6,9 @@ Subscribes ``input_topic`` (default ``/pedestrian_groups``, GroupArray) and publ
   valid ground position, a CYLINDER at it (diameter 2 x ``extent_radius``, ``cylinder_height`` tall, standing on the
   ground) and its id as TEXT_VIEW_FACING above it; a group that is no longer there (or lost its position) gets
   a DELETE of both. Frame = the message's ``ground_frame_id``, stamp = its header's. Namespaces ``groups`` and
-  ``group_ids``, marker id = group id.
+  ``group_ids``; marker id = group id, except that marker ids are int32 and group ids uint64: a group id that
+  does not fit (or whose number is taken) gets a free one (:class:`MarkerIds`; released once its DELETE is out),
+  so that ids 1 and 2**32 + 1 never share a marker.
 * ``image_markers_topic`` (default ``/pedestrian_groups/image_markers``, ``visualization_msgs/ImageMarker``): one
   closed LINE_STRIP per group box, in image pixels, header = the message's (Foxglove matches overlays to the
   image by stamp; RViz never displays ImageMarker: ros-visualization/rviz issue 125). ImageMarker has no text
@@ -15,7 +17,13 @@ Subscribes ``input_topic`` (default ``/pedestrian_groups``, GroupArray) and publ
 Ground positions in the camera's optical frame (y down) are drawn with the cylinder's axis along -y; in a
 base_footprint-style frame (z up) along z.
 
-``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn, markers published, and the callback
+Nothing that is not finite and sane is published: a group whose ground position is not finite (or farther than
+:data:`MAX_RANGE`) gets no 3-D markers, an ``extent_radius`` that is not finite or over :data:`MAX_RADIUS` is
+drawn at that cap, a box that is not finite (or over :data:`MAX_BOX` pixels) gets no overlay, and at most
+:data:`MAX_GROUPS` groups of one message are drawn; each of these is counted (``groups_skipped``) in
+``/diagnostics`` with a throttled warning.
+
+``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn, groups skipped, and the callback
 errors: the callback is guarded (``node_base.guard``), so that a message that cannot be drawn is logged, counted
 (``callback_errors.groups``) and the node goes on with the next.
 """
@@ -23,6 +31,7 @@ errors: the callback is guarded (``node_base.guard``), so that a message that ca
 from __future__ import annotations
 
 import colorsys
+import math
 from typing import Any
 
 from builtin_interfaces.msg import Duration
@@ -43,13 +52,97 @@ PARAMETERS = ParamTable((
               'at start-up', read_only=True),
     ParamSpec('image_markers_topic', '/pedestrian_groups/image_markers', 'box overlays for Foxglove '
               '(visualization_msgs/ImageMarker, one per group); read at start-up', read_only=True),
-    ParamSpec('cylinder_height', 1.8, 'height of a group cylinder, metres, > 0', minimum=0.0, exclusive_minimum=True),
-    ParamSpec('line_width', 2.0, 'box outline width in the image overlays, pixels, > 0', minimum=0.0,
-              exclusive_minimum=True),
+    ParamSpec('cylinder_height', 1.8, 'height of a group cylinder, metres, in (0, 100]', minimum=0.0,
+              exclusive_minimum=True, maximum=100.0),
+    ParamSpec('line_width', 2.0, 'box outline width in the image overlays, pixels, in (0, 100]', minimum=0.0,
+              exclusive_minimum=True, maximum=100.0),
 ))
 NS_GROUPS, NS_IDS, NS_BOXES = 'groups', 'group_ids', 'group_boxes'
 #: seconds between /diagnostics messages
 DIAGNOSTICS_PERIOD = 1.0
+#: metres: a ground position farther than this from the frame's origin is not drawn (a monocular camera cannot
+#: place anybody there; 1e300 would break a viewer)
+MAX_RANGE = 1e4
+#: metres: the largest radius a group cylinder is drawn with
+MAX_RADIUS = 100.0
+#: pixels: a box coordinate or side beyond this is not drawn
+MAX_BOX = 1e6
+#: groups of one message drawn at most (each is a published ImageMarker)
+MAX_GROUPS = 1000
+#: the marker ids handed out: ROS Marker.id is int32
+_MARKER_ID_LIMIT = 2 ** 31
+_WARN_PERIOD = 5.0
+
+
+class MarkerIds:
+    """Group id (uint64) -> marker id (int32, >= 0), one to one among the groups shown: a group id below 2**31
+    keeps its own number as marker id when that is free (the usual case: marker id = group id); any other (2**32
+    + 1, 2**64 - 1, or a number taken) gets the highest free marker id. The same while shown, free again once
+    released."""
+
+    def __init__(self) -> None:
+        self._ids: dict[int, int] = {}
+        self._used: set[int] = set()
+
+    def __contains__(self, gid: object) -> bool:
+        return gid in self._ids
+
+    def get(self, gid: int) -> int:
+        """The marker id of a group id (handed out on first use)."""
+        marker = self._ids.get(gid)
+        if marker is None:
+            if 0 <= gid < _MARKER_ID_LIMIT and gid not in self._used:
+                marker = gid
+            else:
+                marker = _MARKER_ID_LIMIT - 1
+                while marker in self._used:  # at most as many steps as groups shown
+                    marker -= 1
+            self._ids[gid] = marker
+            self._used.add(marker)
+        return marker
+
+    def release(self, gid: int) -> None:
+        """Free the marker id of a group id that is no longer shown."""
+        marker = self._ids.pop(gid, None)
+        if marker is not None:
+            self._used.discard(marker)
+
+    def keep_only(self, gids: set[int]) -> None:
+        """Release every group id but these."""
+        for gid in [g for g in self._ids if g not in gids]:
+            self.release(gid)
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def drawable_ground(g: Any) -> bool:
+    """Whether a group's ground position is there, finite and within MAX_RANGE."""
+    p = g.ground.position
+    return bool(g.ground.valid) and _finite(p.x, p.y, p.z) and math.hypot(p.x, p.y, p.z) <= MAX_RANGE
+
+
+def drawable_box(g: Any) -> bool:
+    """Whether a group's image box is finite and within MAX_BOX pixels."""
+    b = g.box
+    return _finite(b.x, b.y, b.width, b.height) and max(abs(b.x), abs(b.y), abs(b.width), abs(b.height)) <= MAX_BOX
+
+
+def insane(g: Any) -> bool:
+    """Whether something of a group cannot be drawn as it is (a valid ground position that is not drawable,
+    an extent_radius that is not finite or over MAX_RADIUS, a box that is not drawable)."""
+    r = float(g.extent_radius)
+    return (bool(g.ground.valid) and not drawable_ground(g)) or not (math.isfinite(r) and r <= MAX_RADIUS) \
+        or not drawable_box(g)
+
+
+def cylinder_diameter(extent_radius: float) -> float:
+    """The drawn diameter: 2 x extent_radius in [0.1, 2 x MAX_RADIUS] m (NaN: the smallest, inf: the cap)."""
+    r = float(extent_radius)
+    if math.isnan(r):
+        return 0.1
+    return min(max(2.0 * r, 0.1), 2.0 * MAX_RADIUS)
 
 
 def validate_values(values: dict[str, Any]) -> dict[str, Any]:
@@ -63,22 +156,29 @@ def group_color(gid: int, alpha: float = 0.6) -> ColorRGBA:
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(alpha))
 
 
-def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float) -> tuple[MarkerArray, set[int]]:
-    """The MarkerArray of one GroupArray and the set of ids it shows; ``previous`` are the ids shown before."""
+def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float,
+                  ids: MarkerIds | None = None) -> tuple[MarkerArray, set[int]]:
+    """The MarkerArray of one GroupArray and the set of group ids it shows; ``previous`` are the ids shown before.
+
+    ``ids`` gives the marker ids (a fresh :class:`MarkerIds` when None; the node keeps one): the ids of groups
+    that are gone are released after this message's DELETEs, so that no ADD in it reuses them.
+    """
+    ids = MarkerIds() if ids is None else ids
     out = MarkerArray()
     frame = msg.ground_frame_id or msg.header.frame_id
     z_up = bool(msg.ground_frame_id) and msg.ground_frame_id != msg.header.frame_id
     shown: set[int] = set()
-    for g in msg.groups:
-        if not g.ground.valid:
+    for g in list(msg.groups)[:MAX_GROUPS]:
+        if not drawable_ground(g):
             continue
         gid = int(g.id)
         shown.add(gid)
+        marker_id = ids.get(gid)
         p = g.ground.position
-        cyl = Marker(header=msg.header, ns=NS_GROUPS, id=gid, type=Marker.CYLINDER, action=Marker.ADD)
+        cyl = Marker(header=msg.header, ns=NS_GROUPS, id=marker_id, type=Marker.CYLINDER, action=Marker.ADD)
         cyl.header.frame_id = frame
         cyl.lifetime = Duration()
-        d = max(2.0 * float(g.extent_radius), 0.1)
+        d = cylinder_diameter(g.extent_radius)
         cyl.scale.x = cyl.scale.y = d
         cyl.scale.z = float(cylinder_height)
         cyl.pose.position.x, cyl.pose.position.y, cyl.pose.position.z = p.x, p.y, p.z
@@ -89,7 +189,7 @@ def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float) -
             cyl.pose.position.y = p.y - cylinder_height / 2.0
             cyl.pose.orientation.x = cyl.pose.orientation.w = 0.7071067811865476
         cyl.color = group_color(gid)
-        text = Marker(header=msg.header, ns=NS_IDS, id=gid, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
+        text = Marker(header=msg.header, ns=NS_IDS, id=marker_id, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
                       text=str(gid))
         text.header.frame_id = frame
         text.scale.z = 0.5
@@ -102,21 +202,28 @@ def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float) -
         text.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
         out.markers += [cyl, text]
     for gid in sorted(previous - shown):
+        if gid not in ids:  # shown with another MarkerIds: nothing of ours to delete
+            continue
         for ns in (NS_GROUPS, NS_IDS):
-            gone = Marker(header=msg.header, ns=ns, id=gid, action=Marker.DELETE)
+            gone = Marker(header=msg.header, ns=ns, id=ids.get(gid), action=Marker.DELETE)
             gone.header.frame_id = frame
             out.markers.append(gone)
+        ids.release(gid)
     return out, shown
 
 
-def box_overlays(msg: GroupArray, line_width: float) -> list[ImageMarker]:
-    """One closed LINE_STRIP ImageMarker per group box (pixels), header = the message's."""
+def box_overlays(msg: GroupArray, line_width: float, ids: MarkerIds | None = None) -> list[ImageMarker]:
+    """One closed LINE_STRIP ImageMarker per drawable group box (pixels, :func:`drawable_box`), header = the
+    message's; marker ids from ``ids`` (the node's: the same as the group's 3-D markers), else the index."""
     overlays = []
-    for g in msg.groups:
+    for index, g in enumerate(list(msg.groups)[:MAX_GROUPS]):
+        if not drawable_box(g):
+            continue
         b = g.box
         corners = [(b.x, b.y), (b.x + b.width, b.y), (b.x + b.width, b.y + b.height), (b.x, b.y + b.height),
                    (b.x, b.y)]
-        m = ImageMarker(header=msg.header, ns=NS_BOXES, id=int(g.id) % 2**31, type=ImageMarker.LINE_STRIP,
+        marker_id = index if ids is None else ids.get(int(g.id))
+        m = ImageMarker(header=msg.header, ns=NS_BOXES, id=marker_id, type=ImageMarker.LINE_STRIP,
                         action=ImageMarker.ADD, scale=float(line_width), filled=0,
                         outline_color=group_color(int(g.id), 1.0),
                         points=[Point(x=float(x), y=float(y), z=0.0) for x, y in corners])
@@ -134,8 +241,12 @@ class MarkersNode(Node):
         watch_parameters(self, self._values, PARAMETERS)
         v = self._values
         self._shown: set[int] = set()
+        self._marker_ids = MarkerIds()   # 3-D markers (released with their DELETE)
+        self._box_ids = MarkerIds()      # image overlays (released when the group leaves the message)
         self.messages_in = 0
         self.messages_drawn = 0
+        self.groups_not_drawable = 0     # not finite or not sane (see the module docstring)
+        self.groups_over_limit = 0       # beyond MAX_GROUPS in one message
         self.callback_errors = callback_errors(self)
         self._markers_pub = self.create_publisher(MarkerArray, v['markers_topic'], 10)
         self._image_pub = self.create_publisher(ImageMarker, v['image_markers_topic'], 100)
@@ -146,16 +257,29 @@ class MarkersNode(Node):
 
     def _on_groups(self, msg: GroupArray) -> None:
         self.messages_in += 1
-        markers, self._shown = group_markers(msg, self._shown, float(self._values['cylinder_height']))
+        over = max(0, len(msg.groups) - MAX_GROUPS)
+        bad = sum(1 for g in list(msg.groups)[:MAX_GROUPS] if insane(g))
+        if over or bad:
+            self.groups_over_limit += over
+            self.groups_not_drawable += bad
+            self.get_logger().warning(
+                f'{bad} group(s) with values that are not finite or not sane drawn in part or not at all, '
+                f'{over} beyond {MAX_GROUPS} a message not drawn ({self.groups_not_drawable} and '
+                f'{self.groups_over_limit} so far)', throttle_duration_sec=_WARN_PERIOD)
+        markers, self._shown = group_markers(msg, self._shown, float(self._values['cylinder_height']),
+                                             self._marker_ids)
         if markers.markers:
             self._markers_pub.publish(markers)
-        for overlay in box_overlays(msg, float(self._values['line_width'])):
+        overlays = box_overlays(msg, float(self._values['line_width']), self._box_ids)
+        self._box_ids.keep_only({int(g.id) for g in list(msg.groups)[:MAX_GROUPS]})
+        for overlay in overlays:
             self._image_pub.publish(overlay)
         self.messages_drawn += 1
 
     def _report(self) -> None:
         values = {'input_topic': str(self._values['input_topic']), 'messages_in': str(self.messages_in),
-                  'messages_drawn': str(self.messages_drawn), **self.callback_errors.values()}
+                  'messages_drawn': str(self.messages_drawn), 'groups_not_drawable': str(self.groups_not_drawable),
+                  'groups_over_limit': str(self.groups_over_limit), **self.callback_errors.values()}
         new_errors = self.callback_errors.new_since_last_report()
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if new_errors else DiagnosticStatus.OK,
