@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Final
@@ -160,11 +161,11 @@ def metadata_names(meta: dict[str, str], source: str) -> tuple[str, ...] | None:
         return None
     try:
         value = ast.literal_eval(text)
-    except (ValueError, SyntaxError) as exc:
+    except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError) as exc:  # '[' * 10000: recursion
         raise DetectorError(f"{source}: metadata 'names' is not a Python literal: {text[:80]!r}") from exc
     if isinstance(value, (list, tuple)):
         value = dict(enumerate(value))
-    if not isinstance(value, dict) or not all(type(k) is int for k in value) \
+    if not isinstance(value, dict) or not all(type(k) is int and isinstance(v, str) for k, v in value.items()) \
             or sorted(value) != list(range(len(value))):
         raise DetectorError(f"{source}: metadata 'names' must map class ids 0..C-1 to names, got {text[:80]!r}")
     return tuple(str(value[i]) for i in range(len(value)))
@@ -182,7 +183,7 @@ def metadata_stride(meta: dict[str, str], source: str) -> int:
     if text is None:
         return DEFAULT_STRIDE
     value = text.strip()
-    if not value.isdigit() or not 1 <= int(value) <= MAX_STRIDE:  # isdigit: also refuses '-1', '1e9', '8.5'
+    if not re.fullmatch(r'[0-9]{1,5}', value) or not 1 <= int(value) <= MAX_STRIDE:  # '-1', '1e9', '8.5', '¹'
         raise DetectorError(f"{source}: metadata 'stride' must be an integer in [1, {MAX_STRIDE}], got "
                             f'{text[:40]!r}')
     return int(value)

@@ -36,7 +36,7 @@ FOCAL_RANGE = (1.0, 1e6)
 MAX_PIXELS_SIDE = 1e6
 #: Largest distance of the camera from the frame ``P`` projects from (its translation column), metres: a stereo
 #: rig's baseline is well under a metre; 1e300 would put every ground point 1e297 m away.
-MAX_OFFSET = 100.0
+MAX_OFFSET = 100.0  # along each axis
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,9 +117,10 @@ class CameraModel:
                 raise GeometryError(f'camera image {name} must be an integer in [0, {MAX_PIXELS_SIDE:g}] pixels, '
                                     f'got {side!r}')
         offset = np.asarray(self.offset, dtype=np.float64).reshape(3)
-        if float(np.linalg.norm(offset)) > MAX_OFFSET:
-            raise GeometryError(f"CameraInfo P's translation puts the camera {float(np.linalg.norm(offset)):.3g} m "
-                                f'from its reference frame (at most {MAX_OFFSET:g} m)')
+        distance = float(np.max(np.abs(offset)))  # not the norm: 1e300 squared overflows
+        if distance > MAX_OFFSET:
+            raise GeometryError(f"CameraInfo P's translation puts the camera {distance:.3g} m from its reference "
+                                f'frame along an axis (at most {MAX_OFFSET:g} m)')
         object.__setattr__(self, 'offset', offset)
         object.__setattr__(self, '_rotation', self.mounting.rotation)
 

@@ -36,6 +36,7 @@ UNBOUNDED = 'unbounded'
 #: and far inside what rclpy timers and Durations (int64 nanoseconds) and threading waits can hold.
 MAX_SECONDS = 1e6
 _NUMERIC = ('int', 'double', 'int_array', 'double_array')
+_INT64 = (-2 ** 63, 2 ** 63 - 1)
 _WHAT = {'bool': 'a boolean', 'int': 'an integer', 'double': 'a number', 'string': 'a string'}
 
 
@@ -160,6 +161,8 @@ class ParamSpec:
             ok = isinstance(value, bool)
         elif kind == 'int':
             ok = isinstance(value, int) and not isinstance(value, bool)
+            if ok and not _INT64[0] <= value <= _INT64[1]:  # what a ROS integer parameter can hold
+                raise ConfigError(f'{name} must be a 64-bit integer, got {value}')
         elif kind == 'double':
             ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         else:
@@ -167,7 +170,10 @@ class ParamSpec:
         if not ok:
             raise ConfigError(f'{name} must be {_WHAT[kind]}, got {value!r}')
         if kind == 'double':
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an integer beyond 1.8e308
+                value = math.inf if value > 0 else -math.inf
             if not math.isfinite(value):
                 raise ConfigError(f'{name} must be finite, got {value}')
         if kind in ('int', 'double') and not self._in_range(value):
