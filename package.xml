@@ -5,8 +5,9 @@
   <version>0.1.0</version>
   <description>
     Pedestrian group detection and tracking for vehicles: zone-based clustering (Z-KMeans, Z-DBSCAN;
-    Chen, Banitaan and Maleki, IEEE Access 2023) of detected pedestrians, CSRT tracking of the groups
-    between detection keyframes, and dataset bag tools.
+    Chen, Banitaan and Maleki, IEEE Access 2023) of detected pedestrians, visual tracking of the groups
+    between detection keyframes (median-flow by default, OpenCV CSRT or KCF), ground positions, and dataset
+    bag tools.
   </description>
   <maintainer email="maintainers@zone-group-ros.dev">zone_group_ros maintainers</maintainer>
   <license>Apache-2.0</license>
@@ -15,11 +16,16 @@
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>rcl_interfaces</depend>
   <depend>builtin_interfaces</depend>
+  <depend>geometry_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>zone_group_msgs</depend>
+  <depend>visualization_msgs</depend>
 
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
@@ -28,7 +34,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Not in rosdep's base keys: install with pip (see requirements.txt). -->
-  <!-- rosbags, mcap, onnxruntime, opencv-contrib-python-headless (for CSRT) -->
+  <!-- rosbags, mcap, onnxruntime, opencv-contrib-python-headless (for CSRT and KCF) -->
 
   <test_depend>python3-pytest</test_depend>
 
