@@ -212,6 +212,22 @@ def test_12_a_camera_info_size_that_is_no_size(tmp_path: Path, capsys: pytest.Ca
     assert 'must be a whole number of pixels' in line
 
 
+@pytest.mark.parametrize(('extra', 'reason'), [
+    (['--person-height', 'nan'], '--person-height must be in [0.5, 3] m, got nan'),
+    (['--person-height', '1e308'], '--person-height must be in [0.5, 3] m'),
+    (['--ground-sigma', '1e308'], '--ground-sigma must be in [0, 45] degrees'),
+    (['--camera-height', '1e400'], 'camera height must be finite, got inf'),
+    (['--pitch', '89'], 'camera pitch must be within +-60 degrees'),
+    (['--out', '.'], 'cannot write .: Is a directory'),
+])
+def test_locate_options_out_of_range(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str],
+                                     reason: str) -> None:
+    calib, labels = _kitti_case(tmp_path, KITTI_P2)
+    line = one_error_line(capsys, 'locate', '--format', 'kitti', '--boxes', str(labels), '--calib', str(calib),
+                          '--out', str(tmp_path / 'o.csv'), *extra, command='locate')
+    assert reason in line
+
+
 @pytest.mark.parametrize('body', ['{', '- 1\n- 2\n', 'camera_matrix: {data: [a, b]}\n',
                                   'camera_matrix: {data: [1, 2, 3]}\n', 'camera_matrix: 5\n', '', '~\n',
                                   'projection_matrix: {data: [.inf, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0]}\n'])

@@ -8,7 +8,8 @@ int64 id
 # Bounding box in image pixels (see ImageBox for the frame convention).
 ImageBox box
 
-# Detector confidence in [0, 1]; 1.0 for ground truth.
+# Detector score: a confidence in [0, 1] for the ssdlite, fasterrcnn and onnx backends; the linear SVM's margin
+# (roughly -0.5 to 3) for hog; 1.0 for ground truth; 0 for a predicted pedestrian (see `predicted`).
 float32 score
 
 # Class name as the source names it, e.g. "person" (COCO), "Pedestrian" (KITTI), "1" (MOT class id).

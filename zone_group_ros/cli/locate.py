@@ -19,6 +19,11 @@ import math
 import sys
 from pathlib import Path
 
+#: --person-height bounds, metres: a child to the tallest box a standing person draws
+PERSON_HEIGHTS = (0.5, 3.0)
+#: --ground-sigma upper bound, degrees (beyond it the foot line carries no information anyway)
+MAX_GROUND_SIGMA = 45.0
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``locate`` options."""
@@ -63,6 +68,11 @@ def run(args: argparse.Namespace) -> int:
     for name, value in (('--pitch', args.pitch), ('--roll', args.roll), ('--ground-sigma', args.ground_sigma)):
         if not math.isfinite(value):
             raise ConfigError(f'{name} must be finite, got {value}')
+    if not 0.0 <= args.ground_sigma <= MAX_GROUND_SIGMA:
+        raise ConfigError(f'--ground-sigma must be in [0, {MAX_GROUND_SIGMA:g}] degrees, got {args.ground_sigma}')
+    if args.person_height is not None and not PERSON_HEIGHTS[0] <= args.person_height <= PERSON_HEIGHTS[1]:
+        raise ConfigError(f'--person-height must be in [{PERSON_HEIGHTS[0]:g}, {PERSON_HEIGHTS[1]:g}] m, got '
+                          f'{args.person_height}')
     mounting = mounting_from_degrees(height, args.pitch, args.roll)
     person = args.person_height if args.person_height is not None else (
         KITTI_PERSON_HEIGHT if args.format == 'kitti' else 1.70)
@@ -79,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
     located = locate_frames(kept, camera, cues, auto=auto)
     if located.boxes_in == 0:
         raise ConfigError(f'{args.boxes}: no pedestrian boxes to locate')
-    write_positions(args.out, located)
+    try:
+        write_positions(args.out, located)
+    except OSError as exc:  # a directory, no permission, a full disk
+        raise ConfigError(f'cannot write {args.out}: {exc.strerror or exc}') from None
     if located.calibration is not None:
         print(f'self-calibration: {located.calibration.describe()}', file=sys.stderr)
     if located.height_scale is not None and located.height_scale.boxes:
