@@ -142,6 +142,29 @@ def test_any_end2end_output_gives_only_sane_pedestrians(end2end_detector: OnnxYo
         assert 0.0 <= p.score <= 1.0 and p.class_name in end2end_detector.class_names
 
 
+@pytest.fixture(scope='module')
+def yolov8_detector(tmp_path_factory: pytest.TempPathFactory) -> OnnxYoloDetector:
+    path = tmp_path_factory.mktemp('onnx') / 'y.onnx'
+    return OnnxYoloDetector(weights_path=constant_model(path, yolov8_output([], 3, 40)), classes=(),
+                            class_names=('person', 'car', 'dog'))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.lists(_VALUES, min_size=7, max_size=7), max_size=40))
+def test_any_yolov8_output_gives_only_sane_pedestrians(yolov8_detector: OnnxYoloDetector,
+                                                       candidates: list[list[float]]) -> None:
+    out = np.zeros((1, 7, 40), np.float32)
+    if candidates:
+        out[0, :, :len(candidates)] = np.asarray(candidates, dtype=np.float32).T
+    yolov8_detector.infer = lambda blob: out  # type: ignore[method-assign]
+    people = yolov8_detector.detect(np.zeros((480, 640, 3), np.uint8))
+    assert len(people) <= len(candidates)
+    for p in people:
+        assert all(math.isfinite(v) for v in (p.box.x, p.box.y, p.box.w, p.box.h)) and p.box.w > 0 and p.box.h > 0
+        assert p.box.x >= 0 and p.box.x + p.box.w <= 640 + 1e-6 and p.box.y + p.box.h <= 480 + 1e-6
+        assert 0.0 <= p.score <= 1.0 and p.class_name in ('person', 'car', 'dog')
+
+
 # --- camera (cases 7-12) ------------------------------------------------------------------------------------------
 
 def test_07_translation_of_1e300_is_refused() -> None:
