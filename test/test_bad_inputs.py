@@ -90,11 +90,11 @@ def test_05_metadata_names_with_mixed_keys(tmp_path: Path) -> None:
 
 
 def test_06_weights_path_that_is_a_directory(tmp_path: Path) -> None:
-    with pytest.raises(DetectorError, match=r'exists but is not a file \(a directory\?\)'):
+    with pytest.raises(ConfigError, match=r'^weights_path .* exists but is not a file \(a directory\?\)'):
         make_detector('onnx', weights_path=str(tmp_path))
     with pytest.raises(DetectorError, match=r'exists but is not a file \(a directory\?\)'):
         OnnxYoloDetector(weights_path=tmp_path)
-    with pytest.raises(DetectorError, match=r'model_path .* exists but is not a file'):
+    with pytest.raises(ConfigError, match=r'^model_path .* exists but is not a file'):
         make_detector('ssdlite', model_path=str(tmp_path))
 
 
@@ -318,6 +318,9 @@ def test_13_markers_are_finite_whatever_the_groups_say() -> None:
     assert shown == {2, 3, 5, 6}
     assert all(_finite_marker(m) for m in markers.markers)
     assert max(m.scale.x for m in markers.markers) == pytest.approx(2 * mod.MAX_RADIUS)
+    tall, _ = mod.group_markers(msg, set(), 1e308)  # cylinder_height has no upper bound as a parameter
+    assert all(_finite_marker(m) for m in tall.markers) and max(m.scale.z for m in tall.markers) == mod.MAX_SIZE
+    assert all(o.scale == mod.MAX_SIZE for o in mod.box_overlays(msg, 1e308))
     overlays = mod.box_overlays(msg, 2.0)
     assert len(overlays) == 4  # the boxes of groups 4 (NaN) and 5 (1e300) are not drawn
     assert all(math.isfinite(pt.x) and math.isfinite(pt.y) for o in overlays for pt in o.points)

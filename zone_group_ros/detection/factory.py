@@ -17,7 +17,7 @@ from zone_group_ros.detection.fasterrcnn import FasterRCNNDetector
 from zone_group_ros.detection.hog import HOGDetector
 from zone_group_ros.detection.onnx_yolo import OnnxYoloDetector
 from zone_group_ros.detection.ssdlite import SSDLiteDetector
-from zone_group_ros.errors import ConfigError, DetectorError
+from zone_group_ros.errors import ConfigError
 
 # ---------------------------------------------------------------------------------------------------------------
 # Factory
@@ -54,9 +54,10 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
     Raises
     ------
     ConfigError
-        On an unknown backend, a parameter the backend does not take, or an invalid value.
+        On an unknown backend, a parameter the backend does not take, an invalid value, or a model file parameter
+        that names a directory.
     DetectorError
-        When the backend cannot be built (missing, unusable or directory model file, torch or an execution provider not
+        When the backend cannot be built (missing or unusable model file, torch or an execution provider not
         installed, bad weights).
     """
     accepted = backend_parameters(name)
@@ -69,5 +70,5 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
     for key in MODEL_FILE_PARAMETERS:
         path = Path(str(params.get(key) or ''))
         if str(path) not in ('', '.', 'none') and path.exists() and not path.is_file():
-            raise DetectorError(f'{key} {path} exists but is not a file (a directory?): give the model file itself')
+            raise ConfigError(f'{key} {path} exists but is not a file (a directory?): give the model file itself')
     return _FACTORIES[name](**params)

@@ -19,11 +19,11 @@ base_footprint-style frame (z up) along z.
 
 Nothing that is not finite and sane is published: a group whose ground position is not finite (or farther than
 :data:`MAX_RANGE`) gets no 3-D markers, an ``extent_radius`` that is not finite or over :data:`MAX_RADIUS` is
-drawn at that cap, a box that is not finite (or over :data:`MAX_BOX` pixels) gets no overlay, and at most
-:data:`MAX_GROUPS` groups of one message are drawn; each of these is counted (``groups_skipped``) in
-``/diagnostics`` with a throttled warning.
+drawn at that cap (``cylinder_height`` and ``line_width`` at :data:`MAX_SIZE`), a box that is not finite (or over
+:data:`MAX_BOX` pixels) gets no overlay, and at most :data:`MAX_GROUPS` groups of one message are drawn; these
+are counted (``groups_not_drawable``, ``groups_over_limit``) in ``/diagnostics`` with a throttled warning.
 
-``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn, groups skipped, and the callback
+``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn, groups not drawn, and the callback
 errors: the callback is guarded (``node_base.guard``), so that a message that cannot be drawn is logged, counted
 (``callback_errors.groups``) and the node goes on with the next.
 """
@@ -52,10 +52,9 @@ PARAMETERS = ParamTable((
               'at start-up', read_only=True),
     ParamSpec('image_markers_topic', '/pedestrian_groups/image_markers', 'box overlays for Foxglove '
               '(visualization_msgs/ImageMarker, one per group); read at start-up', read_only=True),
-    ParamSpec('cylinder_height', 1.8, 'height of a group cylinder, metres, in (0, 100]', minimum=0.0,
-              exclusive_minimum=True, maximum=100.0),
-    ParamSpec('line_width', 2.0, 'box outline width in the image overlays, pixels, in (0, 100]', minimum=0.0,
-              exclusive_minimum=True, maximum=100.0),
+    ParamSpec('cylinder_height', 1.8, 'height of a group cylinder, metres, > 0', minimum=0.0, exclusive_minimum=True),
+    ParamSpec('line_width', 2.0, 'box outline width in the image overlays, pixels, > 0', minimum=0.0,
+              exclusive_minimum=True),
 ))
 NS_GROUPS, NS_IDS, NS_BOXES = 'groups', 'group_ids', 'group_boxes'
 #: seconds between /diagnostics messages
@@ -65,6 +64,8 @@ DIAGNOSTICS_PERIOD = 1.0
 MAX_RANGE = 1e4
 #: metres: the largest radius a group cylinder is drawn with
 MAX_RADIUS = 100.0
+#: the largest cylinder height (metres) and box outline width (pixels) drawn, whatever the parameters say
+MAX_SIZE = 100.0
 #: pixels: a box coordinate or side beyond this is not drawn
 MAX_BOX = 1e6
 #: groups of one message drawn at most (each is a published ImageMarker)
@@ -164,6 +165,7 @@ def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float,
     that are gone are released after this message's DELETEs, so that no ADD in it reuses them.
     """
     ids = MarkerIds() if ids is None else ids
+    cylinder_height = min(float(cylinder_height), MAX_SIZE)
     out = MarkerArray()
     frame = msg.ground_frame_id or msg.header.frame_id
     z_up = bool(msg.ground_frame_id) and msg.ground_frame_id != msg.header.frame_id
@@ -224,7 +226,7 @@ def box_overlays(msg: GroupArray, line_width: float, ids: MarkerIds | None = Non
                    (b.x, b.y)]
         marker_id = index if ids is None else ids.get(int(g.id))
         m = ImageMarker(header=msg.header, ns=NS_BOXES, id=marker_id, type=ImageMarker.LINE_STRIP,
-                        action=ImageMarker.ADD, scale=float(line_width), filled=0,
+                        action=ImageMarker.ADD, scale=min(float(line_width), MAX_SIZE), filled=0,
                         outline_color=group_color(int(g.id), 1.0),
                         points=[Point(x=float(x), y=float(y), z=0.0) for x, y in corners])
         m.lifetime = Duration()

@@ -66,8 +66,7 @@ def render() -> str:
            '(`1.0`) also takes an integer (`eps_ratio: 2`, `-p rate:=2`): the nodes declare their doubles with '
            'dynamic typing and convert. Every double must be finite: NaN and inf are refused by name. A bad '
            '`--params-file` (missing, not UTF-8, YAML syntax, not in the `/node: ros__parameters:` form, no '
-           'section for the node, a parameter the node does not have in its own section), an unknown name (a `-p` '
-           'the node does not declare, a `/**:` entry no node declares), or a value of the wrong '
+           'section for the node, a parameter the node does not have in its own section) or a value of the wrong '
            'type or out of range ends the node at start-up with one `<node>: error: ...` line and exit status 1.',
            '']
     for node, what, table in tables():

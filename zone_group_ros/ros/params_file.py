@@ -1,19 +1,21 @@
 """Check the ``--params-file`` files of a node's ROS arguments, so that a bad one is one clear line.
 
 rcl parses these files inside ``rclpy.init`` and answers a bad one with an RCLError (a traceback in a node);
-a file that parses but names no section for this node, or a misspelled parameter (in a file or a ``-p``), is
+a file that parses but names no section for this node, or a misspelled parameter in the node's own section, is
 applied silently as nothing at all. :func:`check_params_files` runs before ``rclpy.init`` and names the file
 and the line of what is wrong (missing, unreadable, not UTF-8, YAML syntax, no ``ros__parameters`` mapping,
 a list at the top); :func:`check_params_file_sections` runs once the node is built and refuses a file with no
-section for the node (by its fully qualified name, with rcl's ``*`` / ``**`` wildcards), in a section that
-names the node exactly a parameter the node does not declare, and (:func:`check_parameter_overrides`) any
-other override the node does not declare: a ``-p`` name, or a wildcard-section (``/**:``) name that no node of
-the package declares (a wildcard section serves several nodes, so another node's parameter is fine there).
-Parameter *values* are checked by the nodes.
+section for the node (by its fully qualified name, with rcl's ``*`` / ``**`` wildcards) and, in a section that
+names the node exactly, a parameter the node does not declare. Parameter *values* are checked by the nodes.
 
 The file grammar is rcl_yaml_param_parser's: nested mappings of namespace and node names down to a
 ``ros__parameters`` mapping, whose nested mappings are dotted parameter names. PyYAML (already a dependency)
 reads the files; its composed node tree gives the line numbers.
+
+Names are checked beyond the files too (:func:`check_parameter_overrides`, run at the end of
+:func:`check_params_file_sections`): any override the built node does not declare is refused, since rclpy keeps
+it silently and the node runs with its default: a ``-p`` name, or a wildcard-section (``/**:``) name that no node
+of the package declares (a wildcard section serves several nodes, so another node's parameter is fine there).
 """
 
 from __future__ import annotations
