@@ -16,6 +16,9 @@ PACKAGE = Path(zone_group_ros.__file__).resolve().parent
 TOP_LEVEL = {'test_colcon.py', 'test_house.py', 'test_layers.py',
              'test_ros_free.py', 'test_setup.py', 'test_tree.py'}
 
+#: the whole-tree bad-input harness and the docs-truth check (issue 19 items 7 and 8)
+TOP_LEVEL |= {'test_bad_inputs.py', 'test_docs.py'}
+
 
 def misplaced(test_root: Path, package: Path) -> list[str]:
     """Test files whose folder is not a folder of the package (relative to ``test_root``), and stray top-level ones."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Final
 
 from zone_group_ros.detection.base import (
@@ -29,6 +30,10 @@ _FACTORIES: Final[dict[str, Callable[..., Detector]]] = {
 }
 
 
+#: The backend parameters that name a model file (checked to be a file, not a directory, before a backend loads).
+MODEL_FILE_PARAMETERS: Final[tuple[str, ...]] = ('weights_path', 'model_path')
+
+
 def backend_parameters(name: str) -> tuple[str, ...]:
     """The keyword parameters a backend accepts."""
     if name not in _FACTORIES:
@@ -49,7 +54,8 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
     Raises
     ------
     ConfigError
-        On an unknown backend, a parameter the backend does not take, or an invalid value.
+        On an unknown backend, a parameter the backend does not take, an invalid value, or a model file parameter
+        that names a directory.
     DetectorError
         When the backend cannot be built (missing or unusable model file, torch or an execution provider not
         installed, bad weights).
@@ -61,4 +67,8 @@ def make_detector(name: str = DEFAULT_BACKEND, **params: Any) -> Detector:
                           f"(it takes: {', '.join(accepted)})")
     if params.get('score_threshold', 0.0) is None:
         params['score_threshold'] = DEFAULT_SCORE_THRESHOLDS[name]
+    for key in MODEL_FILE_PARAMETERS:
+        path = Path(str(params.get(key) or ''))
+        if str(path) not in ('', '.', 'none') and path.exists() and not path.is_file():
+            raise ConfigError(f'{key} {path} exists but is not a file (a directory?): give the model file itself')
     return _FACTORIES[name](**params)

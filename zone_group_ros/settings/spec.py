@@ -19,8 +19,9 @@ when its description says "read at start-up", and a number with neither bound sa
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
@@ -35,6 +36,7 @@ UNBOUNDED = 'unbounded'
 #: and far inside what rclpy timers and Durations (int64 nanoseconds) and threading waits can hold.
 MAX_SECONDS = 1e6
 _NUMERIC = ('int', 'double', 'int_array', 'double_array')
+_INT64 = (-2 ** 63, 2 ** 63 - 1)
 _WHAT = {'bool': 'a boolean', 'int': 'an integer', 'double': 'a number', 'string': 'a string'}
 
 
@@ -159,6 +161,8 @@ class ParamSpec:
             ok = isinstance(value, bool)
         elif kind == 'int':
             ok = isinstance(value, int) and not isinstance(value, bool)
+            if ok and not _INT64[0] <= value <= _INT64[1]:  # what a ROS integer parameter can hold
+                raise ConfigError(f'{name} must be a 64-bit integer, got {value}')
         elif kind == 'double':
             ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         else:
@@ -166,7 +170,10 @@ class ParamSpec:
         if not ok:
             raise ConfigError(f'{name} must be {_WHAT[kind]}, got {value!r}')
         if kind == 'double':
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an integer beyond 1.8e308
+                value = math.inf if value > 0 else -math.inf
             if not math.isfinite(value):
                 raise ConfigError(f'{name} must be finite, got {value}')
         if kind in ('int', 'double') and not self._in_range(value):
@@ -277,6 +284,16 @@ def validate(table: ParamTable, values: Mapping[str, Any]) -> dict[str, Any]:
             if problem is not None:
                 raise ConfigError(problem)
     return out
+
+
+def unknown_parameter_message(owner: str, names: Sequence[str], known: Iterable[str]) -> str:
+    """The one wording of an unknown parameter name, with the closest known name when one is close:
+    ``/tracker_node has no parameter keyframe_intervall (did you mean keyframe_interval?)``; without an
+    ``owner``: ``keyframe_intervall, which no node declares (did you mean keyframe_interval?)``."""
+    listed = ', '.join(names)
+    text = f'{owner} has no parameter {listed}' if owner else f'{listed}, which no node declares'
+    close = difflib.get_close_matches(names[0], list(known), n=1, cutoff=0.75) if names else []
+    return f'{text} (did you mean {close[0]}?)' if close else text
 
 
 def seconds(name: str, default: float, description: str, *, zero_ok: bool = False,
