@@ -31,7 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--frames', type=int, default=150, help='frames of the synthetic scene (default 150)')
     parser.add_argument('--size', default='960x540', help='image size WxH (default 960x540)')
     parser.add_argument('--seed', type=int, default=0, help='scene seed (default 0)')
-    parser.add_argument('--detector', default='hog', help='detector backend: hog (default), ssdlite, fasterrcnn')
+    parser.add_argument('--detector', default='zone_hog',
+                        help='detector backend: zone_hog (default), hog, ssdlite, fasterrcnn, ground_truth')
     parser.add_argument('--method', help="grouping method (default: the config's, temporal in config/synthetic.yaml)")
     parser.add_argument('--rate', type=float, default=1.0, help='bag playback rate (default 1.0 = 10 fps)')
     parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
@@ -96,8 +97,14 @@ def run(args: argparse.Namespace) -> int:
     if launch.returncode != 0:
         raise ZoneGroupError(f'the pipeline failed (exit {launch.returncode}); node logs are in {out / "logs"}')
 
+    import yaml
+
+    grouping = (yaml.safe_load(params.read_text()) or {}).get('/grouping_node', {}).get('ros__parameters', {})
     summary = summarise(seq, labels, record, json.loads(stats_file.read_text()), out, seed=args.seed,
-                        detector=args.detector, method=args.method)
+                        detector=args.detector, method=args.method,
+                        horizon_ratio=float(grouping.get('horizon_ratio', 0.5)),
+                        camera_height=float(grouping.get('camera_height', 1.5)),
+                        camera_pitch_deg=float(grouping.get('camera_pitch', 0.0)))
     summary['timings'] = {**timings, 'total_s': round(time.monotonic() - started, 1)}
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     print(format_summary(summary))

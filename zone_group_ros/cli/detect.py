@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from zone_group_ros.detection.base import DEFAULT_BACKEND
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.types import Box, Pedestrian
 
@@ -39,10 +40,14 @@ def _size(text: str) -> tuple[int, int]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``zone-group detect``."""
     parser.add_argument('inputs', nargs='+', type=Path, help='MOT sequence folders or image files')
-    parser.add_argument('--backend', default='ssdlite', help='ssdlite (default), hog, fasterrcnn or onnx')
+    parser.add_argument('--backend', default=DEFAULT_BACKEND,
+                        help=f'{DEFAULT_BACKEND} (default), ssdlite, hog, fasterrcnn or onnx')
     parser.add_argument('--score-threshold', type=float, default=None, help="default: the backend's")
     parser.add_argument('--tiling', action='store_true', help='ssdlite: frame + 2x2 overlapping tiles, NMS-merged')
-    parser.add_argument('--hog-scale', type=float, default=1.05, help='hog: pyramid step (default 1.05)')
+    parser.add_argument('--hog-scale', type=float, default=1.05, help='hog, zone_hog: pyramid step (default 1.05)')
+    parser.add_argument('--far-line', type=float, default=0.5,
+                        help="zone_hog: the far filter's line, a fraction of the height (default 0.5); the totals "
+                        "also count the pedestrians whose feet are below it ('kept')")
     parser.add_argument('--weights-path', default='', help="fasterrcnn: state-dict file ('' torchvision download, "
                         "'none' untrained); onnx: the exported .onnx model")
     parser.add_argument('--device', default='cpu', help='fasterrcnn: cpu or cuda; onnx: cpu, cuda or tensorrt')
@@ -69,6 +74,8 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
         params['tiling'] = bool(args.tiling)
     elif args.backend == 'hog':
         params['scale'] = float(args.hog_scale)
+    elif args.backend == 'zone_hog':
+        params.update(scale=float(args.hog_scale), far_line=float(args.far_line))
     elif args.backend == 'fasterrcnn':
         params.update(weights_path=args.weights_path, device=args.device)
     elif args.backend == 'onnx':

@@ -16,6 +16,7 @@ from zone_group_ros.detection.fasterrcnn import FasterRCNNDetector
 from zone_group_ros.detection.hog import HOGDetector
 from zone_group_ros.detection.onnx_yolo import OnnxYoloDetector
 from zone_group_ros.detection.ssdlite import SSDLiteDetector
+from zone_group_ros.detection.zone_aware import ZoneHOGDetector
 from zone_group_ros.errors import ConfigError
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -26,6 +27,7 @@ _FACTORIES: Final[dict[str, Callable[..., Detector]]] = {
     'hog': HOGDetector,
     'onnx': OnnxYoloDetector,
     'ssdlite': SSDLiteDetector,
+    'zone_hog': ZoneHOGDetector,
 }
 
 

@@ -26,6 +26,10 @@ BACKEND_ARGUMENTS: Final[dict[str, dict[str, str]]] = {
              'class_names': 'class_names', 'nms_iou': 'nms_iou', 'num_threads': 'num_threads'},
     'ssdlite': {'model_path': 'model_path', 'tiling': 'tiling', 'tile_grid': 'tile_grid',
                 'tile_overlap': 'tile_overlap', 'num_threads': 'num_threads'},
+    'zone_hog': {'hog_scale': 'scale', 'zone_far_line': 'far_line', 'zone_work_width': 'work_width',
+                 'zone_near_above': 'near_above', 'zone_band': 'band', 'zone_band_upscale': 'band_upscale',
+                 'zone_small_band': 'small_band', 'zone_small_upscale': 'small_upscale',
+                 'zone_small_offset': 'small_offset'},
 }
 
 
@@ -41,6 +45,13 @@ def _class_names_ok(v: Mapping[str, Any]) -> str | None:
     if all(v['class_names']):
         return None
     return f"class_names must be non-empty names, got {list(v['class_names'])}"
+
+
+def _band_ok(name: str, v: Mapping[str, Any]) -> str | None:
+    above, below = v[name]
+    if above + below > 0:
+        return None
+    return f'{name} must span some rows (above + below > 0), got {list(v[name])}'
 
 
 _THRESHOLDS = ', '.join(f'{k} {v}' for k, v in DEFAULT_SCORE_THRESHOLDS.items())
@@ -83,12 +94,35 @@ DETECTOR_PARAMETERS = ParamTable((
     ParamSpec('hog_upscale', 1.0, 'hog: resize the image by this factor first (2 finds people under 100 px), in '
               '(0, 4]; read at start-up', minimum=0.0, exclusive_minimum=True, maximum=MAX_HOG_UPSCALE,
               read_only=True),
+    ParamSpec('zone_far_line', 0.5, 'zone_hog: the far filter\'s line, a fraction of the image height (the '
+              'grouping\'s horizon_ratio): nothing above its bands is looked at, in [0, 1); read at start-up',
+              minimum=0.0, maximum=1.0, exclusive_maximum=True, read_only=True),
+    ParamSpec('zone_work_width', 960, 'zone_hog: frames wider than this are resized to it first, pixels, >= 0 '
+              '(0: never); read at start-up', minimum=0, read_only=True),
+    ParamSpec('zone_near_above', 0.08, 'zone_hog: the near pass (scale 1) starts this fraction of the image height '
+              'above the far line, in [0, 1]; read at start-up', minimum=0.0, maximum=1.0, read_only=True),
+    ParamSpec('zone_band', (0.04, 0.12), 'zone_hog: the far band, fractions of the image height above and below '
+              'the far line (above + below > 0), each in [-1, 1]; read at start-up', minimum=-1.0, maximum=1.0,
+              length=2, read_only=True),
+    ParamSpec('zone_band_upscale', 2.0, 'zone_hog: the far band is resized by this factor (2 finds people of '
+              '~48 px), in (0, 4]; read at start-up', minimum=0.0, exclusive_minimum=True, maximum=MAX_HOG_UPSCALE,
+              read_only=True),
+    ParamSpec('zone_small_band', (0.03, 0.08), 'zone_hog: the Daimler 48x96 pass\'s band, fractions of the image '
+              'height above and below the far line (above + below > 0), each in [-1, 1]; read at start-up',
+              minimum=-1.0, maximum=1.0, length=2, read_only=True),
+    ParamSpec('zone_small_upscale', 2.0, 'zone_hog: the Daimler band is resized by this factor (2 finds people of '
+              '~36 px), in [0, 4], 0: no Daimler pass; read at start-up', minimum=0.0, maximum=MAX_HOG_UPSCALE,
+              read_only=True),
+    ParamSpec('zone_small_offset', 0.5, 'zone_hog: subtracted from the Daimler pass\'s SVM margins before the '
+              'merge and the score threshold, unbounded (finite); read at start-up', read_only=True),
     ParamSpec('num_threads', 1, 'ssdlite and onnx (on CPU): onnxruntime threads, >= 0, 0: one per core; 1 leaves a '
               'core to the tracker and is as fast for the small ssdlite model; read at start-up (fasterrcnn uses '
               'torch\'s default)', minimum=0, read_only=True),
 ), (
     Check('device', ('device',), _device_ok),
     Check('class_names', ('class_names',), _class_names_ok),
+    Check('zone_band', ('zone_band',), lambda v: _band_ok('zone_band', v)),
+    Check('zone_small_band', ('zone_small_band',), lambda v: _band_ok('zone_small_band', v)),
 ))
 
 
@@ -104,7 +138,7 @@ def _argument(name: str, value: Any) -> Any:
         return None if value < 0 else float(value)  # None: the backend's default
     if name == 'classes':
         return classes_filter(value)
-    if name in ('tile_grid', 'class_names'):
+    if name in ('tile_grid', 'class_names', 'zone_band', 'zone_small_band'):
         return tuple(value)
     return value
 

@@ -13,7 +13,7 @@ so frames with many groups weigh more; the per-frame ARI is averaged with equal 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -216,16 +216,23 @@ def one_to_one_matches(pred: list[frozenset[int]], truth: list[frozenset[int]], 
 
 
 def end_to_end(pred: SequenceLabels, truth: SequenceLabels,
-               thresholds: tuple[Fraction, ...] = END_TO_END_THRESHOLDS) -> EndToEnd:
+               thresholds: tuple[Fraction, ...] = END_TO_END_THRESHOLDS,
+               keep: Mapping[int, Collection[int]] | None = None) -> EndToEnd:
     """Pedestrian recall and group precision / recall / F1 against all true groups, over every labelled frame.
 
     ``pred`` holds every predicted pedestrian (ids not in the truth are false detections); a frame of the truth
-    without prediction counts its groups as missed.
+    without prediction counts its groups as missed. ``keep`` (frame -> ids) scores a subset, e.g. the pedestrians
+    the far filter keeps or those within 20 m: every frame's truth and prediction are cut to those ids first (a
+    true group is then its kept members; false detections count where the caller's ids include them).
     """
     tp = dict.fromkeys(thresholds, 0)
     n_pred = n_truth = true_peds = found = 0
     for frame, true_labels in truth.items():
         pred_labels = pred.get(frame, {})
+        if keep is not None:
+            ids = set(keep.get(frame, ()))
+            true_labels = {i: g for i, g in true_labels.items() if i in ids}
+            pred_labels = {i: g for i, g in pred_labels.items() if i in ids}
         g_truth = groups_of(true_labels, sorted(true_labels))
         g_pred = groups_of(pred_labels, sorted(pred_labels))
         true_peds += len(true_labels)

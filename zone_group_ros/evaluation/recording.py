@@ -67,10 +67,13 @@ def read_ground_tracks(record: Path) -> dict[int, list[tuple[float, float, float
 
 
 def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: dict[str, Any], out: Path, *,
-              seed: int, detector: str, method: str | None) -> dict[str, Any]:
+              seed: int, detector: str, method: str | None, horizon_ratio: float = 0.5,
+              camera_height: float = 1.5, camera_pitch_deg: float = 0.0) -> dict[str, Any]:
     """Score the recording, write the video, contact sheet and bird's-eye plot into ``out``, return the summary.
 
     ``seed``, ``detector`` and ``method`` (the one asked for; the recording's own wins) are recorded in it.
+    ``horizon_ratio`` (the far filter's) and the camera's mounting place the true pedestrians for the
+    ``end_to_end.kept`` and ``end_to_end.within_20m`` blocks (the latter only with the sequence's calib.txt).
     """
     from zone_group_ros.evaluation.online import score_run
 
@@ -117,7 +120,10 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'keyframe_f1_2_3': nan_none(ev.f1_two_thirds.f1),
         'keyframe_f1_1': nan_none(ev.f1_one.f1),
         'pedestrians_compared': ev.pedestrians,
-        'end_to_end': _end_to_end_summary(keyframe_scores.end_to_end, nan_none),
+        'end_to_end': {**_end_to_end_summary(keyframe_scores.end_to_end, nan_none),
+                       **{name: _end_to_end_summary(e2e, nan_none) for name, e2e in _subset_end_to_end(
+                           keyframe_outputs, detections, seq, labels, horizon_ratio,
+                           camera_height, camera_pitch_deg).items()}},
         'group_id_switches': scores.id_switches,
         'true_group_frames_covered': scores.true_group_frames,
         'keyframe_box_iou': nan_none(keyframe_scores.keyframe_box_iou),
@@ -126,6 +132,33 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'output_fps': stats.get('output_fps'),
         'ground_points': sum(len(v) for v in tracks.values()),
     }
+
+
+def _subset_end_to_end(keyframe_outputs: list[Any], detections: dict[int, Any], seq: Any,
+                       labels: dict[int, dict[int, int]], horizon_ratio: float, camera_height: float,
+                       camera_pitch_deg: float) -> dict[str, Any]:
+    """End-to-end scores over :data:`~zone_group_ros.evaluation.sequence.SUBSETS` of the keyframes' pedestrians
+    (the prediction built as :func:`~zone_group_ros.evaluation.online.score_run` builds it; a false detection
+    belongs to a subset by its own box)."""
+    from dataclasses import replace
+
+    from zone_group_ros.evaluation.metrics import end_to_end
+    from zone_group_ros.evaluation.online import member_to_truth_ids
+    from zone_group_ros.evaluation.sequence import sequence_camera, subset_ids
+
+    id_map = member_to_truth_ids(detections, seq.boxes)
+    pred_all = {o.frame: {id_map[o.frame].get(m, -1_000_000 - m): g.id for g in o.groups for m in g.member_ids}
+                for o in keyframe_outputs if o.keyframe and o.frame in id_map}
+    camera = sequence_camera(seq.calib_path, camera_height, camera_pitch_deg, seq.width, seq.height)
+    keep: dict[str, dict[int, set[int]]] = {}
+    for frame_no, matched in id_map.items():
+        truth = seq.boxes.get(frame_no)
+        false = [replace(p, id=-1_000_000 - p.id) for p in detections[frame_no].pedestrians if p.id not in matched]
+        people = list(truth.pedestrians if truth else []) + false
+        for name, ids in subset_ids(people, seq.height, horizon_ratio, camera).items():
+            keep.setdefault(name, {})[frame_no] = ids
+    keyframe_truth = {f: labels[f] for f in id_map if f in labels}
+    return {name: end_to_end(pred_all, keyframe_truth, keep=ids) for name, ids in keep.items()}
 
 
 def _end_to_end_summary(e2e: Any, nan_none: Any) -> dict[str, Any]:
@@ -205,6 +238,9 @@ def format_summary(s: dict[str, Any]) -> str:
         ('end to end, all true groups: F1 half, 2/3, exact',
          ', '.join(f'{e2e[n]["f1"]}' for n in ('half', '2_3', '1'))),
         ('   precision / recall at 2/3', f'{e2e["2_3"]["precision"]} / {e2e["2_3"]["recall"]}'),
+        *((f'   {name}: pedestrian recall; F1 half, 2/3, exact',
+           f'{e2e[name]["pedestrian_recall"]}; ' + ', '.join(f'{e2e[name][n]["f1"]}' for n in ('half', '2_3', '1')))
+          for name in ('kept', 'within_20m') if name in e2e),
         ('group id switches', f'{s["group_id_switches"]} in {s["true_group_frames_covered"]} group-frames'),
         ('group box IoU (keyframes / tracked)', f'{s["keyframe_box_iou"]} / {s["tracked_box_iou"]}'),
         ('latency ms median / p95: detector', ms('detector')),

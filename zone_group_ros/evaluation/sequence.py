@@ -229,6 +229,40 @@ def summary_rows(results: Mapping[str, MethodResult]) -> list[dict[str, Any]]:
 
 #: Names of END_TO_END_THRESHOLDS in the summary keys.
 E2E_NAMES = ('half', '2_3', '1')
+#: The subsets a planner cares about, scored beside all pedestrians: those the far filter keeps (foot line at or
+#: below ``horizon_ratio`` x height) and those whose foot point lies within WITHIN_M metres ahead of the camera.
+SUBSETS = ('kept', 'within_20m')
+WITHIN_M = 20.0
+
+
+def sequence_camera(calib_path: Path | None, camera_height: float, camera_pitch_deg: float = 0.0,
+                    width: int = 0, height: int = 0) -> Any:
+    """The camera of a sequence with a KITTI-format ``calib.txt`` (``zone-group synth`` writes one) mounted at
+    ``camera_height`` metres, or None without a calib file: then no distance is known and ``within_20m`` is
+    not scored."""
+    if calib_path is None:
+        return None
+    from zone_group_ros.datasets.kitti import read_kitti_calib
+    from zone_group_ros.geometry.camera import camera_from_kitti, mounting_from_degrees
+
+    return camera_from_kitti(read_kitti_calib(calib_path).p2, mounting_from_degrees(camera_height, camera_pitch_deg),
+                             width, height)
+
+
+def subset_ids(pedestrians: Sequence[Pedestrian], image_height: int, horizon_ratio: float,
+               camera: Any = None) -> dict[str, set[int]]:
+    """The ids of ``pedestrians`` in each of :data:`SUBSETS` (``within_20m`` only with a ``camera``): the truth's
+    boxes give the true positions; a false detection is placed by its own box."""
+    out: dict[str, set[int]] = {'kept': {p.id for p in pedestrians
+                                         if p.box.y + p.box.h >= horizon_ratio * image_height}}
+    if camera is not None:
+        from zone_group_ros.geometry.ground import CueModel, locate_boxes
+
+        est = locate_boxes(camera, np.array([[p.box.x, p.box.y, p.box.w, p.box.h] for p in pedestrians],
+                                            dtype=np.float64).reshape(-1, 4), CueModel(use_height=False))
+        out['within_20m'] = {p.id for p, ok, d in zip(pedestrians, est.valid, est.depth_foot)
+                             if ok and d <= WITHIN_M}
+    return out
 
 
 def _round(value: float) -> float | None:
