@@ -65,8 +65,8 @@ def mot_frame(index: int = 1) -> tuple[np.ndarray, list[Box]]:
 # --------------------------------------------------------------------------------------------------- helpers
 
 def test_backends() -> None:
-    assert BACKENDS == ('fasterrcnn', 'hog', 'onnx', 'ssdlite')
-    assert DEFAULT_SCORE_THRESHOLDS == {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5, 'onnx': 0.25}
+    assert BACKENDS == ('fasterrcnn', 'hog', 'onnx', 'ssdlite', 'zone_hog')
+    assert DEFAULT_SCORE_THRESHOLDS == {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5, 'onnx': 0.25, 'zone_hog': 0.3}
 
 
 def test_nms_keeps_best_of_overlapping() -> None:
@@ -131,7 +131,7 @@ def test_check_image() -> None:
 # --------------------------------------------------------------------------------------------------- factory
 
 def test_make_detector_unknown_backend() -> None:
-    with pytest.raises(ConfigError, match=r"^unknown detector backend 'yolo' \(known: fasterrcnn, hog, onnx, ssdlite\)$"):
+    with pytest.raises(ConfigError, match=r"^unknown detector backend 'yolo' \(known: fasterrcnn, hog, onnx, ssdlite, zone_hog\)$"):
         make_detector('yolo')
 
 

@@ -35,7 +35,7 @@ def demo_frame() -> tuple[np.ndarray, tuple[Box, ...]]:
 def test_default_backend_is_zone_hog() -> None:
     assert DEFAULT_BACKEND == 'zone_hog' and DEFAULT_BACKEND in BACKENDS
     assert isinstance(make_detector(), ZoneHOGDetector)
-    assert DEFAULT_SCORE_THRESHOLDS['zone_hog'] == 0.0
+    assert DEFAULT_SCORE_THRESHOLDS['zone_hog'] == 0.3
     assert LIVE_SETTINGS['zone_hog'] == ('score_threshold', 'max_detections', 'classes')
 
 
@@ -53,7 +53,8 @@ def test_finds_the_small_far_people_plain_hog_misses() -> None:
 
 def test_nothing_above_the_bands_is_looked_at() -> None:
     image, _ = demo_frame()
-    detector = make_detector('zone_hog')
+    assert max(p.above for p in make_detector('zone_hog').passes) == 0.5  # the near pass: from the top by default
+    detector = make_detector('zone_hog', near_above=0.08)
     top = max(p.above for p in detector.passes)
     assert top == pytest.approx(0.08)
     # everything above the topmost band blanked: the same detections (the detector never read those rows)
@@ -61,7 +62,7 @@ def test_nothing_above_the_bands_is_looked_at() -> None:
     blanked[:round((0.5 - top) * 540) - 1] = 0
     assert [p.box for p in detector.detect(blanked)] == [p.box for p in detector.detect(image)]
     # a far line lower in the image moves the bands: people standing above it are not found
-    low = make_detector('zone_hog', far_line=0.8).detect(image)
+    low = make_detector('zone_hog', far_line=0.8, near_above=0.08).detect(image)
     assert all(p.box.y >= (0.8 - top) * 540 - 1 for p in low)
 
 
@@ -82,6 +83,7 @@ def test_no_daimler_pass_and_live_threshold() -> None:
     assert [p.model for p in without.passes] == ['default', 'default']
     with_all = make_detector('zone_hog')
     assert [p.model for p in with_all.passes] == ['default', 'default', 'daimler']
+    with_all.configure(score_threshold=0.0)
     everything = with_all.detect(image)
     with_all.configure(score_threshold=1.0)
     strict = with_all.detect(image)
@@ -115,7 +117,7 @@ def test_node_parameters_reach_the_backend() -> None:
     assert (args['far_line'], args['band'], args['small_upscale'], args['scale']) == (0.4, (0.02, 0.1), 0.0, 1.1)
     detector = make_detector('zone_hog', **args)
     assert isinstance(detector, ZoneHOGDetector)
-    assert [(p.above, p.below) for p in detector.passes] == [(0.08, 1.0), (0.02, 0.1)]
+    assert [(p.above, p.below) for p in detector.passes] == [(0.5, 1.0), (0.02, 0.1)]
     with pytest.raises(ConfigError, match=r'zone_band must span some rows \(above \+ below > 0\), got \[0.1, -0.1\]'):
         validate(DETECTOR_PARAMETERS, {'zone_band': [0.1, -0.1]})
 
@@ -126,5 +128,5 @@ def test_any_image_size_gives_clipped_boxes(width: int, height: int, far_line: f
     image = np.full((height, width, 3), grey, np.uint8)
     image[::7] = 255 - grey  # some edges for the gradients
     for p in make_detector('zone_hog', far_line=far_line, score_threshold=-10.0).detect(image):
-        assert 0 <= p.box.x and p.box.x + p.box.w <= width + 1e-9
-        assert 0 <= p.box.y and p.box.y + p.box.h <= height + 1e-9
+        assert p.box.x >= 0 and p.box.x + p.box.w <= width + 1e-9
+        assert p.box.y >= 0 and p.box.y + p.box.h <= height + 1e-9

@@ -313,7 +313,7 @@ def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> N
     proc = start_node(processes, DOMAIN + 4, 'backend:=yolo')
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
-    assert 'detector_node: error: backend must be one of fasterrcnn, hog, onnx, ssdlite, ground_truth, ' \
+    assert 'detector_node: error: backend must be one of fasterrcnn, hog, onnx, ssdlite, zone_hog, ground_truth, ' \
            "recorded, got 'yolo'" in err
 
 

@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError('--step must be >= 1, --max-frames and --warmup >= 0')
     out_files = _out_files(args)
     detector = make_detector(args.backend, **_params(args))
-    total = DetectionCounts()
+    total = total_kept = DetectionCounts()
     times: list[float] = []
     image_lines: list[str] = []
     image_numbers = dict(zip([p for p in args.inputs if not p.is_dir()],
@@ -177,12 +177,15 @@ def run(args: argparse.Namespace) -> int:
                     detector.detect(cv2.resize(first[0], None, fx=scale, fy=scale) if scale != 1.0 else first[0])
             result = evaluate_detector(detector, samples(), scale=scale)
             total = total + result.counts
+            kept = _kept_counts(seq, numbers, result.pedestrians, args.far_line)
+            total_kept = total_kept + kept
             times.extend(result.milliseconds)
             size = f'{round(seq.width * scale)}x{round(seq.height * scale)}'
             print(f'{seq.name:16s} {_label(args)} {size:>9s}  frames '
                   f'{result.frames:4d}  ms/frame mean {result.mean_ms:7.1f} median {result.median_ms:7.1f}  '
                   f'dets/frame {result.detections / max(result.frames, 1):5.1f}  recall {result.counts.recall:.3f}  '
-                  f'precision {result.counts.precision:.3f}', flush=True)
+                  f'precision {result.counts.precision:.3f}  kept: recall {kept.recall:.3f} precision '
+                  f'{kept.precision:.3f}', flush=True)
             if out_files:
                 lines = [line for n, peds in zip(numbers, result.pedestrians) for line in mot_det_lines(n, peds)]
                 _write(out_files['dir'] / f'{seq.name}.txt' if 'dir' in out_files else out_files[''], lines)
@@ -207,5 +210,23 @@ def run(args: argparse.Namespace) -> int:
     if len(args.inputs) > 1 or total.tp + total.fp + total.fn:
         print(f'total: frames {len(times)}  ms/frame mean {float(np.mean(times)):.1f} median '
               f'{float(np.median(times)):.1f}  tp {total.tp} fp {total.fp} fn {total.fn} ignored {total.ignored}  '
-              f'recall {total.recall:.3f}  precision {total.precision:.3f}')
+              f'recall {total.recall:.3f}  precision {total.precision:.3f}  kept (feet below {args.far_line:g} x '
+              f'height): tp {total_kept.tp} fp {total_kept.fp} fn {total_kept.fn}  recall {total_kept.recall:.3f}  '
+              f'precision {total_kept.precision:.3f}')
     return 0
+
+
+def _kept_counts(seq: Any, numbers: Sequence[int], found: Sequence[Sequence[Pedestrian]],
+                 far_line: float) -> Any:
+    """Recall / precision over what the far filter keeps: true pedestrians and detections whose foot line is at
+    or below ``far_line`` x height (the grouping's ``horizon_ratio``)."""
+    from zone_group_ros.evaluation.detection import DetectionCounts, match_detections, mot_truth_and_ignore
+
+    line = far_line * seq.height
+    counts = DetectionCounts()
+    for n, peds in zip(numbers, found):
+        frame = seq.boxes.get(n)
+        truth, ignore = mot_truth_and_ignore(frame.pedestrians if frame else [])
+        counts = counts + match_detections([p.box for p in peds if p.box.y + p.box.h >= line],
+                                           [b for b in truth if b.y + b.h >= line], ignore)
+    return counts

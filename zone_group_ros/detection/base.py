@@ -24,7 +24,7 @@ DEFAULT_BACKEND: Final[str] = 'zone_hog'
 #: YOLO give probabilities, HOG gives the linear SVM's margin (roughly -0.5 to 3). onnx: Ultralytics' default 0.25.
 #: zone_hog: chosen on the demo's keyframes and MOT17-02/04/09/10 (docs/detectors.md).
 DEFAULT_SCORE_THRESHOLDS: Final[dict[str, float]] = {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5, 'onnx': 0.25,
-                                                     'zone_hog': 0.0}
+                                                     'zone_hog': 0.3}
 #: The settings a built detector takes between detections (:meth:`Detector.configure`); the others need a new one.
 LIVE_SETTINGS: Final[dict[str, tuple[str, ...]]] = {
     'fasterrcnn': ('score_threshold', 'max_detections', 'classes'),

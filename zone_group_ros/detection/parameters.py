@@ -95,12 +95,14 @@ DETECTOR_PARAMETERS = ParamTable((
               '(0, 4]; read at start-up', minimum=0.0, exclusive_minimum=True, maximum=MAX_HOG_UPSCALE,
               read_only=True),
     ParamSpec('zone_far_line', 0.5, 'zone_hog: the far filter\'s line, a fraction of the image height (the '
-              'grouping\'s horizon_ratio): nothing above its bands is looked at, in [0, 1); read at start-up',
+              'grouping\'s horizon_ratio), where the bands are placed; nothing above the topmost band is looked at, '
+              'in [0, 1); read at start-up',
               minimum=0.0, maximum=1.0, exclusive_maximum=True, read_only=True),
     ParamSpec('zone_work_width', 960, 'zone_hog: frames wider than this are resized to it first, pixels, >= 0 '
               '(0: never); read at start-up', minimum=0, read_only=True),
-    ParamSpec('zone_near_above', 0.08, 'zone_hog: the near pass (scale 1) starts this fraction of the image height '
-              'above the far line, in [0, 1]; read at start-up', minimum=0.0, maximum=1.0, read_only=True),
+    ParamSpec('zone_near_above', 0.5, 'zone_hog: the near pass (scale 1) starts this fraction of the image height '
+              'above the far line (0.5: the top; near people reach far above the line, MOT17: to 0.35 x height), '
+              'in [0, 1]; read at start-up', minimum=0.0, maximum=1.0, read_only=True),
     ParamSpec('zone_band', (0.04, 0.12), 'zone_hog: the far band, fractions of the image height above and below '
               'the far line (above + below > 0), each in [-1, 1]; read at start-up', minimum=-1.0, maximum=1.0,
               length=2, read_only=True),
@@ -113,7 +115,7 @@ DETECTOR_PARAMETERS = ParamTable((
     ParamSpec('zone_small_upscale', 2.0, 'zone_hog: the Daimler band is resized by this factor (2 finds people of '
               '~36 px), in [0, 4], 0: no Daimler pass; read at start-up', minimum=0.0, maximum=MAX_HOG_UPSCALE,
               read_only=True),
-    ParamSpec('zone_small_offset', 0.5, 'zone_hog: subtracted from the Daimler pass\'s SVM margins before the '
+    ParamSpec('zone_small_offset', 1.0, 'zone_hog: subtracted from the Daimler pass\'s SVM margins before the '
               'merge and the score threshold, unbounded (finite); read at start-up', read_only=True),
     ParamSpec('num_threads', 1, 'ssdlite and onnx (on CPU): onnxruntime threads, >= 0, 0: one per core; 1 leaves a '
               'core to the tracker and is as fast for the small ssdlite model; read at start-up (fasterrcnn uses '

@@ -5,16 +5,19 @@ The grouping's far filter drops every foot line above ``far_line`` x image heigh
 64x128 HOG window finds nobody under ~96 px. So instead of one HOG pass over the whole frame, three passes over
 horizontal bands of a copy at most ``work_width`` wide, merged by NMS:
 
-1. near: from ``near_above`` x height above the far line to the bottom, at scale 1 (people of ~96 px and more);
+1. near: from ``near_above`` x height above the far line (default 0.5: the top of the frame, since tall near
+   people reach far above the line: to 0.35 x height on MOT17-09) to the bottom, at scale 1 (people of ~96 px+);
 2. far band: ``band`` = (above, below) the far line, upscaled ``band_upscale`` times (2: people of ~48 px);
 3. small band: ``small_band`` around the far line, upscaled ``small_upscale`` times, with OpenCV's Daimler
-   48x96 people model (``cv2.HOGDescriptor_getDaimlerPeopleDetector``: 2x finds people of ~36 px), whose margins
-   are less certain: its scores count ``small_offset`` less.
+   48x96 people model (``cv2.HOGDescriptor_getDaimlerPeopleDetector``: 2x finds people of ~36 px), whose
+   margins run higher on clutter: its scores count ``small_offset`` less.
 
-Nothing above the topmost band is looked at: the far filter discards those people anyway. Boxes cut by a band's
-inner edge are dropped (the band that holds the whole person finds it). Measured choices (``docs/detectors.md``):
-on the demo's 15 keyframes (960x540) recall rose from 0.227 (plain HOG) to about 0.65-0.70 at about the same CPU
-time; the misses left are mostly people less than half visible.
+Nothing above the topmost band is looked at (the far filter discards those people anyway; with a smaller
+``near_above`` that saves the near pass's rows too). The upscaled passes only see thin bands, so their pyramids
+are short: the three passes cost about 1.5 plain HOG passes. Boxes cut by a band's inner edge are dropped (the
+pass that holds the whole person finds it). Measured choices are in ``docs/detectors.md``: on the demo's 15
+keyframes (960x540) pedestrian recall rose from 0.227 (plain HOG) to 0.62 at precision 0.92; the misses left
+are mostly people less than half visible.
 """
 
 from __future__ import annotations
@@ -104,10 +107,10 @@ class ZoneHOGDetector(Configurable):
 
     def __init__(self, *, score_threshold: float = DEFAULT_SCORE_THRESHOLDS['zone_hog'],
                  classes: Sequence[str] = ('person',), max_detections: int = 100, far_line: float = 0.5,
-                 work_width: int = 960, near_above: float = 0.08,
+                 work_width: int = 960, near_above: float = 0.5,
                  band: Sequence[float] = DEFAULT_BAND, band_upscale: float = 2.0,
                  small_band: Sequence[float] = DEFAULT_SMALL_BAND, small_upscale: float = 2.0,
-                 small_offset: float = 0.5, scale: float = 1.05, nms_iou: float = 0.4) -> None:
+                 small_offset: float = 1.0, scale: float = 1.05, nms_iou: float = 0.4) -> None:
         self.classes = check_common(score_threshold, classes, max_detections)
         if not 0.0 <= far_line < 1.0:
             raise ConfigError(f'far_line must be in [0, 1), got {far_line}')

@@ -20,7 +20,7 @@ import csv
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +55,10 @@ class SequenceBoxes:
     height: int
     source: str
     frame_rate: float = 0.0
+    #: the ground-truth boxes per frame (for the kept / within_20m subsets); empty: the boxes are the truth
+    truth: dict[int, Frame] = field(default_factory=dict)
+    #: the sequence's calib.txt, when it has one (distances for within_20m)
+    calib_path: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,8 @@ class MethodResult:
     results: dict[int, GroupingResult]
     evaluation: Evaluation
     end_to_end: EndToEnd
+    #: end-to-end scores over :data:`SUBSETS` (``within_20m`` only where distances are known)
+    subsets: dict[str, EndToEnd] = field(default_factory=dict)
 
 
 def match_to_truth(detected: Frame, truth: Frame | None, min_iou: float = 0.5) -> Frame:
@@ -116,6 +122,7 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
             width, height = seq_images.width, seq_images.height
         truth = kitti.read_kitti_boxes(seq, width, height)
         image_paths = seq_images.images if seq_images is not None else {}
+        calib_path = None
         name = seq.stem
         frame_rate = seq_images.frame_rate if seq_images is not None else kitti.KITTI_FRAME_RATE
     else:
@@ -127,8 +134,9 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
         image_paths = sequence.images
         name = sequence.name
         frame_rate = sequence.frame_rate
+        calib_path = sequence.calib_path
     if boxes == 'gt':
-        return SequenceBoxes(name, truth, width, height, 'ground truth', frame_rate)
+        return SequenceBoxes(name, truth, width, height, 'ground truth', frame_rate, calib_path=calib_path)
     if boxes == 'det':
         if dataset == 'kitti':
             raise DatasetError('KITTI tracking has no public detection file; use --boxes gt or a detector name')
@@ -140,9 +148,10 @@ def load_boxes(dataset: str, seq: Path, boxes: str = 'gt', image_size: tuple[int
             raise DatasetError(f'no public detections: {det_path} does not exist')
         detected = mot.read_mot_boxes(det_path, width, height)
         frames = {f: match_to_truth(_as_person(d), truth.get(f)) for f, d in detected.items()}
-        return SequenceBoxes(name, frames, width, height, f'public detections ({det_path.name})', frame_rate)
+        return SequenceBoxes(name, frames, width, height, f'public detections ({det_path.name})', frame_rate,
+                             truth, calib_path)
     return replace(_detector_boxes(name, boxes, image_paths, truth, width, height, detector_params or {}, progress),
-                   frame_rate=frame_rate)
+                   frame_rate=frame_rate, truth=truth, calib_path=calib_path)
 
 
 def _as_person(frame: Frame) -> Frame:
@@ -174,11 +183,25 @@ def _detector_boxes(name: str, backend: str, image_paths: Mapping[int, Path], tr
     return SequenceBoxes(name, frames, width, height, f'detector {backend} on {len(frames)} image(s)')
 
 
+def subset_keep(boxes: SequenceBoxes, horizon_ratio: float, camera: Any = None) -> dict[str, dict[int, set[int]]]:
+    """Per subset of :data:`SUBSETS`, per frame, the ids scored: the true pedestrians in it (by their true boxes)
+    and the false detections (negative ids) in it by their own boxes."""
+    keep: dict[str, dict[int, set[int]]] = {}
+    for frame_no, frame in boxes.frames.items():
+        truth = boxes.truth.get(frame_no, frame) if boxes.truth else frame
+        people = list(truth.pedestrians) + [p for p in frame.pedestrians if p.id < 0]
+        for name, ids in subset_ids(people, boxes.height, horizon_ratio, camera).items():
+            keep.setdefault(name, {})[frame_no] = ids
+    return keep
+
+
 def evaluate_sequence(boxes: SequenceBoxes, truth_labels: Mapping[int, Mapping[int, int]],
                       methods: Sequence[str] = METHODS, params: GroupingParams | None = None,
-                      apply_filter: bool = True) -> dict[str, MethodResult]:
-    """Group every frame with each method and score it against the labels."""
+                      apply_filter: bool = True, camera: Any = None) -> dict[str, MethodResult]:
+    """Group every frame with each method and score it against the labels (``camera``: see
+    :func:`sequence_camera`, for the ``within_20m`` subset)."""
     params = params or GroupingParams()
+    keep = subset_keep(boxes, params.horizon_ratio, camera)
     out: dict[str, MethodResult] = {}
     sized = {n: replace(frame, image_width=frame.image_width or boxes.width,
                         image_height=frame.image_height or boxes.height) for n, frame in boxes.frames.items()}
@@ -199,7 +222,8 @@ def evaluate_sequence(boxes: SequenceBoxes, truth_labels: Mapping[int, Mapping[i
                 results[frame_no] = result
                 labels[frame_no] = result.label_map()
         out[method] = MethodResult(method, labels, results, evaluate(labels, truth_labels),
-                                   end_to_end(labels, scored_truth))
+                                   end_to_end(labels, scored_truth),
+                                   {name: end_to_end(labels, scored_truth, keep=ids) for name, ids in keep.items()})
     return out
 
 
@@ -223,6 +247,10 @@ def summary_rows(results: Mapping[str, MethodResult]) -> list[dict[str, Any]]:
             row[f'e2e_precision_{name}'] = _round(score.precision)
             row[f'e2e_recall_{name}'] = _round(score.recall)
             row[f'e2e_f1_{name}'] = _round(score.f1)
+        for subset, sub in res.subsets.items():
+            row[f'e2e_{subset}_pedestrian_recall'] = _round(sub.pedestrian_recall)
+            for t, name in zip(END_TO_END_THRESHOLDS, E2E_NAMES):
+                row[f'e2e_{subset}_f1_{name}'] = _round(sub.scores[t].f1)
         rows.append(row)
     return rows
 
@@ -334,26 +362,39 @@ def evaluate_to_folder(dataset: str, seq: Path, labels: Path | None, out: Path, 
         raise ConfigError(f'group labels not found: {labels} (pass --labels; zone-group label-groups proposes them)')
     params = GroupingParams.from_yaml(config) if config else GroupingParams()
     loaded = load_boxes(dataset, seq, boxes, image_size, images)
+    camera = sequence_camera(loaded.calib_path, _camera_height(config), 0.0, loaded.width, loaded.height)
     if frames is not None:
         lo, hi = frames
         loaded = replace(loaded, frames={f: fr for f, fr in loaded.frames.items() if lo <= f <= hi})
     truth = read_group_labels(labels)
-    results = evaluate_sequence(loaded, truth, list(methods), params, apply_filter=apply_filter)
+    results = evaluate_sequence(loaded, truth, list(methods), params, apply_filter=apply_filter, camera=camera)
     return loaded, write_outputs(out, loaded, truth, results, dataset, plot_frame)
+
+
+def _camera_height(config: Path | None) -> float:
+    """The camera height (m) of a grouping YAML's ``/grouping_node`` section, else 1.5 (``zone-group synth``'s)."""
+    import yaml
+
+    data = (yaml.safe_load(config.read_text()) or {}) if config else {}
+    return float(data.get('/grouping_node', {}).get('ros__parameters', {}).get('camera_height', 1.5))
 
 
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
     """The summary rows as an aligned text table, with a note saying over which pedestrians each column runs."""
     head = (f'{"method":<10} {"frames":>6} {"peds":>6} {"ARI*":>7} {"F1@2/3*":>7} {"F1@1*":>7} {"|dK|*":>6} '
-            f'{"ped rec":>7} {"F1 1/2":>7} {"F1 2/3":>7} {"F1 1":>7}')
+            f'{"ped rec":>7} {"F1 1/2":>7} {"F1 2/3":>7} {"F1 1":>7} {"kept rec":>8} {"F1 2/3":>7} {"20m rec":>7} '
+            f'{"F1 2/3":>7}')
     lines = [head, '-' * len(head)]
     for r in rows:
         lines.append(f'{r["method"]:<10} {r["frames"]:>6} {r["pedestrians"]:>6} {_fmt(r["mean_ari"]):>7} '
                      f'{_fmt(r["f1_2_3"]):>7} {_fmt(r["f1_1"]):>7} {_fmt(r["group_count_error"], 2):>6} '
                      f'{_fmt(r.get("e2e_pedestrian_recall")):>7} {_fmt(r.get("e2e_f1_half")):>7} '
-                     f'{_fmt(r.get("e2e_f1_2_3")):>7} {_fmt(r.get("e2e_f1_1")):>7}')
+                     f'{_fmt(r.get("e2e_f1_2_3")):>7} {_fmt(r.get("e2e_f1_1")):>7} '
+                     f'{_fmt(r.get("e2e_kept_pedestrian_recall")):>8} {_fmt(r.get("e2e_kept_f1_2_3")):>7} '
+                     f'{_fmt(r.get("e2e_within_20m_pedestrian_recall")):>7} {_fmt(r.get("e2e_within_20m_f1_2_3")):>7}')
     lines.append('* over the detected (matched) pedestrians only; ped rec and F1 1/2, 2/3, 1: end to end, against '
-                 'all true pedestrians and groups (undetected members and groups count as missed)')
+                 'all true pedestrians and groups (undetected members and groups count as missed); kept: the same '
+                 'over the pedestrians the far filter keeps, 20m: over those within 20 m (sequences with calib.txt)')
     return '\n'.join(lines)
 
 
