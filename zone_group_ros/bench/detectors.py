@@ -38,6 +38,9 @@ from numpy.typing import NDArray
 from zone_group_ros.errors import ConfigError, ZoneGroupError
 
 BACKENDS = ('fasterrcnn', 'onnx')
+#: Timed too when asked for (CPU only: OpenCV's HOG has no GPU path here): plain HOG, and zone_hog, the default
+#: backend, whose keyframe must finish within the keyframe period (under 300 ms for 1920x1080 on the 2-core machine).
+CPU_BACKENDS = ('hog', 'zone_hog')
 
 
 def _sizes(text: str) -> list[tuple[int, int]]:
@@ -57,7 +60,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``bench detectors`` (all with defaults)."""
     parser.add_argument('--device', default='cpu',
                         help='accelerator timed beside the CPU: cuda, cuda:N or tensorrt (default cpu: CPU only)')
-    parser.add_argument('--backends', default=','.join(BACKENDS), help='comma-separated (default fasterrcnn,onnx)')
+    parser.add_argument('--backends', default=','.join(BACKENDS),
+                        help='comma-separated (default fasterrcnn,onnx; hog and zone_hog: CPU only)')
     parser.add_argument('--sizes', type=_sizes, default=_sizes('960x540,1920x1080'), help='WxH,WxH,...')
     parser.add_argument('--frames', type=int, default=10, help='timed frames per size (default 10)')
     parser.add_argument('--cpu-fasterrcnn-frames', type=int, default=2,
@@ -107,6 +111,8 @@ def _environment(args: argparse.Namespace) -> str:
 def _make(backend: str, device: str, model: Path | None, threads: int) -> Any:
     from zone_group_ros.detection.factory import make_detector
 
+    if backend in CPU_BACKENDS:
+        return make_detector(backend)
     if backend == 'fasterrcnn':
         return make_detector('fasterrcnn', weights_path='none', device='cuda' if device.startswith('tensorrt')
                              else device, score_threshold=None, num_threads=threads if device == 'cpu' else 0)
@@ -117,9 +123,9 @@ def _make(backend: str, device: str, model: Path | None, threads: int) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Print the table; exit code 1 when a requested device could not run."""
     backends = [b.strip() for b in args.backends.split(',') if b.strip()]
-    unknown = [b for b in backends if b not in BACKENDS]
+    unknown = [b for b in backends if b not in BACKENDS + CPU_BACKENDS]
     if unknown:
-        raise ConfigError(f"bench detectors times {', '.join(BACKENDS)}, not {', '.join(unknown)}")
+        raise ConfigError(f"bench detectors times {', '.join(BACKENDS + CPU_BACKENDS)}, not {', '.join(unknown)}")
     if args.frames < 1 or args.cpu_fasterrcnn_frames < 1 or args.warmup < 0 or args.threads < 0:
         raise ConfigError('--frames and --cpu-fasterrcnn-frames must be >= 1, --warmup and --threads >= 0')
     devices = ['cpu'] + ([args.device] if args.device != 'cpu' else [])
@@ -138,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'backend':11s} {'device':10s} {'size':>9s}  {'frames':>6s}  {'detect ms mean':>14s} "
               f"{'median':>8s}  {'cpu ms median':>13s}  {'inference ms median':>19s}", flush=True)
         for backend in backends:
-            for device in devices:
+            for device in devices if backend not in CPU_BACKENDS else ['cpu']:
                 try:
                     detector = _make(backend, device, model, args.threads)
                 except ZoneGroupError as exc:

@@ -18,11 +18,11 @@ from zone_group_ros.types import Box, Pedestrian
 FloatArray = NDArray[np.float64]
 
 BACKENDS: Final[tuple[str, ...]] = ('fasterrcnn', 'hog', 'onnx', 'ssdlite', 'zone_hog')
-#: zone_hog: the best-measured CPU detector on the demo scene and MOT17 (docs/detectors.md).
+#: zone_hog: the best-measured CPU detector on the demo scene and MOT17 (docs/detector.md).
 DEFAULT_BACKEND: Final[str] = 'zone_hog'
 #: Score thresholds used when none is given. Scores are not comparable between backends: SSDLite, Faster R-CNN and
 #: YOLO give probabilities, HOG gives the linear SVM's margin (roughly -0.5 to 3). onnx: Ultralytics' default 0.25.
-#: zone_hog: chosen on the demo's keyframes and MOT17-02/04/09/10 (docs/detectors.md).
+#: zone_hog: chosen on the demo scene's keyframes, with MOT17 as a check (docs/detector.md).
 DEFAULT_SCORE_THRESHOLDS: Final[dict[str, float]] = {'ssdlite': 0.3, 'hog': 0.3, 'fasterrcnn': 0.5, 'onnx': 0.25,
                                                      'zone_hog': 0.3}
 #: The settings a built detector takes between detections (:meth:`Detector.configure`); the others need a new one.

@@ -15,7 +15,7 @@ horizontal bands of a copy at most ``work_width`` wide, merged by NMS:
 Nothing above the topmost band is looked at (the far filter discards those people anyway; with a smaller
 ``near_above`` that saves the near pass's rows too). The upscaled passes only see thin bands, so their pyramids
 are short: the three passes cost about 1.5 plain HOG passes. Boxes cut by a band's inner edge are dropped (the
-pass that holds the whole person finds it). Measured choices are in ``docs/detectors.md``: on the demo's 15
+pass that holds the whole person finds it). Measured choices are in ``docs/detector.md``: on the demo's 15
 keyframes (960x540) pedestrian recall rose from 0.227 (plain HOG) to 0.62 at precision 0.92; the misses left
 are mostly people less than half visible.
 """
