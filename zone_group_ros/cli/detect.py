@@ -208,12 +208,17 @@ def run(args: argparse.Namespace) -> int:
     if '' in out_files and image_numbers:
         _write(out_files[''], image_lines)
     if len(args.inputs) > 1 or total.tp + total.fp + total.fn:
-        print(f'total: frames {len(times)}  ms/frame mean {float(np.mean(times)):.1f} median '
-              f'{float(np.median(times)):.1f}  tp {total.tp} fp {total.fp} fn {total.fn} ignored {total.ignored}  '
-              f'recall {total.recall:.3f}  precision {total.precision:.3f}  kept (feet below {args.far_line:g} x '
-              f'height): tp {total_kept.tp} fp {total_kept.fp} fn {total_kept.fn}  recall {total_kept.recall:.3f}  '
-              f'precision {total_kept.precision:.3f}')
+        _print_total(times, total, total_kept, args.far_line)
     return 0
+
+
+def _print_total(times: list[float], total: Any, kept: Any, far_line: float) -> None:
+    import numpy as np
+
+    print(f'total: frames {len(times)}  ms/frame mean {float(np.mean(times)):.1f} median '
+          f'{float(np.median(times)):.1f}  tp {total.tp} fp {total.fp} fn {total.fn} ignored {total.ignored}  '
+          f'recall {total.recall:.3f}  precision {total.precision:.3f}  kept (feet below {far_line:g} x height): '
+          f'tp {kept.tp} fp {kept.fp} fn {kept.fn}  recall {kept.recall:.3f}  precision {kept.precision:.3f}')
 
 
 def _kept_counts(seq: Any, numbers: Sequence[int], found: Sequence[Sequence[Pedestrian]],
