@@ -34,8 +34,9 @@ def test_detect_on_a_sequence_prints_recall_and_precision(tmp_path: Path, capsys
     out = capsys.readouterr().out.splitlines()
     assert len(out) == 2
     assert re.match(r'^SEQ-01 +hog@1.05 +480x270 +frames +2 +ms/frame mean +\d+\.\d median +\d+\.\d +dets/frame +\d+\.\d '
-                    r'+recall 1\.000 +precision \d\.\d{3}$', out[0]), out[0]
+                    r'+recall 1\.000 +precision \d\.\d{3} +kept: recall 1\.000 precision \d\.\d{3}$', out[0]), out[0]
     assert re.match(r'^total: frames 2 +ms/frame mean \d+\.\d median \d+\.\d +tp 6 fp \d+ fn 0 ignored \d+ +'
+                    r'recall 1\.000 +precision \d\.\d{3} +kept \(feet below 0\.5 x height\): tp 6 fp \d+ fn 0 +'
                     r'recall 1\.000 +precision \d\.\d{3}$', out[1]), out[1]
 
 
@@ -50,7 +51,7 @@ def test_detect_on_an_image_file(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 def test_detect_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(['detect', '--backend', 'yolo', str(tmp_path)]) == 1
-    assert "unknown detector backend 'yolo' (known: fasterrcnn, hog, onnx, ssdlite)" in capsys.readouterr().err
+    assert "unknown detector backend 'yolo' (known: fasterrcnn, hog, onnx, ssdlite, zone_hog)" in capsys.readouterr().err
     missing = tmp_path / 'nope.jpg'
     assert main(['detect', '--backend', 'hog', str(missing)]) == 1
     assert f'{missing}: cannot read image' in capsys.readouterr().err
