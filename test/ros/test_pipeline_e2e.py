@@ -105,9 +105,12 @@ def test_demo_writes_video_sheet_and_sane_summary(tmp_path: Path) -> None:
     assert summary['scene']['frames'] == 30
     assert summary['published_frames'] == 30 and summary['distinct_frames'] == 30
     assert summary['keyframes'] == 3
-    assert summary['detector'] == 'hog' and summary['method'] == 'temporal'
+    assert summary['detector'] == 'zone_hog' and summary['method'] == 'temporal'
     assert 0.0 <= summary['end_to_end']['pedestrian_recall'] <= 1.0
     assert summary['end_to_end']['2_3']['true'] > 0
+    kept, near = summary['end_to_end']['kept'], summary['end_to_end']['within_20m']
+    assert kept['true_pedestrians'] == summary['end_to_end']['true_pedestrians']  # all stand below the far line
+    assert 0 < near['true_pedestrians'] < kept['true_pedestrians'] and set(near) >= {'pedestrian_recall', 'half', '2_3', '1'}
     assert -1.0 <= summary['keyframe_ari'] <= 1.0
     assert summary['groups_per_frame'] > 0
     assert summary['latency']['detector']['n'] == 3

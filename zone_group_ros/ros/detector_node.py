@@ -9,7 +9,7 @@ callback counts every frame; a keyframe that arrives while the previous one is s
 Anything else a callback or the detection worker meets is logged (throttled), counted as ``callback_errors``
 in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guard`), and the node goes on.
 
-Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn``, ``onnx`` (``zone_group_ros.detection``),
+Backends (``backend``): ``zone_hog`` (default), ``ssdlite``, ``hog``, ``fasterrcnn``, ``onnx`` (``zone_group_ros.detection``),
 and two that republish recorded pedestrians instead of detecting: ``ground_truth`` (the ``ground_truth_topic``
 array) and ``recorded`` (any other PedestrianArray topic of the bag, ``pedestrians_topic``: e.g. MOTChallenge's
 public detections), each the array whose stamp equals the keyframe's (it may arrive up to ``ground_truth_wait``
