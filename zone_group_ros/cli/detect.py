@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from zone_group_ros.detection.base import DEFAULT_BACKEND
 from zone_group_ros.errors import ConfigError
 from zone_group_ros.types import Box, Pedestrian
 
@@ -39,10 +40,14 @@ def _size(text: str) -> tuple[int, int]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``zone-group detect``."""
     parser.add_argument('inputs', nargs='+', type=Path, help='MOT sequence folders or image files')
-    parser.add_argument('--backend', default='ssdlite', help='ssdlite (default), hog, fasterrcnn or onnx')
+    parser.add_argument('--backend', default=DEFAULT_BACKEND,
+                        help=f'{DEFAULT_BACKEND} (default), ssdlite, hog, fasterrcnn or onnx')
     parser.add_argument('--score-threshold', type=float, default=None, help="default: the backend's")
     parser.add_argument('--tiling', action='store_true', help='ssdlite: frame + 2x2 overlapping tiles, NMS-merged')
-    parser.add_argument('--hog-scale', type=float, default=1.05, help='hog: pyramid step (default 1.05)')
+    parser.add_argument('--hog-scale', type=float, default=1.05, help='hog, zone_hog: pyramid step (default 1.05)')
+    parser.add_argument('--far-line', type=float, default=0.5,
+                        help="zone_hog: the far filter's line, a fraction of the height (default 0.5); the totals "
+                        "also count the pedestrians whose feet are below it ('kept')")
     parser.add_argument('--weights-path', default='', help="fasterrcnn: state-dict file ('' torchvision download, "
                         "'none' untrained); onnx: the exported .onnx model")
     parser.add_argument('--device', default='cpu', help='fasterrcnn: cpu or cuda; onnx: cpu, cuda or tensorrt')
@@ -69,6 +74,8 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
         params['tiling'] = bool(args.tiling)
     elif args.backend == 'hog':
         params['scale'] = float(args.hog_scale)
+    elif args.backend == 'zone_hog':
+        params.update(scale=float(args.hog_scale), far_line=float(args.far_line))
     elif args.backend == 'fasterrcnn':
         params.update(weights_path=args.weights_path, device=args.device)
     elif args.backend == 'onnx':
@@ -142,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError('--step must be >= 1, --max-frames and --warmup >= 0')
     out_files = _out_files(args)
     detector = make_detector(args.backend, **_params(args))
-    total = DetectionCounts()
+    total = total_kept = DetectionCounts()
     times: list[float] = []
     image_lines: list[str] = []
     image_numbers = dict(zip([p for p in args.inputs if not p.is_dir()],
@@ -170,12 +177,15 @@ def run(args: argparse.Namespace) -> int:
                     detector.detect(cv2.resize(first[0], None, fx=scale, fy=scale) if scale != 1.0 else first[0])
             result = evaluate_detector(detector, samples(), scale=scale)
             total = total + result.counts
+            kept = _kept_counts(seq, numbers, result.pedestrians, args.far_line)
+            total_kept = total_kept + kept
             times.extend(result.milliseconds)
             size = f'{round(seq.width * scale)}x{round(seq.height * scale)}'
             print(f'{seq.name:16s} {_label(args)} {size:>9s}  frames '
                   f'{result.frames:4d}  ms/frame mean {result.mean_ms:7.1f} median {result.median_ms:7.1f}  '
                   f'dets/frame {result.detections / max(result.frames, 1):5.1f}  recall {result.counts.recall:.3f}  '
-                  f'precision {result.counts.precision:.3f}', flush=True)
+                  f'precision {result.counts.precision:.3f}  kept: recall {kept.recall:.3f} precision '
+                  f'{kept.precision:.3f}', flush=True)
             if out_files:
                 lines = [line for n, peds in zip(numbers, result.pedestrians) for line in mot_det_lines(n, peds)]
                 _write(out_files['dir'] / f'{seq.name}.txt' if 'dir' in out_files else out_files[''], lines)
@@ -198,7 +208,30 @@ def run(args: argparse.Namespace) -> int:
     if '' in out_files and image_numbers:
         _write(out_files[''], image_lines)
     if len(args.inputs) > 1 or total.tp + total.fp + total.fn:
-        print(f'total: frames {len(times)}  ms/frame mean {float(np.mean(times)):.1f} median '
-              f'{float(np.median(times)):.1f}  tp {total.tp} fp {total.fp} fn {total.fn} ignored {total.ignored}  '
-              f'recall {total.recall:.3f}  precision {total.precision:.3f}')
+        _print_total(times, total, total_kept, args.far_line)
     return 0
+
+
+def _print_total(times: list[float], total: Any, kept: Any, far_line: float) -> None:
+    import numpy as np
+
+    print(f'total: frames {len(times)}  ms/frame mean {float(np.mean(times)):.1f} median '
+          f'{float(np.median(times)):.1f}  tp {total.tp} fp {total.fp} fn {total.fn} ignored {total.ignored}  '
+          f'recall {total.recall:.3f}  precision {total.precision:.3f}  kept (feet below {far_line:g} x height): '
+          f'tp {kept.tp} fp {kept.fp} fn {kept.fn}  recall {kept.recall:.3f}  precision {kept.precision:.3f}')
+
+
+def _kept_counts(seq: Any, numbers: Sequence[int], found: Sequence[Sequence[Pedestrian]],
+                 far_line: float) -> Any:
+    """Recall / precision over what the far filter keeps: true pedestrians and detections whose foot line is at
+    or below ``far_line`` x height (the grouping's ``horizon_ratio``)."""
+    from zone_group_ros.evaluation.detection import DetectionCounts, match_detections, mot_truth_and_ignore
+
+    line = far_line * seq.height
+    counts = DetectionCounts()
+    for n, peds in zip(numbers, found):
+        frame = seq.boxes.get(n)
+        truth, ignore = mot_truth_and_ignore(frame.pedestrians if frame else [])
+        counts = counts + match_detections([p.box for p in peds if p.box.y + p.box.h >= line],
+                                           [b for b in truth if b.y + b.h >= line], ignore)
+    return counts
