@@ -18,6 +18,8 @@
   <depend>builtin_interfaces</depend>
   <depend>rosgraph_msgs</depend>
   <depend>zone_group_msgs</depend>
+  <depend>vision_msgs</depend>
+  <depend>tf2_msgs</depend>
 
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -14,7 +14,7 @@ TEST = Path(__file__).resolve().parent
 PACKAGE = Path(zone_group_ros.__file__).resolve().parent
 #: test files of the whole tree or of a top-level module, kept in test/ itself
 TOP_LEVEL = {'test_colcon.py', 'test_house.py', 'test_layers.py',
-             'test_ros_free.py', 'test_setup.py', 'test_tree.py'}
+             'test_ros_free.py', 'test_setup.py', 'test_tree.py', 'test_upstream_msgs.py'}
 
 
 def misplaced(test_root: Path, package: Path) -> list[str]:

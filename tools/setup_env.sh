@@ -3,7 +3,8 @@
 #   1. a virtual environment (.venv) with every pinned dependency (requirements.txt + requirements.lock),
 #   2. the rosidl fixes for ROS 2 wheels (shared/notes/ros2-from-pip.md: env vars, undeclared wheels,
 #      baked-in include paths, maintainer e-mail),
-#   3. the interface package zone_group_msgs (msg_defs/) built with CMake and installed into the venv,
+#   3. the interface package zone_group_msgs (msg_defs/) built with CMake and installed into the venv, and the
+#      upstream interface packages of msg_defs_upstream/ (vision_msgs, tf2_msgs) the same way when they are absent,
 #   4. zone_group_ros itself (editable install, so console scripts and `zone-group` exist).
 # Each step is skipped when a stamp says its inputs have not changed, so a second run takes a few seconds.
 set -euo pipefail
@@ -40,27 +41,48 @@ else
   say "dependencies up to date"
 fi
 
-# 2-3. rosidl fixes + zone_group_msgs
+# 2-3. rosidl fixes + zone_group_msgs, then the upstream interface copies (msg_defs_upstream/) that are absent
+# build_interfaces NAME SOURCE_DIR: configure, build and install one rosidl package into the venv with CMake.
+build_interfaces() {
+  local name=$1 src=$2 build="$root/build/$1"
+  "$venv/bin/python" tools/fix_ros_wheel_cmake.py
+  say "building $name into $venv"
+  rm -rf "$build"; mkdir -p "$build"
+  (
+    export VIRTUAL_ENV="$venv" AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" \
+      CMAKE_PREFIX_PATH="$venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}" PATH="$venv/bin:$PATH"
+    cd "$build"
+    cmake "$src" -DCMAKE_INSTALL_PREFIX="$venv" -DPython3_EXECUTABLE="$venv/bin/python" \
+      -DBUILD_TESTING=OFF >cmake.log 2>&1 || { tail -40 cmake.log; die "cmake failed for $name (log: $build/cmake.log)"; }
+    make -j"$(nproc)" >make.log 2>&1 || { tail -40 make.log; die "make failed for $name (log: $build/make.log)"; }
+    make install >install.log 2>&1 || { tail -40 install.log; die "make install failed for $name (log: $build/install.log)"; }
+  )
+  "$venv/bin/python" -c "import $name.msg" || die "$name was built but does not import"
+}
+
 msgs_hash=$(hash_of msg_defs/package.xml msg_defs/CMakeLists.txt msg_defs/msg/*.msg)
 if [ "$(cat "$venv/.stamp-msgs" 2>/dev/null)" != "$msgs_hash" ] \
    || ! "$venv/bin/python" -c 'import zone_group_msgs.msg' >/dev/null 2>&1; then
-  "$venv/bin/python" tools/fix_ros_wheel_cmake.py
-  say "building zone_group_msgs into $venv"
-  build="$root/build/zone_group_msgs"
-  rm -rf "$build"; mkdir -p "$build"
-  (
-    export VIRTUAL_ENV="$venv" AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv" PATH="$venv/bin:$PATH"
-    cd "$build"
-    cmake "$root/msg_defs" -DCMAKE_INSTALL_PREFIX="$venv" -DPython3_EXECUTABLE="$venv/bin/python" \
-      -DBUILD_TESTING=OFF >cmake.log 2>&1 || { tail -40 cmake.log; die "cmake failed for zone_group_msgs (log: $build/cmake.log)"; }
-    make -j"$(nproc)" >make.log 2>&1 || { tail -40 make.log; die "make failed for zone_group_msgs (log: $build/make.log)"; }
-    make install >install.log 2>&1 || { tail -40 install.log; die "make install failed (log: $build/install.log)"; }
-  )
-  "$venv/bin/python" -c 'import zone_group_msgs.msg' || die "zone_group_msgs was built but does not import"
+  build_interfaces zone_group_msgs "$root/msg_defs"
   echo "$msgs_hash" > "$venv/.stamp-msgs"
 else
   say "zone_group_msgs up to date"
 fi
+
+# vision_msgs and tf2_msgs have no wheel: build upstream's definitions only when no real package is importable
+# (tools/upstream_msgs.py decides; a sourced ROS install or an apt package wins and nothing is built).
+for src in "$root"/msg_defs_upstream/*/; do
+  name=$(basename "$src")
+  up_hash=$(cd "$src" && hash_of $(find . -type f ! -name UPSTREAM_BLOBS | LC_ALL=C sort))
+  decision=$("$venv/bin/python" tools/upstream_msgs.py "$name" "$up_hash")
+  case "$decision" in
+    real\ *) say "$name installed (${decision#real }): not built" ;;
+    up-to-date) if "$venv/bin/python" -c "import $name.msg" >/dev/null 2>&1; then say "$name up to date"
+                else build_interfaces "$name" "$src"; echo "$up_hash" > "$venv/.stamp-upstream-$name"; fi ;;
+    build) build_interfaces "$name" "$src"; echo "$up_hash" > "$venv/.stamp-upstream-$name" ;;
+    *) die "tools/upstream_msgs.py $name: unexpected answer '$decision'" ;;
+  esac
+done
 
 # 4. the package itself (editable)
 pkg_hash=$(hash_of setup.py setup.cfg package.xml)
