@@ -1,7 +1,7 @@
 # Parameters for the ETH/UCY scenes converted by `zone-group ethucy` (overhead surveillance cameras with
 # synthesised boxes). The far-away filter assumes a forward-looking camera with the horizon in the image, which
 # these views do not have, so it is off.
-/grouping_node:
+/**/grouping_node:
   ros__parameters:
     method: z-dbscan
     pedestrian_classes: ['1']

@@ -1,6 +1,6 @@
 # Parameters for KITTI tracking (1242x375 images from a car-mounted camera), with the paper's settings.
 # Load with: grouping_node --ros-args --params-file config/kitti.yaml   (or zone-group group --config ...)
-/grouping_node:
+/**/grouping_node:
   ros__parameters:
     method: z-dbscan
     pedestrian_classes: ['Pedestrian', 'person']   # KITTI label type (Person_sitting, Cyclist, DontCare left out); person: detectors
@@ -21,10 +21,10 @@
     image_height: 375
 
 # Detector (zone_group_ros.ros.detector_node). Bags carry the dataset's JPEG/PNG images.
-/detector_node:
+/**/detector_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed
+    image_topic: camera/image_raw
     qos_reliability: reliable     # replays lose no image (the bag player publishes reliable); best_effort for a
                                   # sensor-data camera driver
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
@@ -35,14 +35,14 @@
     tiling: true                  # frame + 2x2 tiles: MOT17 recall 0.10 -> 0.22 at ~4x the time
     weights_path: ''              # fasterrcnn: a state-dict file; '' downloads torchvision's COCO weights
     device: cpu
-    ground_truth_topic: /ground_truth/pedestrians
+    ground_truth_topic: ground_truth/pedestrians
     ground_truth_wait: 1.0
 
 # Tracker (zone_group_ros.ros.tracker_node): one /pedestrian_groups message per image.
-/tracker_node:
+/**/tracker_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed, like the detector
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed, like the detector
+    image_topic: camera/image_raw
     qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's

@@ -3,7 +3,7 @@
 # except the detector (test/ros/test_public_detections.py checks that). Convert with the detections, then launch:
 #   zone-group convert mot17 MOT17-09-FRCNN --detections det/det.txt --out mot17-09.bag
 #   zone-group launch --config config/mot17-public.yaml --bag mot17-09.bag
-/grouping_node:
+/**/grouping_node:
   ros__parameters:
     method: z-dbscan              # kmeans | dbscan | grid | z-kmeans | z-dbscan (the paper's best)
     pedestrian_classes: ['1', '-1', 'person']   # MOT gt class 1; -1: class absent (det.txt); person: detectors
@@ -24,22 +24,22 @@
     image_height: 1080
 
 # Detector (zone_group_ros.ros.detector_node): republishes the bag's public detections for each keyframe.
-/detector_node:
+/**/detector_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed
+    image_topic: camera/image_raw
     qos_reliability: reliable     # replays lose no image (the bag player publishes reliable)
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
     backend: recorded             # republish a recorded PedestrianArray topic instead of detecting
-    pedestrians_topic: /public_detections/pedestrians   # what zone-group convert --detections writes
+    pedestrians_topic: public_detections/pedestrians   # what zone-group convert --detections writes
     score_threshold: -1.0         # negative: keep every public detection (e.g. 0.5 drops DPM's weak boxes)
     ground_truth_wait: 1.0
 
 # Tracker (zone_group_ros.ros.tracker_node): one /pedestrian_groups message per image.
-/tracker_node:
+/**/tracker_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed, like the detector
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed, like the detector
+    image_topic: camera/image_raw
     qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's

@@ -1,6 +1,6 @@
 # Parameters for MOT17 (1920x1080 street scenes from a standing human-view camera), with the paper's settings.
 # Load with: grouping_node --ros-args --params-file config/mot17.yaml   (or zone-group group --config ...)
-/grouping_node:
+/**/grouping_node:
   ros__parameters:
     method: z-dbscan              # kmeans | dbscan | grid | z-kmeans | z-dbscan (the paper's best)
     pedestrian_classes: ['1', '-1', 'person']   # MOT gt class 1; -1: class absent (det.txt); person: detectors
@@ -21,10 +21,10 @@
     image_height: 1080
 
 # Detector (zone_group_ros.ros.detector_node). Bags carry the dataset's JPEG/PNG images.
-/detector_node:
+/**/detector_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed
+    image_topic: camera/image_raw
     qos_reliability: reliable     # replays lose no image (the bag player publishes reliable); best_effort for a
                                   # sensor-data camera driver
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
@@ -36,14 +36,14 @@
     tiling: true                  # frame + 2x2 tiles: MOT17 recall 0.10 -> 0.22 at ~4x the time
     weights_path: ''              # fasterrcnn: a state-dict file; '' downloads torchvision's COCO weights
     device: cpu
-    ground_truth_topic: /ground_truth/pedestrians
+    ground_truth_topic: ground_truth/pedestrians
     ground_truth_wait: 1.0
 
 # Tracker (zone_group_ros.ros.tracker_node): one /pedestrian_groups message per image.
-/tracker_node:
+/**/tracker_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed, like the detector
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed, like the detector
+    image_topic: camera/image_raw
     qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's

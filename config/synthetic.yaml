@@ -1,6 +1,6 @@
 # Parameters for the synthetic street scenes (zone_group_ros.datasets.synth_scene): MOT-format ground truth (class 1) and
 # detector output (COCO person) on the rendered images. The horizon of the synthetic camera is the image centre.
-/grouping_node:
+/**/grouping_node:
   ros__parameters:
     method: temporal              # online: track ids, evidence over keyframes, persistent group ids (demo: 4 id
                                   # switches in 320 group-frames against z-dbscan's 14 in 360; README, issue 11)
@@ -31,10 +31,10 @@
 
 # Detector (zone_group_ros.ros.detector_node): the rendered walkers are simple silhouettes that HOG finds and
 # SSDLite does not, so the synthetic scene uses hog (or ground_truth, the oracle). Bags carry JPEG images.
-/detector_node:
+/**/detector_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed
+    image_topic: camera/image_raw
     qos_reliability: reliable     # replays lose no image (the bag player publishes reliable); best_effort for a
                                   # sensor-data camera driver
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
@@ -43,14 +43,14 @@
     max_detections: 100
     classes: ['person']
     hog_scale: 1.05
-    ground_truth_topic: /ground_truth/pedestrians
+    ground_truth_topic: ground_truth/pedestrians
     ground_truth_wait: 1.0
 
 # Tracker (zone_group_ros.ros.tracker_node): one /pedestrian_groups message per image.
-/tracker_node:
+/**/tracker_node:
   ros__parameters:
-    input_type: compressed        # subscribes /camera/image_raw/compressed, like the detector
-    image_topic: /camera/image_raw
+    input_type: compressed        # subscribes camera/image_raw/compressed, like the detector
+    image_topic: camera/image_raw
     qos_reliability: reliable     # like the detector: a best-effort replay lost frames on a loaded machine
     qos_depth: 30                 # absorbs the catch-up burst after each keyframe
     keyframe_interval: 10         # must equal the detector's

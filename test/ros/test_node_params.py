@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 from conftest import VENV_BIN, ros_env
 
 rclpy = pytest.importorskip('rclpy')
@@ -222,14 +223,20 @@ def test_shipped_configs_pass_the_params_file_checks() -> None:
     configs = sorted((Path(__file__).resolve().parents[2] / 'config').glob('*.yaml'))
     assert configs
     camera = set(GROUND_PARAMETERS)  # ros/ground.py declares them on the grouping and tracker nodes
-    tables = {'/detector_node': set(detector_node.PARAMETERS),
-              '/tracker_node': set(tracker_node.PARAMETERS) | camera,
-              '/grouping_node': set(grouping_node.PARAMETERS) | camera}
+    # '/**/<node>:' serves the node in any namespace (-r __ns:=/cam1, zone-group launch --namespace)
+    tables = {'/**/detector_node': set(detector_node.PARAMETERS),
+              '/**/tracker_node': set(tracker_node.PARAMETERS) | camera,
+              '/**/grouping_node': set(grouping_node.PARAMETERS) | camera}
     for config in configs:
-        for section in read_sections(config):
-            if section.path in tables:
-                unknown = set(section.parameters) - tables[section.path] - {'use_sim_time'}
-                assert not unknown, f'{config}: {section.path} has unknown {unknown}'
+        sections = read_sections(config)
+        assert '/**/grouping_node' in {s.path for s in sections}, config
+        for section in sections:
+            assert section.path in tables, f'{config}: section {section.path} serves no namespaced node'
+            unknown = set(section.parameters) - tables[section.path] - {'use_sim_time'}
+            assert not unknown, f'{config}: {section.path} has unknown {unknown}'
+            topics = {n: v for n, v in yaml.safe_load(config.read_text())[section.path]['ros__parameters'].items()
+                      if n.endswith('_topic')}
+            assert not [t for t in topics.values() if str(t).startswith('/')], f'{config}: absolute {topics}'
 
 
 def test_params_files_and_values_helpers() -> None:

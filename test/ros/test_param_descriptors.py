@@ -37,6 +37,8 @@ TIMEOUT = 60.0
 PY = sys.executable
 #: rclpy's own parameters on every node
 ROS_OWN = {'use_sim_time', 'start_type_description_service'}
+#: rclpy's QoS override parameters (QoSOverridingOptions of the pipeline topics): ROS's, not the spec's
+QOS_OVERRIDE_PREFIX = 'qos_overrides.'
 
 
 @dataclass
@@ -139,9 +141,11 @@ NODES = ['detector_node', 'grouping_node', 'tracker_node', 'markers_node', 'bag_
 def test_descriptors_carry_ranges_and_read_only(node: str, client: Client, nodes: dict[str, ParamTable]) -> None:
     spec = nodes[node]
     seen = describe(client, node, spec)
-    assert set(seen) - ROS_OWN == set(spec), 'the node declares exactly its spec'
+    overrides = {n for n in seen if n.startswith(QOS_OVERRIDE_PREFIX)}
+    assert set(seen) - ROS_OWN - overrides == set(spec), 'the node declares exactly its spec'
+    assert all(seen[n].read_only for n in overrides), 'QoS overrides are read at start-up'
     for name, descriptor in seen.items():
-        if name in ROS_OWN:
+        if name in ROS_OWN or name in overrides:
             continue
         says_unbounded = UNBOUNDED in descriptor.description
         if descriptor.type == ParameterType.PARAMETER_DOUBLE:
@@ -167,7 +171,8 @@ def _set(client: Client, node: str, name: str, value: ParameterValue) -> Any:
 @pytest.mark.parametrize('node', NODES)
 def test_read_only_parameters_are_refused_when_set(node: str, client: Client, nodes: dict[str, ParamTable]) -> None:
     seen = describe(client, node, nodes[node])
-    read_only = [n for n, d in seen.items() if d.read_only and n not in ROS_OWN]
+    read_only = [n for n, d in seen.items() if d.read_only and n not in ROS_OWN
+                 and not n.startswith(QOS_OVERRIDE_PREFIX)]
     assert read_only, f'{node} has parameters read at start-up'
     for name in read_only:
         default = nodes[node][name].ros_default

@@ -101,12 +101,12 @@ def test_public_config_is_mot17_but_the_detector() -> None:
     base = yaml.safe_load((REPO / 'config' / 'mot17.yaml').read_text())
     assert public.keys() == base.keys()
     for node in base:
-        if node != '/detector_node':
+        if node != '/**/detector_node':
             assert public[node] == base[node], node
-    det = public['/detector_node']['ros__parameters']
-    assert det['backend'] == 'recorded' and det['pedestrians_topic'] == TOPIC_PUBLIC_DETECTIONS
-    shared = set(det) & set(base['/detector_node']['ros__parameters']) - {'backend'}
-    assert {k: det[k] for k in shared} == {k: base['/detector_node']['ros__parameters'][k] for k in shared}
+    det = public['/**/detector_node']['ros__parameters']
+    assert det['backend'] == 'recorded' and f"/{det['pedestrians_topic']}" == TOPIC_PUBLIC_DETECTIONS  # relative
+    shared = set(det) & set(base['/**/detector_node']['ros__parameters']) - {'backend'}
+    assert {k: det[k] for k in shared} == {k: base['/**/detector_node']['ros__parameters'][k] for k in shared}
 
 
 def _launch(tmp: Path, bag: Path, domain: int, overrides: dict | None = None) -> subprocess.CompletedProcess[str]:

@@ -144,10 +144,10 @@ def detector_kwargs(config_name: str, backend: str) -> dict[str, Any]:
     import yaml
 
     from zone_group_ros.detection.factory import backend_parameters
-    from zone_group_ros.settings.files import find_config
+    from zone_group_ros.settings.files import find_config, node_section_key
 
-    data = yaml.safe_load(find_config(config_name).read_text(encoding='utf-8'))
-    section = (data or {}).get('/detector_node', {}) or {}
+    data = yaml.safe_load(find_config(config_name).read_text(encoding='utf-8')) or {}
+    section = data.get(node_section_key(data, 'detector_node') or '/detector_node', {}) or {}
     values = section.get('ros__parameters', {}) or {}
     if values.get('backend') != backend:
         return {}

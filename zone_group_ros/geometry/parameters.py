@@ -11,7 +11,7 @@ from zone_group_ros.settings.spec import ParamSpec, ParamTable, validate
 
 #: Declared by :class:`~zone_group_ros.ros.ground.GroundFiller` on its node.
 GROUND_PARAMETERS = ParamTable((
-    ParamSpec('camera_info_topic', '/camera/camera_info', 'sensor_msgs/CameraInfo of the camera (K / P), subscribed '
+    ParamSpec('camera_info_topic', 'camera/camera_info', 'sensor_msgs/CameraInfo of the camera (K / P), subscribed '
               'best-effort; without a valid one ground positions are marked invalid; read at start-up',
               read_only=True),
     ParamSpec('camera_height', 1.65, 'camera height above the ground, metres, in (0, 100]',

@@ -223,7 +223,10 @@ class GroupingParams:
             raise ConfigError(f'parameter file {path}{where}: not valid YAML: {problem}') from None
         if not isinstance(data, dict):
             raise ConfigError(f'parameter file {path} is not a mapping of node names')
-        section = data.get(f'/{node_name}', data.get(node_name))
+        from zone_group_ros.settings.files import node_section_key
+
+        key = node_section_key(data, node_name)
+        section = None if key is None else data[key]
         if section is None:
             return cls()
         values = section.get('ros__parameters', None) if isinstance(section, dict) else None

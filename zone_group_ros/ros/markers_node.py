@@ -33,15 +33,22 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import ImageMarker, Marker, MarkerArray
 from zone_group_msgs.msg import GroupArray
 
-from zone_group_ros.ros.node_base import callback_errors, declare_parameter_table, guard, run_node, watch_parameters
+from zone_group_ros.ros.node_base import (
+    QOS_OVERRIDES,
+    callback_errors,
+    declare_parameter_table,
+    guard,
+    run_node,
+    watch_parameters,
+)
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, validate
 
 PARAMETERS = ParamTable((
-    ParamSpec('input_topic', '/pedestrian_groups', 'groups to draw (zone_group_msgs/GroupArray); read at start-up',
+    ParamSpec('input_topic', 'pedestrian_groups', 'groups to draw (zone_group_msgs/GroupArray); read at start-up',
               read_only=True),
-    ParamSpec('markers_topic', '/pedestrian_groups/markers', 'RViz markers (visualization_msgs/MarkerArray); read '
+    ParamSpec('markers_topic', 'pedestrian_groups/markers', 'RViz markers (visualization_msgs/MarkerArray); read '
               'at start-up', read_only=True),
-    ParamSpec('image_markers_topic', '/pedestrian_groups/image_markers', 'box overlays for Foxglove '
+    ParamSpec('image_markers_topic', 'pedestrian_groups/image_markers', 'box overlays for Foxglove '
               '(visualization_msgs/ImageMarker, one per group); read at start-up', read_only=True),
     ParamSpec('cylinder_height', 1.8, 'height of a group cylinder, metres, > 0', minimum=0.0, exclusive_minimum=True),
     ParamSpec('line_width', 2.0, 'box outline width in the image overlays, pixels, > 0', minimum=0.0,
@@ -137,12 +144,16 @@ class MarkersNode(Node):
         self.messages_in = 0
         self.messages_drawn = 0
         self.callback_errors = callback_errors(self)
-        self._markers_pub = self.create_publisher(MarkerArray, v['markers_topic'], 10)
-        self._image_pub = self.create_publisher(ImageMarker, v['image_markers_topic'], 100)
+        self._markers_pub = self.create_publisher(MarkerArray, v['markers_topic'], 10,
+                                                  qos_overriding_options=QOS_OVERRIDES)
+        self._image_pub = self.create_publisher(ImageMarker, v['image_markers_topic'], 100,
+                                                qos_overriding_options=QOS_OVERRIDES)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(GroupArray, v['input_topic'], guard(self, 'groups')(self._on_groups), 10)
+        self._input_sub = self.create_subscription(GroupArray, v['input_topic'], guard(self, 'groups')(self._on_groups),
+                                                   10, qos_overriding_options=QOS_OVERRIDES)
         self.create_timer(DIAGNOSTICS_PERIOD, guard(self, 'diagnostics')(self._report))
-        self.get_logger().info(f"drawing {v['input_topic']} on {v['markers_topic']} and {v['image_markers_topic']}")
+        self.get_logger().info(f'drawing {self._input_sub.topic_name} on {self._markers_pub.topic_name} and '
+                               f'{self._image_pub.topic_name}')
 
     def _on_groups(self, msg: GroupArray) -> None:
         self.messages_in += 1
@@ -159,7 +170,7 @@ class MarkersNode(Node):
         new_errors = self.callback_errors.new_since_last_report()
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if new_errors else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: markers', hardware_id=str(self._values['input_topic']),
+            name=f'{self.get_fully_qualified_name()}: markers', hardware_id=self._input_sub.topic_name,
             message=f'{new_errors} message(s) could not be drawn (see the log)' if new_errors else 'ok',
             values=[KeyValue(key=k, value=val) for k, val in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),

@@ -53,6 +53,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
@@ -62,6 +63,10 @@ from zone_group_ros.ros.params_file import check_params_file_sections, check_par
 from zone_group_ros.settings.spec import READ_AT_STARTUP, ParamSpec, ParamTable, validate
 
 F = TypeVar('F', bound=Callable[..., Any])
+#: QoS of a node's topics overridable the ROS way (``qos_overriding_options`` of every pipeline publisher and
+#: subscription): ``qos_overrides./<topic>.<publisher|subscription>.<history|depth|reliability>`` parameters, read at
+#: start-up (``-p`` or a parameter file; docs/parameters.md)
+QOS_OVERRIDES = QoSOverridingOptions.with_default_policies()
 #: seconds between repeated log lines of one failing callback
 GUARD_LOG_PERIOD = 5.0
 
@@ -281,7 +286,7 @@ def image_input_parameters(qos_depth: int, qos_depth_description: str) -> ParamT
     return ParamTable((
         ParamSpec('input_type', 'raw', 'raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage); read '
                   'at start-up', choices=('raw', 'compressed'), read_only=True),
-        ParamSpec('image_topic', '/camera/image_raw', 'camera topic; with input_type compressed, '
+        ParamSpec('image_topic', 'camera/image_raw', 'camera topic; with input_type compressed, '
                   '<image_topic>/compressed is subscribed (image_transport naming); read at start-up',
                   read_only=True),
         ParamSpec('qos_reliability', 'best_effort', 'image subscription reliability: best_effort (sensor-data QoS) '
@@ -296,7 +301,7 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
 
     ``compressed`` subscribes ``<image_topic>/compressed`` (image_transport's naming). A publisher with
     incompatible QoS is warned about (throttled, with the fix), then ``on_incompatible_qos(info)`` is called if
-    given. Returns the topic and the subscription.
+    given. Returns the resolved topic name and the subscription.
     """
     reliability = str(values['qos_reliability'])
     qos = image_qos(reliability, int(values['qos_depth']))
@@ -312,8 +317,9 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
             on_incompatible_qos(info)
 
     events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
-    return topic, node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
-                                           event_callbacks=events)
+    sub = node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
+                                   event_callbacks=events, qos_overriding_options=QOS_OVERRIDES)
+    return sub.topic_name, sub  # resolved: namespace and remapping applied
 
 
 #: seconds, at shutdown: the drain ends when no message came for DRAIN_QUIET, or after DRAIN_LIMIT; then at

@@ -18,13 +18,13 @@ def tables() -> list[tuple[str, str, ParamTable]]:
     from zone_group_ros.ros.tools import bag_player_node, recorder
 
     return [
-        ('detector_node', 'images in, `/pedestrians` (zone_group_msgs/PedestrianArray) out on every keyframe, '
+        ('detector_node', 'images in, `pedestrians` (zone_group_msgs/PedestrianArray) out on every keyframe, '
          '`/diagnostics`', detector_node.PARAMETERS),
-        ('grouping_node', '`/pedestrians` in, `/keyframe_groups` (zone_group_msgs/GroupArray) out, one for one, '
+        ('grouping_node', '`pedestrians` in, `keyframe_groups` (zone_group_msgs/GroupArray) out, one for one, '
          '`/diagnostics`', grouping_node.PARAMETERS + GROUND_PARAMETERS),
-        ('tracker_node', 'images and `/keyframe_groups` in, `/pedestrian_groups` (GroupArray) out for every image, '
-         'optional `/pedestrian_groups/debug_image`', tracker_node.PARAMETERS + GROUND_PARAMETERS),
-        ('markers_node', '`/pedestrian_groups` in, RViz markers and Foxglove image overlays out',
+        ('tracker_node', 'images and `keyframe_groups` in, `pedestrian_groups` (GroupArray) out for every image, '
+         'optional `pedestrian_groups/debug_image`', tracker_node.PARAMETERS + GROUND_PARAMETERS),
+        ('markers_node', '`pedestrian_groups` in, RViz markers and Foxglove image overlays out',
          markers_node.PARAMETERS),
         ('bag_player (`bag_player_node`, `zone-group play`)', 'a bag\'s serialized messages out at recorded timing',
          bag_player_node.PARAMETERS),
@@ -57,8 +57,9 @@ def render() -> str:
            'Generated from the nodes\' parameter specs by `python -m zone_group_ros.ros.param_docs`; do not edit by '
            'hand. Each component declares its parameters once, beside its code (`zone_group_ros/settings/spec.py` says '
            'how); a node\'s table is the component tables it uses plus its own topics, QoS and periods.',
-           'Set them with `--ros-args -p name:=value` or a parameter file in the `/node_name: ros__parameters:` '
-           'form (see `config/`). Invalid values are refused with a reason, at start-up and at run time; '
+           'Set them with `--ros-args -p name:=value` or a parameter file in the `/**/node_name: ros__parameters:` '
+           'form (see `config/`; `/**/node_name:` serves the node in any namespace, `/cam1/node_name:` one of them, '
+           '`/**:` every node). Invalid values are refused with a reason, at start-up and at run time; '
            'parameters marked read-only ("read at start-up") cannot be changed while the node runs.', '',
            'Ranges: `[a, b]` includes both ends, `(a, b]` excludes a; a client sees them through '
            '`describe_parameters` as `floating_point_range` / `integer_range` (closed; the node refuses an '
@@ -68,6 +69,17 @@ def render() -> str:
            '`--params-file` (missing, not UTF-8, YAML syntax, not in the `/node: ros__parameters:` form, no '
            'section for the node, a parameter the node does not have in its own section) or a value of the wrong '
            'type or out of range ends the node at start-up with one `<node>: error: ...` line and exit status 1.',
+           '',
+           'Names: every topic default is relative (`pedestrians`, `camera/image_raw`, ...), so that `-r '
+           '__ns:=/cam1` (or `zone-group launch --namespace cam1`, or `namespace:=cam1` of the launch file) puts a '
+           'whole pipeline under `/cam1`, and `-r pedestrians:=/my_detector/persons` remaps as usual. `/diagnostics` '
+           'stays global; its status names carry the node\'s full name (`/cam1/tracker_node: tracking`).', '',
+           'QoS: every pipeline publisher and subscription (the camera, `pedestrians`, `keyframe_groups`, '
+           '`pedestrian_groups`, the markers) takes ROS\'s QoS override parameters (rclpy `QoSOverridingOptions`, '
+           'read at start-up, not listed below): `qos_overrides.<topic>.<publisher|subscription>.<policy>` with '
+           'policy `history` (keep_last / keep_all), `depth` or `reliability` (reliable / best_effort), the topic '
+           'being the full name, e.g. `-p qos_overrides./pedestrian_groups.publisher.reliability:=best_effort` or, '
+           'in a parameter file, `qos_overrides: {/cam1/pedestrians: {subscription: {depth: 50}}}`.',
            '']
     for node, what, table in tables():
         out += [f'## {node}', '', what + '.', '',

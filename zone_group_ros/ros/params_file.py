@@ -6,7 +6,8 @@ applied silently as nothing at all. :func:`check_params_files` runs before ``rcl
 and the line of what is wrong (missing, unreadable, not UTF-8, YAML syntax, no ``ros__parameters`` mapping,
 a list at the top); :func:`check_params_file_sections` runs once the node is built and refuses a file with no
 section for the node (by its fully qualified name, with rcl's ``*`` / ``**`` wildcards) and, in a section that
-names the node exactly, a parameter the node does not declare. Parameter *values* are checked by the nodes.
+names the node by its name (``/grouping_node:``, ``/cam1/grouping_node:`` or ``/**/grouping_node:``, the shipped
+configs' form, which serves the node in any namespace), a parameter the node does not declare. Parameter *values* are checked by the nodes.
 
 The file grammar is rcl_yaml_param_parser's: nested mappings of namespace and node names down to a
 ``ros__parameters`` mapping, whose nested mappings are dotted parameter names. PyYAML (already a dependency)
@@ -154,7 +155,8 @@ def has_section_for(path: Path, name: str) -> bool:
 
 def check_params_file_sections(node: Any, paths: Sequence[Path]) -> None:
     """Refuse a parameter file that has no section for this node, or a parameter the node does not declare in
-    a section naming the node exactly (wildcard sections serve several nodes, so their names are not checked).
+    a section naming the node (a wildcard in the node name itself, ``/**:`` or ``/*_node:``, serves several nodes,
+    so those sections' names are not checked).
 
     Parameters
     ----------
@@ -178,8 +180,8 @@ def check_params_file_sections(node: Any, paths: Sequence[Path]) -> None:
             raise ConfigError(f'parameter file {path} has no section for {name} (its sections: {listed}); '
                               f'nothing in it would be applied')
         for section in mine:
-            if '*' in section.path:
-                continue
+            if '*' in section.path.rsplit('/', 1)[-1]:
+                continue  # '/**:', '/*_node:': several nodes; '/**/grouping_node:' names this one (any namespace)
             unknown = [p for p in section.parameters if not node.has_parameter(p)]
             if unknown:
                 raise ConfigError(f"parameter file {path}, line {section.line}: {name} has no parameter "

@@ -43,6 +43,7 @@ from zone_group_ros.ros.conversions import (
     tracked_frame_to_msg,
 )
 from zone_group_ros.ros.node_base import (
+    QOS_OVERRIDES,
     CallbackErrors,
     callback_errors,
     declare_parameter_table,
@@ -61,11 +62,11 @@ from zone_group_ros.tracking.overload import Action, ArrivalQueue, LatencyBudget
 from zone_group_ros.types import Group, Pedestrian
 
 _TOPICS = ParamTable((
-    ParamSpec('keyframe_groups_topic', '/keyframe_groups', 'groups of the grouping node (GroupArray); read at '
+    ParamSpec('keyframe_groups_topic', 'keyframe_groups', 'groups of the grouping node (GroupArray); read at '
               'start-up', read_only=True),
-    ParamSpec('pedestrians_topic', '/pedestrians', 'keyframe pedestrians, used for the member boxes in '
+    ParamSpec('pedestrians_topic', 'pedestrians', 'keyframe pedestrians, used for the member boxes in '
               'track_individuals mode; read at start-up', read_only=True),
-    ParamSpec('output_topic', '/pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up',
+    ParamSpec('output_topic', 'pedestrian_groups', 'tracked groups, one GroupArray per image; read at start-up',
               read_only=True),
     ParamSpec('output_qos_depth', 100, 'output publisher queue depth (reliable, keep-last), >= 1; held frames go '
               'out in a burst, and a reliable subscriber loses any that fall out of this queue before it '
@@ -166,11 +167,14 @@ class TrackerNode(Node):
 
         v = self._values
         self._image_topic, self._image_sub = subscribe_images(self, v, guard(self, 'image')(self._on_image))
-        self.create_subscription(GroupArray, v['keyframe_groups_topic'],
-                                 guard(self, 'keyframe_groups')(self._on_keyframe_groups), 10)
+        groups_sub = self.create_subscription(GroupArray, v['keyframe_groups_topic'],
+                                              guard(self, 'keyframe_groups')(self._on_keyframe_groups), 10,
+                                              qos_overriding_options=QOS_OVERRIDES)
         self.create_subscription(PedestrianArray, v['pedestrians_topic'],
-                                 guard(self, 'pedestrians')(self._on_pedestrians), 10)
-        self._pub = self.create_publisher(GroupArray, v['output_topic'], int(v['output_qos_depth']))
+                                 guard(self, 'pedestrians')(self._on_pedestrians), 10,
+                                 qos_overriding_options=QOS_OVERRIDES)
+        self._pub = self.create_publisher(GroupArray, v['output_topic'], int(v['output_qos_depth']),
+                                          qos_overriding_options=QOS_OVERRIDES)
         self._debug_pub = self.create_publisher(Image, f"{v['output_topic'].rstrip('/')}/debug_image",
                                                 qos_profile_sensor_data)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -181,8 +185,8 @@ class TrackerNode(Node):
         self._worker.start()
         self.get_logger().info(
             f"tracking {v['tracker']} (scale {v['scale']}, threads {v['threads']}, max_latency {v['max_latency']} s, "
-            f"{v['overload_policy']}) on {self._image_topic} with groups from {v['keyframe_groups_topic']}, "
-            f"publishing {v['output_topic']}")
+            f"{v['overload_policy']}) on {self._image_topic} with groups from {groups_sub.topic_name}, "
+            f"publishing {self._pub.topic_name}")
 
     @property
     def dropped_images(self) -> int:
@@ -397,7 +401,7 @@ class TrackerNode(Node):
             problems.append(f'lag {1000.0 * lag:.0f} ms over max_latency')
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: tracking', hardware_id=self._image_topic,
+            name=f'{self.get_fully_qualified_name()}: tracking', hardware_id=self._image_topic,
             message='; '.join(problems) if problems else 'ok',
             values=[KeyValue(key=k, value=val) for k, val in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))

@@ -39,9 +39,19 @@ def config_or_default(explicit: Path | None, default: str = 'synthetic.yaml') ->
     return explicit if explicit is not None else find_config(default)
 
 
+def node_section_key(data: Mapping[str, Any], node: str) -> str | None:
+    """The key of node ``node``'s section in a parsed parameter file: ``/**/<node>`` (the shipped configs' form,
+    which serves the node in any namespace), ``/<node>`` or ``<node>``; None when the file has none."""
+    for key in (f'/**/{node}', f'/{node}', node):
+        if key in data:
+            return key
+    return None
+
+
 def write_params(base: Path, out: Path, overrides: Mapping[str, Mapping[str, Any]]) -> Path:
     """Copy the node parameter YAML ``base`` to ``out`` with per-node overrides, e.g.
-    ``{'detector_node': {'backend': 'hog'}}`` (``/<node>: ros__parameters:`` sections, created when missing).
+    ``{'detector_node': {'backend': 'hog'}}`` (the node's section, :func:`node_section_key`; ``/**/<node>:
+    ros__parameters:`` created when missing).
 
     Returns
     -------
@@ -52,7 +62,8 @@ def write_params(base: Path, out: Path, overrides: Mapping[str, Mapping[str, Any
 
     data = yaml.safe_load(base.read_text()) or {}
     for node, values in overrides.items():
-        section = data.setdefault(f'/{node}', {}).setdefault('ros__parameters', {})
+        key = node_section_key(data, node) or f'/**/{node}'
+        section = data.setdefault(key, {}).setdefault('ros__parameters', {})
         section.update(values)
     out.write_text(yaml.safe_dump(data, sort_keys=False))
     return out

@@ -2,8 +2,9 @@
 
 Reads any rosbag2 bag (MCAP or sqlite3) or a truncated MCAP through :class:`zone_group_ros.bags.reader.BagReader`
 and publishes each message's CDR bytes as they are (``Publisher.publish(bytes)``, no decode/encode), at
-``recorded time offset / rate``. A message type must be importable here (its rclpy class creates the
-publisher); topics whose type is not are skipped with a warning. Optionally publishes ``/clock``
+``recorded time offset / rate``, under the node's namespace if it has one (a recorded ``/camera/image_raw`` is
+played on ``/cam1/camera/image_raw`` by a player in ``/cam1``; ``/clock`` stays global). A message type must be
+importable here (its rclpy class creates the publisher); topics whose type is not are skipped with a warning. Optionally publishes ``/clock``
 (``rosgraph_msgs/Clock``, bag time) for nodes with ``use_sim_time``.
 
 Each topic is published with the QoS its publishers offered when it was recorded (``offered_qos_profiles``
@@ -116,7 +117,10 @@ class BagPlayerNode(Node):
                 continue
             qos = adapt_offer_to_recorded_offers(info.qos, int(self._values['qos_depth']),
                                                  self.get_logger().warning, topic)
-            self._topic_pubs[topic] = self.create_publisher(cls, topic, qos)
+            # in a namespace (-r __ns:=/cam1, zone-group play --namespace) the recorded /camera/image_raw plays
+            # on /cam1/camera/image_raw: the name is made relative to the node's namespace
+            name = topic.lstrip('/') if self.get_namespace() != '/' else topic
+            self._topic_pubs[topic] = self.create_publisher(cls, name, qos)
             self.get_logger().debug(f'publishing {topic} [{info.msgtype}] {describe(qos)}')
         if not self._topic_pubs:
             raise BagError(f"{self._values['bag']}: none of the topics to play has an installed message type")

@@ -1,14 +1,19 @@
 """``zone-group launch``: the whole pipeline as separate processes, without ``ros2 launch``.
 
 Starts ``detector_node``, ``grouping_node``, ``tracker_node`` and ``markers_node`` (RViz / Foxglove markers of
-``/pedestrian_groups``; each its own process, parameters from one YAML
-file in the ``/node_name: ros__parameters:`` form), optionally ``zone-group record`` and ``zone-group play``,
+``pedestrian_groups``; each its own process, parameters from one YAML
+file in the ``/**/node_name: ros__parameters:`` form), optionally ``zone-group record`` and ``zone-group play``,
 waits until every node is on the graph, and stops them all cleanly (SIGINT, then SIGKILL after a grace period)
 on Ctrl-C or when the bag has been played and the pipeline has drained. Exits non-zero if a node died.
 
 While it runs, a monitor node watches the image, pedestrian and group topics and times each message's arrival by
 header stamp, so that per-node latency and throughput are measured by one observer (``PipelineStats``).
 ``launch/pipeline.launch.py`` is the equivalent for ROS installs with ``ros2 launch``.
+
+``--namespace NS`` puts everything under ``/NS``: every node (``-r __ns:=/NS``; their topic names are relative), the
+monitor, the player (the bag's ``/camera/...`` topics play on ``/NS/camera/...``) and the recorded topics
+(``/NS/pedestrian_groups`` ...), so that one launch per camera runs side by side in one ROS domain. ``/diagnostics``
+stays global (as in ROS); its status names carry each node's full name, and the monitor keeps its own namespace's.
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ from zone_group_ros.errors import ZoneGroupError
 from zone_group_ros.ros.params_file import has_section_for
 
 NODES = ('detector_node', 'grouping_node', 'tracker_node', 'markers_node')
-RECORD_TOPICS = ('/pedestrian_groups', '/keyframe_groups', '/pedestrians')
+#: recorded by --record, relative to the launch's namespace
+RECORD_TOPICS = ('pedestrian_groups', 'keyframe_groups', 'pedestrians')
 
 
 class LaunchError(ZoneGroupError):
@@ -99,8 +105,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--bag', type=Path, help='play this bag into the pipeline, stop when it is done')
     parser.add_argument('--record', type=Path, help=f'record {", ".join(RECORD_TOPICS)} to this MCAP bag')
     parser.add_argument('--rate', type=float, default=1.0, help='playback rate of --bag (default 1.0)')
-    parser.add_argument('--image-topic', default='/camera/image_raw/compressed',
-                        help='image topic the monitor times (default /camera/image_raw/compressed)')
+    parser.add_argument('--image-topic', default='camera/image_raw/compressed',
+                        help='image topic the monitor times, relative to --namespace (default '
+                             'camera/image_raw/compressed); the bag holds it as /camera/image_raw/compressed')
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='run every node, topic, the monitor, the player and the recorded topics under /NS')
     parser.add_argument('--startup-timeout', type=float, default=60.0, help='seconds to wait for the nodes')
     parser.add_argument('--drain-timeout', type=float, default=30.0,
                         help='after the bag ends, wait at most S seconds for the last /pedestrian_groups')
@@ -179,7 +188,8 @@ class _Monitor:
         self.pipe = pipe
         self.stats = stats
         self.cpu_start: dict[str, tuple[float, float]] = {}  # node -> (CPU s, monotonic s) at the first image
-        self.node = monitor = rclpy.create_node('zone_group_launch_monitor')
+        self.namespace = namespace(args)
+        self.node = monitor = rclpy.create_node('zone_group_launch_monitor', namespace=self.namespace or None)
         reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
         # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
@@ -189,11 +199,11 @@ class _Monitor:
         # does not fall behind on as it does on 1080p images, so the earlier arrival of the two times the frame.
         info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
         monitor.create_subscription(CameraInfo, info_topic, guard(monitor, 'camera_info')(self.on_image), sensor)
-        monitor.create_subscription(PedestrianArray, '/pedestrians', guard(monitor, 'pedestrians')(
+        monitor.create_subscription(PedestrianArray, 'pedestrians', guard(monitor, 'pedestrians')(
             lambda m: _first_arrival(stats.pedestrians, m)), reliable)
-        monitor.create_subscription(GroupArray, '/keyframe_groups', guard(monitor, 'keyframe_groups')(
+        monitor.create_subscription(GroupArray, 'keyframe_groups', guard(monitor, 'keyframe_groups')(
             lambda m: _first_arrival(stats.keyframe_groups, m)), reliable)
-        monitor.create_subscription(GroupArray, '/pedestrian_groups', guard(monitor, 'pedestrian_groups')(
+        monitor.create_subscription(GroupArray, 'pedestrian_groups', guard(monitor, 'pedestrian_groups')(
             self.on_groups), reliable)
         monitor.create_subscription(DiagnosticArray, '/diagnostics', guard(monitor, 'diagnostics')(
             self.on_diagnostics), 50)
@@ -215,8 +225,13 @@ class _Monitor:
         self.stats.last_groups = now
 
     def on_diagnostics(self, msg: Any) -> None:
+        # /diagnostics is global: keep this launch's nodes' statuses ('/NS/tracker_node: tracking'), by their
+        # name in the namespace ('tracker_node: tracking')
+        prefix = f'{self.namespace}/'
         for status in msg.status:
-            self.stats.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+            name = str(status.name)
+            if name.startswith(prefix) and '/' not in name[len(prefix):].split(':', 1)[0]:
+                self.stats.diagnostics[name[len(prefix):]] = {kv.key: kv.value for kv in status.values}
 
     def cpu_snapshot(self) -> dict[str, tuple[float, float]]:
         """CPU seconds and monotonic time now, per node process."""
@@ -263,6 +278,17 @@ class _Monitor:
             if bar is not None:
                 bar.update(self.stats.groups_count - bar.n)
             self.check_alive()
+
+
+def namespace(args: argparse.Namespace) -> str:
+    """``--namespace`` as an absolute namespace (``/cam1``), or ``''`` for none."""
+    name = str(getattr(args, 'namespace', '') or '').strip('/')
+    return f'/{name}' if name else ''
+
+
+def bag_topic(topic: str) -> str:
+    """The name a bag holds a topic under: a relative name is the un-namespaced absolute one."""
+    return topic if topic.startswith('/') else f'/{topic}'
 
 
 def _stamp_ns(msg: Any) -> int:
@@ -322,27 +348,29 @@ def _check_inputs(args: argparse.Namespace) -> int:
         raise LaunchError(f'bag not found: {args.bag}')
     expected: int = args.expected_frames
     if args.bag is not None and expected <= 0:
-        expected = _count_images(args.bag, args.image_topic)
+        expected = _count_images(args.bag, bag_topic(args.image_topic))
     return expected
 
 
 def _start_nodes(args: argparse.Namespace, pipe: Pipeline, monitor: _Monitor) -> None:
     """Start the node processes (and the recorder) and wait until they are on the graph."""
-    ros_args = ['--ros-args', '--params-file', str(args.config)] if args.config else []
+    ns = namespace(args)
     for node in NODES:
         # a node gets the file only when the file has a section for it (the nodes refuse a
         # parameter file that would apply nothing to them: ros/params_file.py)
-        node_args = ros_args if args.config is None or has_section_for(args.config, f'/{node}') else []
+        node_args = ['--ros-args', '-r', f'__ns:={ns}'] if ns else []
+        if args.config is not None and has_section_for(args.config, f'{ns}/{node}'):
+            node_args = [*(node_args or ['--ros-args']), '--params-file', str(args.config)]
         pipe.start(node, _venv_command(node) + node_args)
-    monitor.wait_for(lambda: _nodes_up(monitor.node, NODES), args.startup_timeout,
+    monitor.wait_for(lambda: _nodes_up(monitor.node, NODES, ns or '/'), args.startup_timeout,
                      f'nodes {", ".join(NODES)} did not all come up')
     print(f'launch: {", ".join(NODES)} up (logs: {pipe.log_dir})', file=sys.stderr)
     if args.record is not None:
         # The monitor and the markers node subscribe /pedestrian_groups too: wait for the recorder's own.
         pipe.start('recorder', [*_venv_command('zone-group'), 'record', '--out', str(args.record), '--topics',
-                                *RECORD_TOPICS])
-        monitor.wait_for(lambda: any(i.node_name == 'bag_recorder'
-                                     for i in monitor.node.get_subscriptions_info_by_topic('/pedestrian_groups')),
+                                *(f'{ns}/{t}' for t in RECORD_TOPICS)])
+        monitor.wait_for(lambda: any(i.node_name == 'bag_recorder' for i in
+                                     monitor.node.get_subscriptions_info_by_topic(f'{ns}/pedestrian_groups')),
                          args.startup_timeout, 'the recorder did not subscribe')
 
 
@@ -353,8 +381,8 @@ def _play_and_drain(args: argparse.Namespace, pipe: Pipeline, monitor: _Monitor,
     # frame is published before the pipeline can receive it, then a second more: DDS discovery is not
     # symmetric, and a best-effort reader that the writer has matched may not have matched the writer yet.
     pipe.start('player', [*_venv_command('zone-group'), 'play', str(args.bag), '--rate', str(args.rate),
-                          '--wait-subscribers', '3', '--wait-topics', args.image_topic, '--wait-timeout', '60',
-                          '--delay', '1.0'])
+                          '--wait-subscribers', '3', '--wait-topics', bag_topic(args.image_topic),
+                          '--wait-timeout', '60', '--delay', '1.0', '--namespace', namespace(args)])
     player = pipe.procs['player']
     monitor.spin_while(lambda: player.poll() is None, bar)
     if player.returncode != 0:
@@ -395,9 +423,9 @@ def _stop_all(args: argparse.Namespace, pipe: Pipeline, stats: PipelineStats, ex
     return code
 
 
-def _nodes_up(node: Any, names: tuple[str, ...]) -> bool:
-    present = {n for n, _ in node.get_node_names_and_namespaces()}
-    return all(n in present for n in names)
+def _nodes_up(node: Any, names: tuple[str, ...], ns: str = '/') -> bool:
+    present = set(node.get_node_names_and_namespaces())
+    return all((n, ns) in present for n in names)
 
 
 def _count_images(bag: Path, topic: str) -> int:

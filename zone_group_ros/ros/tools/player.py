@@ -23,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--wait-timeout', type=float, default=30.0, metavar='S',
                         help='play anyway after waiting S seconds for subscribers (default 30)')
     parser.add_argument('--qos-depth', type=int, default=100, help='publisher queue depth (default 100)')
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='play the recorded topics under /NS (/camera/image_raw on /NS/camera/image_raw)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
     stop = init_ros()
     node = None
     try:
-        node = BagPlayerNode(parameter_overrides=overrides)
+        namespace = {'namespace': '/' + args.namespace.strip('/')} if args.namespace.strip('/') else {}
+        node = BagPlayerNode(parameter_overrides=overrides, **namespace)
         spin_node(node, stop, node.done.done)  # raises what failed the playback (BagPlayerNode.finish)
         if node.done.done():
             s = node.stats
