@@ -137,3 +137,62 @@ def tracked_frame_to_msg(frame: Any, header: Header) -> GroupArray:
     ]
     msg.lost_group_ids = [int(i) for i in frame.lost_ids]
     return msg
+
+
+def detections_to_msg(msg: Any, classes: Sequence[str], image_width: int = 0,
+                      image_height: int = 0) -> tuple[PedestrianArray, list[str]]:
+    """A ``vision_msgs/Detection2DArray`` (any detector's output) to a PedestrianArray with its header, and the
+    reasons for every detection left out (one line each, for a counted warning).
+
+    Each detection's hypothesis of a class in ``classes`` (empty: any class) with the highest score gives the
+    pedestrian's ``class_name`` (the ``class_id``: a label such as ``person`` or a COCO number as text) and its
+    ``score``. The box is ``bbox.center`` (pixels) minus half of ``size_x`` / ``size_y``. A numeric ``id`` is the
+    pedestrian's id, else its index. Left out: a detection without a hypothesis, with no class in ``classes``,
+    with a non-finite centre, size or score, or with a size that is not positive. The message is duck-typed, so
+    this module does not need vision_msgs installed.
+    """
+    wanted = set(classes)
+    out = PedestrianArray(header=msg.header, image_width=int(image_width), image_height=int(image_height))
+    problems: list[str] = []
+    for index, det in enumerate(msg.detections):
+        hypotheses = [(str(r.hypothesis.class_id), float(r.hypothesis.score)) for r in det.results]
+        known = [h for h in hypotheses if not wanted or h[0] in wanted]
+        if not known:
+            named = ', '.join(sorted({c for c, _ in hypotheses})) or 'none'
+            problems.append(f'detection {index}: no hypothesis of class {", ".join(sorted(wanted))} (classes: '
+                            f'{named})')
+            continue
+        class_id, score = max(known, key=lambda h: h[1] if np.isfinite(h[1]) else -np.inf)
+        cx, cy = float(det.bbox.center.position.x), float(det.bbox.center.position.y)
+        w, h = float(det.bbox.size_x), float(det.bbox.size_y)
+        if not all(np.isfinite([cx, cy, w, h, score])):
+            problems.append(f'detection {index}: non-finite bbox or score (center {cx}, {cy}, size {w} x {h}, '
+                            f'score {score})')
+            continue
+        if w <= 0.0 or h <= 0.0:
+            problems.append(f'detection {index}: bbox size must be > 0, got {w} x {h}')
+            continue
+        ident = str(det.id).strip()
+        out.pedestrians.append(PedestrianMsg(
+            id=int(ident) if ident.isdigit() and int(ident) < 2**63 else index,
+            box=ImageBox(x=cx - w / 2.0, y=cy - h / 2.0, width=w, height=h), score=score, class_name=class_id,
+            visibility=1.0, track_id=-1))
+    return out, problems
+
+
+def detection_array_type() -> Any:
+    """``vision_msgs.msg.Detection2DArray`` (imported only when asked for: the default input needs no vision_msgs).
+
+    Raises
+    ------
+    ConfigError
+        When vision_msgs is not installed (``make setup`` builds it when no ROS install provides it).
+    """
+    from zone_group_ros.errors import ConfigError
+
+    try:
+        from vision_msgs.msg import Detection2DArray
+    except ImportError as exc:
+        raise ConfigError(f'input_format vision_msgs needs the vision_msgs package, which is not installed ({exc}); '
+                          'install ros-jazzy-vision-msgs or run make setup') from None
+    return Detection2DArray

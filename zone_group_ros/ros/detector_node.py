@@ -1,4 +1,4 @@
-"""Detector node: pedestrians of every keyframe image on /pedestrians.
+"""Detector node: pedestrians of every keyframe image on ``pedestrians``.
 
 Subscribes the camera (``sensor_msgs/Image`` or ``CompressedImage``, chosen by ``input_type``); the first decoded
 image and every ``keyframe_interval``-th after it are keyframes (the paper's keyframe scheme, Section III-D; the
@@ -10,9 +10,10 @@ Anything else a callback or the detection worker meets is logged (throttled), co
 in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guard`), and the node goes on.
 
 Backends (``backend``): ``ssdlite`` (default), ``hog``, ``fasterrcnn``, ``onnx`` (``zone_group_ros.detection``),
-and two that republish recorded pedestrians instead of detecting: ``ground_truth`` (the ``ground_truth_topic``
-array) and ``recorded`` (any other PedestrianArray topic of the bag, ``pedestrians_topic``: e.g. MOTChallenge's
-public detections), each the array whose stamp equals the keyframe's (it may arrive up to ``ground_truth_wait``
+and three that republish pedestrians instead of detecting: ``ground_truth`` (the ``ground_truth_topic``
+array), ``recorded`` (any other PedestrianArray topic of the bag, ``pedestrians_topic``: e.g. MOTChallenge's
+public detections) and ``vision_msgs`` (another detector's ``vision_msgs/Detection2DArray`` on ``detections_topic``,
+at keyframe rate), each the array whose stamp equals the keyframe's (it may arrive up to ``ground_truth_wait``
 seconds before or after the image). ``/diagnostics`` carries input rate,
 detections per keyframe, drops and detection latency about once per ``diagnostics_period``.
 """
@@ -41,8 +42,9 @@ from zone_group_ros.detection.factory import make_detector
 from zone_group_ros.detection.parameters import DETECTOR_PARAMETERS, detector_arguments
 from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.conversions import frame_to_msg, image_from_msg
+from zone_group_ros.ros.conversions import detection_array_type, detections_to_msg, frame_to_msg, image_from_msg
 from zone_group_ros.ros.node_base import (
+    QOS_OVERRIDES,
     callback_errors,
     declare_parameter_table,
     guard,
@@ -56,7 +58,8 @@ from zone_group_ros.types import Frame
 
 GROUND_TRUTH = 'ground_truth'
 RECORDED = 'recorded'
-ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH, RECORDED)
+FORWARD = 'vision_msgs'  # forwards another detector's vision_msgs/Detection2DArray at keyframe rate
+ALL_BACKENDS = (*BACKENDS, GROUND_TRUTH, RECORDED, FORWARD)
 _WARN_PERIOD = 10.0  # seconds between repeated warnings of one kind
 
 #: The detector node's parameters: the camera input, the keyframes, the detector's (with the node's two
@@ -64,7 +67,7 @@ _WARN_PERIOD = 10.0  # seconds between repeated warnings of one kind
 PARAMETERS: ParamTable = (
     image_input_parameters(5, 'image subscription queue depth, >= 1; read at start-up')
     + ParamTable((
-        ParamSpec('output_topic', '/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at '
+        ParamSpec('output_topic', 'pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at '
                   'start-up', read_only=True),
         ParamSpec('keyframe_interval', 10, 'the first image and every Nth after it are keyframes (the paper uses '
                   '10), >= 1', minimum=1),
@@ -72,12 +75,16 @@ PARAMETERS: ParamTable = (
     + DETECTOR_PARAMETERS.replace('backend', choices=ALL_BACKENDS,
                                   description=f"detector: {', '.join(ALL_BACKENDS)}; read at start-up")
     + ParamTable((
-        ParamSpec('ground_truth_topic', '/ground_truth/pedestrians', 'ground_truth backend: recorded '
+        ParamSpec('ground_truth_topic', 'ground_truth/pedestrians', 'ground_truth backend: recorded '
                   'PedestrianArrays; read at start-up', read_only=True),
-        ParamSpec('pedestrians_topic', '/public_detections/pedestrians', 'recorded backend: the bag\'s '
+        ParamSpec('pedestrians_topic', 'public_detections/pedestrians', 'recorded backend: the bag\'s '
                   'PedestrianArrays to republish (zone-group convert --detections writes this one); read at '
                   'start-up', read_only=True),
-        seconds('ground_truth_wait', 1.0, 'ground_truth and recorded backends: seconds a keyframe waits for its '
+        ParamSpec('detections_topic', 'detections', 'vision_msgs backend: another detector\'s vision_msgs/'
+                  'Detection2DArray, forwarded as the keyframes\' pedestrians (the hypothesis of a class in classes '
+                  'with the highest score; score_threshold applies when >= 0); read at start-up', read_only=True),
+        seconds('ground_truth_wait', 1.0, 'ground_truth, recorded and vision_msgs backends: seconds a keyframe '
+                'waits for its '
                 'array (and an array for its keyframe), in [0, 1e6]', zero_ok=True),
         seconds('no_publisher_warning_after', 3.0, 'warn when no publisher has matched the image topic for this '
                 'many seconds, in (0, 1e6]'),
@@ -123,7 +130,8 @@ class DetectorNode(Node):
         self._backend = str(v['backend'])
         self._detector: Detector | None = None
         self._recorded_topic = {GROUND_TRUTH: str(v['ground_truth_topic']),
-                                RECORDED: str(v['pedestrians_topic'])}.get(self._backend, '')
+                                RECORDED: str(v['pedestrians_topic']),
+                                FORWARD: str(v['detections_topic'])}.get(self._backend, '')
         if not self._recorded_topic:
             self._detector = make_detector(self._backend, **detector_params(v))
 
@@ -136,6 +144,7 @@ class DetectorNode(Node):
         self._dropped = 0
         self._skipped_busy = 0
         self._gt_missing = 0
+        self._bad_detections = 0  # vision_msgs backend: detections left out of the conversion
         self._detections_last = 0
         self._detections_total = 0
         self._latency_last_ms = 0.0
@@ -152,7 +161,7 @@ class DetectorNode(Node):
         on_incompatible = guard(self, 'incompatible_qos')(self._on_incompatible_qos)
         self._image_topic, self._image_sub = subscribe_images(self, v, guard(self, 'image')(self._on_image),
                                                               on_incompatible)
-        self._pub = self.create_publisher(PedestrianArray, v['output_topic'], 10)
+        self._pub = self.create_publisher(PedestrianArray, v['output_topic'], 10, qos_overriding_options=QOS_OVERRIDES)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 
         self._matcher: StampMatcher[PedestrianArray, _Keyframe] | None = None
@@ -161,8 +170,13 @@ class DetectorNode(Node):
         if self._recorded_topic:
             self._matcher = StampMatcher(float(v['ground_truth_wait']))
             gt_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-            self.create_subscription(PedestrianArray, self._recorded_topic,
-                                     guard(self, 'ground_truth')(self._on_ground_truth), gt_qos)
+            recorded_type, on_recorded = PedestrianArray, self._on_ground_truth
+            if self._backend == FORWARD:
+                recorded_type, on_recorded = detection_array_type(), self._on_detections
+            recorded_sub = self.create_subscription(recorded_type, self._recorded_topic,
+                                                    guard(self, 'ground_truth')(on_recorded), gt_qos,
+                                                    qos_overriding_options=QOS_OVERRIDES)
+            self._recorded_topic = recorded_sub.topic_name  # resolved: namespace and remapping applied
             self.create_timer(0.05, guard(self, 'expire_ground_truth')(self._expire_ground_truth))
         else:
             self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
@@ -171,7 +185,7 @@ class DetectorNode(Node):
         source = (f'{self._backend} pedestrians from {self._recorded_topic}' if self._recorded_topic
                   else f'backend {self._backend}')
         self.get_logger().info(f"detecting with {source} on {self._image_topic} ({v['qos_reliability']}), "
-                               f"keyframe every {v['keyframe_interval']} images, publishing {v['output_topic']}")
+                               f"keyframe every {v['keyframe_interval']} images, publishing {self._pub.topic_name}")
 
     # ------------------------------------------------------------------ parameters
 
@@ -273,10 +287,23 @@ class DetectorNode(Node):
         for keyframe, item in self._matcher.add_item(stamp_ns(msg.header), msg, time.monotonic()):
             self._publish_ground_truth(keyframe, item)
 
+    def _on_detections(self, msg: Any) -> None:
+        """vision_msgs backend: a Detection2DArray as a PedestrianArray (what cannot be a pedestrian of
+        ``classes`` left out, counted, warned about), matched to its keyframe like a recorded array."""
+        converted, problems = detections_to_msg(msg, tuple(self._values['classes']))
+        if problems:
+            with self._lock:
+                self._bad_detections += len(problems)
+                bad = self._bad_detections
+            self.get_logger().warning(f'left out {len(problems)} detection(s) of a Detection2DArray on '
+                                      f'{self._recorded_topic} ({bad} so far): {problems[0]}',
+                                      throttle_duration_sec=_WARN_PERIOD)
+        self._on_ground_truth(converted)
+
     def _publish_ground_truth(self, keyframe: _Keyframe, truth: PedestrianArray) -> None:
         pedestrians = list(truth.pedestrians)
         threshold = float(self._values['score_threshold'])
-        if self._backend == RECORDED and threshold >= 0.0:  # ground truth's score is MOT's consider flag: kept
+        if self._backend in (RECORDED, FORWARD) and threshold >= 0.0:  # ground truth's score is MOT's consider flag: kept
             pedestrians = [p for p in pedestrians if p.score >= threshold]
         out = PedestrianArray(header=keyframe.header, image_width=keyframe.width, image_height=keyframe.height,
                               pedestrians=pedestrians, ground_frame_id=truth.ground_frame_id)
@@ -339,6 +366,7 @@ class DetectorNode(Node):
                 'dropped_images': str(self._dropped),
                 'skipped_keyframes_busy': str(self._skipped_busy),
                 'ground_truth_missing': str(self._gt_missing),
+                'dropped_detections': str(self._bad_detections),
                 'detection_failures': str(self._detect_failures),
                 'incompatible_qos_publishers': str(self._incompatible),
                 'detect_latency_ms_last': f'{self._latency_last_ms:.1f}',
@@ -357,7 +385,7 @@ class DetectorNode(Node):
             problems.append(f'{new_errors} unexpected callback errors (see the log)')
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: detection', hardware_id=self._image_topic,
+            name=f'{self.get_fully_qualified_name()}: detection', hardware_id=self._image_topic,
             message='; '.join(problems) if problems else 'ok',
             values=[KeyValue(key=k, value=val) for k, val in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),

@@ -1,11 +1,13 @@
 """Grouping node: keyframe pedestrians in, keyframe groups out.
 
-Subscribes ``input_topic`` (default ``/pedestrians``, ``zone_group_msgs/PedestrianArray``) and publishes one
-``zone_group_msgs/GroupArray`` on ``output_topic`` (default ``/keyframe_groups``) for every message received: the
+Subscribes ``input_topic`` (default ``pedestrians``, ``zone_group_msgs/PedestrianArray``; with ``input_format``
+``vision_msgs`` a ``vision_msgs/Detection2DArray`` of any detector, converted by
+:func:`~zone_group_ros.ros.conversions.detections_to_msg`) and publishes one
+``zone_group_msgs/GroupArray`` on ``output_topic`` (default ``keyframe_groups``) for every message received: the
 header copied from the input, ``method`` set, ``keyframe`` true, the image size of the input (or of the
 ``image_width`` / ``image_height`` parameters when the input has none) and one group per cluster found by
 :func:`zone_group_ros.grouping.groups.group_frame`. No pedestrians (or none left after filtering) gives an empty
-array, never silence. The tracker node subscribes this topic and publishes ``/pedestrian_groups`` every frame.
+array, never silence. The tracker node subscribes this topic and publishes ``pedestrian_groups`` every frame.
 
 Malformed pedestrians (NaN or infinite coordinates, non-positive sizes) are dropped from their message with a
 throttled warning and counted; the rest of the message is grouped. A message that cannot be grouped (image size
@@ -15,7 +17,7 @@ callback meets is caught by :func:`~zone_group_ros.ros.node_base.guard` (logged,
 
 Method ``temporal`` (:mod:`zone_group_ros.grouping.temporal`) keeps state across messages: pedestrian tracks and
 pair evidence. Its group ids persist (``GroupArray.persistent_ids`` true, which the tracker keeps), and the
-pedestrians it saw are published on ``pedestrians_output_topic`` (default ``/tracked_pedestrians``) with their
+pedestrians it saw are published on ``pedestrians_output_topic`` (default ``tracked_pedestrians``) with their
 ``track_id`` and foot-point velocity (px/s); for the other methods that topic carries the input pedestrians with
 ``track_id`` -1. Keyframe times are the header stamps. The state is reset by any accepted parameter change (set
 ``reset`` to reset without changing anything else) and, with a warning, by a stamp earlier than the previous one
@@ -46,8 +48,16 @@ from zone_group_ros.grouping.groups import TEMPORAL, GroupingParams, group_frame
 from zone_group_ros.grouping.parameters import GROUPING_PARAMETERS
 from zone_group_ros.grouping.temporal import TemporalGrouper
 from zone_group_ros.ros import ground as ground_ros
-from zone_group_ros.ros.conversions import frame_from_msg, groups_to_msg, stamp_to_sec, tracked_pedestrians_to_msg
+from zone_group_ros.ros.conversions import (
+    detection_array_type,
+    detections_to_msg,
+    frame_from_msg,
+    groups_to_msg,
+    stamp_to_sec,
+    tracked_pedestrians_to_msg,
+)
 from zone_group_ros.ros.node_base import (
+    QOS_OVERRIDES,
     callback_errors,
     check_parameter_change,
     declare_parameter_table,
@@ -56,13 +66,20 @@ from zone_group_ros.ros.node_base import (
 )
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds
 
+PEDESTRIAN_ARRAY = 'pedestrian_array'
+VISION_MSGS = 'vision_msgs'
 #: Node-only parameters, read at start-up (the grouping ones are GROUPING_PARAMETERS, GroupingParams' spec).
 NODE_PARAMETERS = ParamTable((
-    ParamSpec('input_topic', '/pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray); read at '
-              'start-up', read_only=True),
-    ParamSpec('output_topic', '/keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up',
+    ParamSpec('input_topic', 'pedestrians', 'keyframe pedestrians (zone_group_msgs/PedestrianArray, or '
+              'vision_msgs/Detection2DArray with input_format vision_msgs); read at start-up', read_only=True),
+    ParamSpec('input_format', PEDESTRIAN_ARRAY, 'what input_topic carries: pedestrian_array (zone_group_msgs/'
+              'PedestrianArray) or vision_msgs (vision_msgs/Detection2DArray of any detector: the hypothesis of a '
+              'class in pedestrian_classes with the highest score gives class and score; set image_width / '
+              'image_height, which Detection2DArray does not carry); read at start-up',
+              choices=(PEDESTRIAN_ARRAY, VISION_MSGS), read_only=True),
+    ParamSpec('output_topic', 'keyframe_groups', 'keyframe groups (zone_group_msgs/GroupArray); read at start-up',
               read_only=True),
-    ParamSpec('pedestrians_output_topic', '/tracked_pedestrians', 'the grouped pedestrians with track ids, '
+    ParamSpec('pedestrians_output_topic', 'tracked_pedestrians', 'the grouped pedestrians with track ids, '
               'velocities and ground points (zone_group_msgs/PedestrianArray), one per input; read at start-up',
               read_only=True),
     ParamSpec('qos_depth', 10, 'queue depth of the reliable subscription and publisher, >= 1; read at start-up',
@@ -93,6 +110,7 @@ class GroupingNode(Node):
         self.messages_in = 0
         self.messages_out = 0
         self.dropped_pedestrians = 0
+        self.dropped_detections = 0  # input_format vision_msgs: detections left out of the conversion
         self.failed_messages = 0
         self._groups_last = 0
         self._latency_last_ms = 0.0
@@ -105,15 +123,22 @@ class GroupingNode(Node):
 
         depth = int(node_values['qos_depth'])
         self._input_topic = str(node_values['input_topic'])
-        self._pub = self.create_publisher(GroupArray, str(node_values['output_topic']), depth)
-        self._ped_pub = self.create_publisher(PedestrianArray, str(node_values['pedestrians_output_topic']), depth)
-        self.create_subscription(PedestrianArray, self._input_topic,
-                                 guard(self, 'pedestrians')(self._on_pedestrians), depth)
+        self._pub = self.create_publisher(GroupArray, str(node_values['output_topic']), depth,
+                                          qos_overriding_options=QOS_OVERRIDES)
+        self._ped_pub = self.create_publisher(PedestrianArray, str(node_values['pedestrians_output_topic']), depth,
+                                              qos_overriding_options=QOS_OVERRIDES)
+        self._input_format = str(node_values['input_format'])
+        input_type, on_input = PedestrianArray, self._on_pedestrians
+        if self._input_format == VISION_MSGS:
+            input_type, on_input = detection_array_type(), self._on_detections
+        input_sub = self.create_subscription(input_type, self._input_topic, guard(self, 'pedestrians')(on_input),
+                                             depth, qos_overriding_options=QOS_OVERRIDES)
+        self._input_topic = input_sub.topic_name  # resolved: namespace and remapping applied
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(float(node_values['diagnostics_period']),
                           guard(self, 'diagnostics')(self._report))
         self.get_logger().info(f"grouping {self._input_topic} with {self._params.method}, publishing "
-                               f"{node_values['output_topic']}")
+                               f"{self._pub.topic_name}")
 
     # ------------------------------------------------------------------ parameters
 
@@ -149,6 +174,19 @@ class GroupingNode(Node):
         except Exception:
             self._publish_empty(msg)
             raise
+
+    def _on_detections(self, msg: Any) -> None:
+        """input_format vision_msgs: a Detection2DArray as a PedestrianArray (the detections that cannot be
+        pedestrians left out, counted and warned about), then grouped like one."""
+        converted, problems = detections_to_msg(msg, self._params.pedestrian_classes, self._params.image_width,
+                                                self._params.image_height)
+        if problems:
+            self.dropped_detections += len(problems)
+            self._problems_since_report += 1
+            self.get_logger().warning(
+                f'left out {len(problems)} detection(s) of a Detection2DArray on {self._input_topic} '
+                f'({self.dropped_detections} so far): {problems[0]}', throttle_duration_sec=_WARN_PERIOD)
+        self._on_pedestrians(converted)
 
     def _publish_empty(self, msg: PedestrianArray) -> None:
         self._problems_since_report += 1
@@ -222,6 +260,8 @@ class GroupingNode(Node):
             'messages_in': str(self.messages_in),
             'messages_out': str(self.messages_out),
             'dropped_pedestrians': str(self.dropped_pedestrians),
+            'input_format': self._input_format,
+            'dropped_detections': str(self.dropped_detections),
             'failed_messages': str(self.failed_messages),
             'temporal_resets': str(self.resets),
             'temporal_tracks': str(len(self._temporal.associator.tracks)),
@@ -235,7 +275,7 @@ class GroupingNode(Node):
         problems, self._problems_since_report = self._problems_since_report, 0
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: grouping', hardware_id=self._input_topic,
+            name=f'{self.get_fully_qualified_name()}: grouping', hardware_id=self._input_topic,
             message=f'{problems} message(s) with malformed or ungroupable input' if problems else 'ok',
             values=[KeyValue(key=k, value=v) for k, v in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
