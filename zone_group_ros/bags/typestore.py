@@ -6,7 +6,8 @@ can read them without our interface package installed.
 
 Message definitions are looked up, in order, in ``<prefix>/share/<pkg>/msg/<Name>.msg`` for every prefix of
 ``AMENT_PREFIX_PATH`` and the running interpreter's prefix (where ``zone_group_msgs`` is installed into the
-venv), then in this source tree's ``msg_defs/msg`` (for ``zone_group_msgs`` only).
+venv), then in this source tree's ``msg_defs/msg`` (for ``zone_group_msgs``) and ``msg_defs_upstream/<pkg>/msg``
+(upstream's own vision_msgs and tf2_msgs definitions, for bags of Detection2DArray or TFMessage topics).
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from zone_group_ros.errors import BagError
 #: Our interface package.
 MSGS_PACKAGE = 'zone_group_msgs'
 _SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / 'msg_defs' / 'msg'
+#: upstream interface copies (vision_msgs, tf2_msgs) that tools/setup_env.sh builds when absent
+_UPSTREAM_DIR = Path(__file__).resolve().parents[2] / 'msg_defs_upstream'
 _PRIMITIVES = frozenset({
     'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
     'int64', 'uint64', 'string', 'wstring', 'time', 'duration',
@@ -52,7 +55,8 @@ def find_msg_file(msgtype: str) -> Path | None:
             return candidate
     if pkg == MSGS_PACKAGE and (_SOURCE_MSG_DIR / f'{name}.msg').is_file():
         return _SOURCE_MSG_DIR / f'{name}.msg'
-    return None
+    upstream = _UPSTREAM_DIR / pkg / 'msg' / f'{name}.msg'
+    return upstream if upstream.is_file() else None
 
 
 def _split(msgtype: str) -> tuple[str, str, str]:
