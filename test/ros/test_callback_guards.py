@@ -142,9 +142,9 @@ def test_grouping_node_counts_a_failing_message_in_its_diagnostics(bench: Any, m
     out: list[GroupArray] = []
     b.own.create_subscription(GroupArray, '/keyframe_groups', out.append, 10)
     b.send(PedestrianArray, '/pedestrians', [people(BAD_SEC), people(14)], qos=10)
-    assert b.spin_until(lambda: b.values('grouping_node: grouping').get('messages_in') == '2'), b.values(
-        'grouping_node: grouping')
-    values = b.values('grouping_node: grouping')
+    assert b.spin_until(lambda: b.values('/grouping_node: grouping').get('messages_in') == '2'), b.values(
+        '/grouping_node: grouping')
+    values = b.values('/grouping_node: grouping')
     assert values['callback_errors'] == '1' and values['callback_errors.pedestrians'] == '1'
     assert b.spin_until(lambda: [m.header.stamp.sec for m in out] == [BAD_SEC, 14])  # answered, then goes on
     assert out[0].groups == [] and len(out[1].groups) == 2
@@ -162,7 +162,7 @@ def test_the_camera_info_callback_counts_in_the_nodes_diagnostics(bench: Any, mo
     info = CameraInfo(header=header(BAD_SEC), width=1920, height=1080,
                       k=[1000.0, 0.0, 960.0, 0.0, 1000.0, 540.0, 0.0, 0.0, 1.0])
     b.send(CameraInfo, '/camera/camera_info', [info], qos=10)
-    name = 'grouping_node: grouping'
+    name = '/grouping_node: grouping'
     assert b.spin_until(lambda: b.values(name).get('callback_errors.camera_info') == '1'), b.values(name)
     assert b.values(name)['bad_camera_infos'] == '1'  # and the CameraInfo counts as a bad one
 
@@ -183,7 +183,7 @@ def test_failing_ground_positions_are_counted_and_the_message_still_goes_out(ben
     info = CameraInfo(header=header(1), width=1920, height=1080,
                       k=[1000.0, 0.0, 960.0, 0.0, 1000.0, 540.0, 0.0, 0.0, 1.0])
     b.send(CameraInfo, '/camera/camera_info', [info], qos=10)
-    name = 'grouping_node: grouping'
+    name = '/grouping_node: grouping'
     assert b.spin_until(lambda: bool(b.values(name))), 'no /diagnostics'
     b.send(PedestrianArray, '/pedestrians', [people(14)], qos=10)
     assert b.spin_until(lambda: b.values(name).get('callback_errors.ground_positions') == '1'), b.values(name)
@@ -200,7 +200,7 @@ def test_detector_node_counts_a_failing_image_in_its_diagnostics(bench: Any, mon
                                                                   lambda msg, *a: msg.header.stamp.sec))
     b = bench(module.DetectorNode)
     b.send(Image, '/camera/image_raw', [image(BAD_SEC), image(14)])
-    name = 'detector_node: detection'
+    name = '/detector_node: detection'
     assert b.spin_until(lambda: b.values(name).get('frames') == '1' and 'callback_errors.image' in b.values(name)), \
         b.values(name)
     assert b.values(name)['callback_errors.image'] == '1' and b.values(name)['callback_errors'] == '1'
@@ -218,7 +218,7 @@ def test_tracker_node_counts_a_failing_message_in_its_worker_and_goes_on(bench: 
     out: list[GroupArray] = []
     b.own.create_subscription(GroupArray, '/pedestrian_groups', out.append, RELIABLE)
     b.send(GroupArray, '/keyframe_groups', [groups(BAD_SEC)])
-    name = 'tracker_node: tracking'
+    name = '/tracker_node: tracking'
     assert b.spin_until(lambda: b.values(name).get('callback_errors.worker') == '1'), b.values(name)
     assert b.values(name)['callback_errors'] == '1' and b.level(name) == bytes(DiagnosticStatus.WARN)
     b.send(Image, '/camera/image_raw', [image(20)], qos=10)  # the worker goes on: the next image is answered
@@ -236,7 +236,7 @@ def test_markers_node_counts_a_failing_message_in_its_diagnostics(bench: Any, mo
 
     b.own.create_subscription(ImageMarker, '/pedestrian_groups/image_markers', drawn.append, 100)
     b.send(GroupArray, '/pedestrian_groups', [groups(BAD_SEC), groups(14)], qos=10)
-    name = 'markers_node: markers'
+    name = '/markers_node: markers'
     assert b.spin_until(lambda: b.values(name).get('messages_in') == '2'), b.values(name)
     values = b.values(name)
     assert values['callback_errors.groups'] == '1' and values['messages_drawn'] == '1'

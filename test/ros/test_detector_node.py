@@ -174,7 +174,7 @@ def test_raw_images_hog_keyframes_and_bad_images(processes: Processes, driver: D
     assert driver.spin_until(lambda: bool(driver.diagnostics)
                              and driver.last_diagnostics()['frames'] == str(n_frames), 30.0)
     diag = driver.last_diagnostics()
-    assert diag['_name'] == 'detector_node: detection'
+    assert diag['_name'] == '/detector_node: detection'
     assert diag['backend'] == 'hog' and diag['image_topic'] == '/camera/image_raw'
     assert (diag['keyframes'], diag['keyframes_published'], diag['dropped_images']) == ('3', '3', '2')
     assert diag['skipped_keyframes_busy'] == '0' and diag['image_publishers'] == '1'

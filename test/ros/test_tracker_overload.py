@@ -278,7 +278,7 @@ def test_the_tracker_reports_counts_and_lag_on_diagnostics(processes: Processes)
         pub.publish(image(50.0))  # back in time: reset, answered
 
         def last() -> dict[str, str]:
-            status = [s for s in diags[-1].status if s.name == 'tracker_node: tracking']
+            status = [s for s in diags[-1].status if s.name == '/tracker_node: tracking']
             return {kv.key: kv.value for kv in status[0].values} if status else {}
 
         assert spin_until(lambda: last().get('images_received') == '7' and last().get('published_frames') == '6',
@@ -288,7 +288,7 @@ def test_the_tracker_reports_counts_and_lag_on_diagnostics(processes: Processes)
         assert values['time_resets'] == '1' and values['callback_errors'] == '0'
         assert float(values['lag_ms']) >= 0.0 and float(values['latency_ms_p95']) >= 0.0
         assert len(received) == 6
-        status = next(s for s in diags[-1].status if s.name == 'tracker_node: tracking')
+        status = next(s for s in diags[-1].status if s.name == '/tracker_node: tracking')
         assert status.level == DiagnosticStatus.WARN and 'skipped_frames 1' in status.message  # with the reason
     finally:
         ex.shutdown()

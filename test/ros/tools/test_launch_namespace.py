@@ -117,3 +117,25 @@ def test_two_namespaced_launches_share_a_domain_without_cross_talk(tmp_path: Pat
         stats = json.loads((tmp_path / ns / 'stats.json').read_text())
         assert stats['group_messages'] == frames, ns
         assert 'tracker_node: tracking' in stats['diagnostics'], ns   # its own nodes' statuses, by node name
+
+
+def test_a_namespace_ros_refuses_is_one_line(tmp_path: Path) -> None:
+    for bad, why in (('1cam', 'must not have a token that starts with a number'),
+                     ('cam 1', 'must not contain characters other than alphanumerics')):
+        result = subprocess.run([str(VENV_BIN / 'zone-group'), 'launch', '--namespace', bad, '--config', str(CONFIG)],
+                                env=ros_env(DOMAIN), capture_output=True, text=True, timeout=120)
+        assert result.returncode == 1
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(
+            f'zone-group launch: error: invalid --namespace {bad!r}: Invalid namespace: namespace {why}'), lines
+
+
+def test_namespace_and_bag_names() -> None:
+    import argparse
+
+    from zone_group_ros.ros.tools.launcher import bag_topic, namespace
+
+    assert [namespace(argparse.Namespace(namespace=n)) for n in ('', '/', 'cam1', '/cam1/', 'a/b')] == [
+        '', '', '/cam1', '/cam1', '/a/b']
+    assert bag_topic('camera/image_raw/compressed') == '/camera/image_raw/compressed'
+    assert bag_topic('/other/image') == '/other/image'

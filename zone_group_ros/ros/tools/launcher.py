@@ -341,7 +341,17 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_inputs(args: argparse.Namespace) -> int:
-    """Refuse a missing config or bag; returns the number of frames expected (0: unknown)."""
+    """Refuse a missing config or bag, or a namespace ROS refuses; returns the number of frames expected (0:
+    unknown)."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    if namespace(args):
+        try:
+            validate_namespace(namespace(args))
+        except InvalidNamespaceException as exc:
+            reason = str(exc).splitlines()[0].rstrip(':')
+            raise LaunchError(f'invalid --namespace {args.namespace!r}: {reason}') from None
     if args.config is not None and not args.config.is_file():
         raise LaunchError(f'config file not found: {args.config}')
     if args.bag is not None and not args.bag.exists():
