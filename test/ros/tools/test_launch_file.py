@@ -20,9 +20,11 @@ def test_launch_file_describes_the_four_nodes() -> None:
 
     names = sorted(e.node_executable for e in description.entities if isinstance(e, Node))
     assert names == ['detector_node', 'grouping_node', 'markers_node', 'tracker_node']
+    assert 'namespace' in [e.name for e in description.entities if hasattr(e, 'default_value')]
 
 
 def test_launch_file_is_valid_python() -> None:
     source = (REPO / 'launch' / 'pipeline.launch.py').read_text()
     compile(source, 'pipeline.launch.py', 'exec')
     assert 'generate_launch_description' in source
+    assert "DeclareLaunchArgument('namespace'" in source and 'namespace=namespace' in source  # one per camera
