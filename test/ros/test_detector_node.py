@@ -314,7 +314,7 @@ def test_bad_start_up_parameter_exits_with_the_reason(processes: Processes) -> N
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     assert 'detector_node: error: backend must be one of fasterrcnn, hog, onnx, ssdlite, ground_truth, ' \
-           "recorded, got 'yolo'" in err
+           "recorded, vision_msgs, got 'yolo'" in err
 
 
 @pytest.mark.parametrize(('config', 'backend'), [('synthetic', 'hog'), ('mot17', 'ssdlite'), ('kitti', 'ssdlite')])

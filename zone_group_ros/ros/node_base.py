@@ -307,10 +307,11 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
     qos = image_qos(reliability, int(values['qos_depth']))
     compressed = values['input_type'] == 'compressed'
     topic = f"{str(values['image_topic']).rstrip('/')}/compressed" if compressed else str(values['image_topic'])
+    resolved = node.resolve_topic_name(topic)  # namespace and remapping applied: the name in logs and diagnostics
 
     def incompatible(info: Any) -> None:
         node.get_logger().warning(
-            f'a publisher on {topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
+            f'a publisher on {resolved} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
             f'{info.total_count} so far); this node subscribes {reliability}: set qos_reliability to match the '
             f'camera', throttle_duration_sec=5.0)
         if on_incompatible_qos is not None:
@@ -319,7 +320,7 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
     events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
     sub = node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
                                    event_callbacks=events, qos_overriding_options=QOS_OVERRIDES)
-    return sub.topic_name, sub  # resolved: namespace and remapping applied
+    return resolved, sub
 
 
 #: seconds, at shutdown: the drain ends when no message came for DRAIN_QUIET, or after DRAIN_LIMIT; then at
