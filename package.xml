@@ -22,6 +22,8 @@
   <depend>geometry_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>zone_group_msgs</depend>
+  <depend>vision_msgs</depend>
+  <depend>tf2_msgs</depend>
 
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
