@@ -1,0 +1,64 @@
+"""Tests of zone_group_ros.tracking.velocity: window fit, re-anchoring jumps removed, implausible speeds refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from zone_group_ros.tracking.velocity import PlausibleVelocity, VelocityConfig
+
+
+def walk(pv: PlausibleVelocity, n: int, v: tuple[float, float, float], fps: float = 30.0, noise: float = 0.0,
+         t0: float = 0.0, p0: tuple[float, float, float] = (0.0, 0.0, 10.0)) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(0)
+    vel, ok = np.zeros(3), np.zeros(1, bool)
+    for i in range(n):
+        t = t0 + i / fps
+        p = np.array(p0) + np.array(v) * (t - t0) + rng.normal(0.0, noise, 3)
+        vel, ok = pv.update([7], t, p[None], [True])
+    return vel, ok
+
+
+def test_walking_group_velocity_from_noisy_positions() -> None:
+    """Foot-line jitter of 0.2 m a frame at 30 fps: differencing would say ~8 m/s; the 1 s fit is close."""
+    vel, ok = walk(PlausibleVelocity(), 60, (1.2, 0.0, -0.5), noise=0.2)
+    assert ok[0]
+    assert np.linalg.norm(vel[0] - [1.2, 0.0, -0.5]) < 0.5
+
+
+def test_not_valid_before_min_span() -> None:
+    vel, ok = walk(PlausibleVelocity(VelocityConfig(min_span=0.3)), 5, (1.0, 0.0, 0.0))
+    assert not ok[0] and np.all(vel == 0)
+
+
+def test_implausible_speed_is_never_valid() -> None:
+    pv = PlausibleVelocity(VelocityConfig(max_speed=4.0))
+    _, ok = walk(pv, 40, (6.0, 0.0, 0.0))
+    assert not ok[0] and pv.refused_fast > 0
+    _, ok = walk(PlausibleVelocity(VelocityConfig(max_speed=4.0)), 40, (3.0, 0.0, 0.0))
+    assert ok[0]
+
+
+def test_reanchoring_jump_is_removed_and_velocity_goes_on() -> None:
+    pv = PlausibleVelocity()
+    walk(pv, 30, (1.0, 0.0, 0.0))
+    t = 30 / 30.0
+    expected = np.array([1.0 * t, 0.0, 10.0])
+    # the keyframe re-anchors the box 2 m off where the track was: without the fix this is a 60 m/s sample
+    vel, ok = pv.update([7], t, (expected + [2.0, 0.0, 0.0])[None], [True], reanchored=[True])
+    assert ok[0] and vel[0] == pytest.approx([1.0, 0.0, 0.0], abs=0.05) and pv.jumps_removed == 1
+    vel, ok = pv.update([7], t + 1 / 30, (expected + [2.0 + 1 / 30, 0.0, 0.0])[None], [True])
+    assert ok[0] and vel[0] == pytest.approx([1.0, 0.0, 0.0], abs=0.05)
+    # the same jump not marked as re-anchoring is a jump in the fit
+    pv2 = PlausibleVelocity()
+    walk(pv2, 30, (1.0, 0.0, 0.0))
+    vel2, _ = pv2.update([7], t, (expected + [2.0, 0.0, 0.0])[None], [True])
+    assert abs(vel2[0][0] - 1.0) > 0.3
+
+
+def test_invalid_points_and_bad_config() -> None:
+    pv = PlausibleVelocity()
+    vel, ok = pv.update([1, 2], 0.0, [[np.nan, 0, 0], [0, 0, 1]], [True, False])
+    assert not ok.any() and vel.shape == (2, 3)
+    with pytest.raises(ValueError, match='max_speed must be finite'):
+        VelocityConfig(max_speed=float('inf'))

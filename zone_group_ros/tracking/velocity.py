@@ -1,0 +1,128 @@
+"""Ground velocities of tracked groups that can be trusted (ROS-free; the tracker node's GroundPoint velocities).
+
+A group's ground point moves for two reasons: the group walks, and the tracker re-anchors its box on a keyframe
+(the tracked box drifted; the detected one replaces it) or the foot line jitters by a pixel, which far from the
+camera is a metre. Differencing successive positions (``geometry.ground.GroundVelocity``) turns both into
+velocity: up to 100 m/s were seen on the demo. :class:`PlausibleVelocity` instead
+
+* fits a straight line (least squares, ``numpy.polyfit``) through the positions of the last ``window`` seconds
+  of stamps, so a pixel of jitter is averaged over the window, not divided by one frame's 33 ms;
+* removes a re-anchoring jump: on a frame whose boxes were re-anchored (a keyframe applied, a coasted group
+  measured again) the positions kept are shifted by the jump, so that the fit goes on across keyframes with the
+  same slope (the velocity is smoothed across keyframes, and no jump turns into speed);
+* marks a velocity valid only when the fit spans at least ``min_span`` seconds and ``min_points`` positions
+  and its speed is at most ``max_speed`` (m/s; a walking group is under 2, a running one under 4).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_KEPT = 256  # positions kept per id at most
+
+
+@dataclass(frozen=True, slots=True)
+class VelocityConfig:
+    """Settings of :class:`PlausibleVelocity` (seconds, metres per second)."""
+
+    max_speed: float = 4.0
+    window: float = 1.0
+    min_span: float = 0.3
+    min_points: int = 3
+    forget_after: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ('max_speed', 'window', 'min_span', 'forget_after'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f'velocity {name} must be finite and > 0, got {value!r}')
+        if self.min_points < 2:
+            raise ValueError(f'velocity min_points must be >= 2, got {self.min_points}')
+
+
+class _Track:
+    def __init__(self) -> None:
+        self.stamps: deque[float] = deque(maxlen=_KEPT)
+        self.points: deque[NDArray[np.float64]] = deque(maxlen=_KEPT)
+        self.velocity: NDArray[np.float64] | None = None  # the last fit's
+
+    def fit(self, cfg: VelocityConfig) -> NDArray[np.float64] | None:
+        t = np.array(self.stamps)
+        keep = t >= t[-1] - cfg.window
+        t = t[keep]
+        if len(t) < cfg.min_points or t[-1] - t[0] < cfg.min_span:
+            return None
+        p = np.array(self.points)[keep]
+        slope = np.polyfit(t - t[-1], p, 1)[0]  # (3,) metres per second
+        return np.asarray(slope, dtype=np.float64)
+
+
+class PlausibleVelocity:
+    """Per-id ground velocity from the positions of the last ``window`` seconds (see the module docstring)."""
+
+    def __init__(self, config: VelocityConfig | None = None) -> None:
+        self.config = config if config is not None else VelocityConfig()
+        self._tracks: dict[int, _Track] = {}
+        self.refused_fast = 0  # velocities over max_speed not marked valid
+        self.jumps_removed = 0  # re-anchoring jumps taken out of the fit
+
+    def update(self, ids: Sequence[int], stamp: float, positions: ArrayLike, valid: ArrayLike,
+               reanchored: Sequence[bool] | None = None,
+               predicted: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Velocities (N, 3) and their validity (N,) of the ids at ``stamp``.
+
+        ``positions`` (N, 3) and ``valid`` (N,) are this frame's ground points; ``reanchored[i]`` says that row
+        i's box was re-anchored on this frame (a keyframe): the jump from where the track was (``predicted[i]``,
+        else its last position moved on by its velocity) to the new position is taken out of the kept positions.
+        """
+        cfg = self.config
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        ok = np.asarray(valid, dtype=bool).reshape(-1)
+        jumps = list(reanchored) if reanchored is not None else [False] * len(ids)
+        pred = np.asarray(predicted, dtype=np.float64).reshape(-1, 3) if predicted is not None else None
+        out = np.zeros((len(ids), 3))
+        out_ok = np.zeros(len(ids), dtype=bool)
+        for row, gid in enumerate(int(i) for i in ids):
+            if not ok[row] or not np.all(np.isfinite(pos[row])):
+                continue
+            track = self._tracks.setdefault(gid, _Track())
+            if track.stamps and stamp <= track.stamps[-1]:
+                if stamp < track.stamps[-1]:  # back in time: start again
+                    track = self._tracks[gid] = _Track()
+                else:
+                    continue
+            if track.stamps and jumps[row]:
+                self._remove_jump(track, stamp, pos[row], pred[row] if pred is not None else None)
+            track.stamps.append(float(stamp))
+            track.points.append(pos[row].copy())
+            vel = track.fit(cfg)
+            if vel is None:
+                continue
+            track.velocity = vel
+            if float(np.linalg.norm(vel)) > cfg.max_speed:
+                self.refused_fast += 1
+                continue
+            out[row], out_ok[row] = vel, True
+        for gid in [g for g, tr in self._tracks.items() if tr.stamps and stamp - tr.stamps[-1] > cfg.forget_after]:
+            del self._tracks[gid]
+        return out, out_ok
+
+    def _remove_jump(self, track: _Track, stamp: float, new: NDArray[np.float64],
+                     predicted: NDArray[np.float64] | None) -> None:
+        """Shift the kept positions so that the track continues at ``new`` with its velocity."""
+        if predicted is None or not np.all(np.isfinite(predicted)):
+            v = track.velocity if track.velocity is not None else np.zeros(3)
+            predicted = track.points[-1] + v * (stamp - track.stamps[-1])
+        shift = new - predicted
+        track.points = deque((p + shift for p in track.points), maxlen=_KEPT)
+        self.jumps_removed += 1
+
+    def forget(self, gid: int) -> None:
+        """Drop what is known of ``gid``."""
+        self._tracks.pop(int(gid), None)
