@@ -47,10 +47,13 @@ from zone_group_ros.ros.node_base import (
     declare_parameter_table,
     guard,
     image_input_parameters,
+    message_loss,
     run_node,
+    status_level,
     subscribe_images,
     watch_parameters,
 )
+from zone_group_ros.sensors.watchdog import Watchdog
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.types import Frame
 
@@ -148,6 +151,9 @@ class DetectorNode(Node):
         self._publisher_seen = False
         self._incompatible = 0
         self.callback_errors = callback_errors(self)  # every callback, timer and the worker count here
+        self._watchdog = Watchdog(time.monotonic())  # input rate, gaps, silence (sensors/watchdog.py)
+        self._watchdog.watch('image')
+        self._gaps_reported = 0
 
         on_incompatible = guard(self, 'incompatible_qos')(self._on_incompatible_qos)
         self._image_topic, self._image_sub = subscribe_images(self, v, guard(self, 'image')(self._on_image),
@@ -197,6 +203,8 @@ class DetectorNode(Node):
         self._incompatible = int(info.total_count)  # reported in /diagnostics; subscribe_images warns
 
     def _on_image(self, msg: Image | CompressedImage) -> None:
+        with self._lock:
+            self._watchdog.watch('image').on_message(stamp_ns(msg.header) * 1e-9, time.monotonic())
         try:
             image = image_from_msg(msg)
         except ImageDecodeError as exc:
@@ -343,8 +351,11 @@ class DetectorNode(Node):
                 'incompatible_qos_publishers': str(self._incompatible),
                 'detect_latency_ms_last': f'{self._latency_last_ms:.1f}',
                 'detect_latency_ms_mean': f'{mean_lat:.1f}',
-                **self.callback_errors.values(),
+                **self.callback_errors.values(), **message_loss(self).values(), **self._watchdog.values(now),
             }
+            watch_level, watch_problems = self._watchdog.check(now)
+            new_gaps = self._watchdog.streams['image'].input_gaps - self._gaps_reported
+            self._gaps_reported += new_gaps
         new_errors = self.callback_errors.new_since_last_report()
         problems = []
         if not publishers:
@@ -355,8 +366,11 @@ class DetectorNode(Node):
             problems.append(f'{new_skips} keyframes skipped (detector busy)')
         if new_errors:
             problems.append(f'{new_errors} unexpected callback errors (see the log)')
+        if new_gaps:
+            problems.append(f'{new_gaps} images missing by stamp spacing')
+        problems += [p.text for p in watch_problems]
         status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            level=status_level(max(watch_level, 1 if problems else 0)),
             name=f'{self.get_name()}: detection', hardware_id=self._image_topic,
             message='; '.join(problems) if problems else 'ok',
             values=[KeyValue(key=k, value=val) for k, val in values.items()])

@@ -16,6 +16,7 @@ positions. When to re-calibrate is :class:`~zone_group_ros.geometry.online.Onlin
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,7 @@ from zone_group_ros.geometry.ground import (
 from zone_group_ros.geometry.online import OnlineCalibration
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
 from zone_group_ros.ros.node_base import guard
+from zone_group_ros.tracking.velocity import PlausibleVelocity
 
 _WARN = 5.0
 
@@ -73,6 +75,11 @@ class GroundFiller:
         self.invalid_messages = 0
         self._online = OnlineCalibration()  # the boxes kept and when to re-calibrate (geometry/online.py)
         self._velocity = GroundVelocity()
+        #: the tracker node's plausible ground velocities (window fit, max_speed, re-anchoring jumps taken out);
+        #: None: GroundVelocity's smoothed differences
+        self.velocity_filter: PlausibleVelocity | None = None
+        #: called with each good CameraInfo's stamp (the tracker node's input watchdog)
+        self.on_camera_info: Callable[[float], None] | None = None
         node.create_subscription(CameraInfo, str(values['camera_info_topic']),
                                  guard(node, 'camera_info')(self._on_camera_info), qos_profile_sensor_data)
         # the ground computations a node's callbacks call: an unexpected error is counted, the message goes on
@@ -101,6 +108,8 @@ class GroundFiller:
                 raise
             return
         self._info, self._camera, self._problem = msg, intrinsics, None
+        if self.on_camera_info is not None:
+            self.on_camera_info(float(msg.header.stamp.sec) + float(msg.header.stamp.nanosec) * 1e-9)
 
     def camera(self) -> CameraModel | None:
         """The camera model with the current mounting, or None (with a throttled warning saying why)."""
@@ -212,7 +221,10 @@ class GroundFiller:
     def _set_groups(self, out: GroupArray, camera: CameraModel, gg: GroupGround, velocity: bool,
                     stamp: float = 0.0) -> None:
         vel, vel_ok = (None, None)
-        if velocity:
+        if velocity and self.velocity_filter is not None:  # a keyframe's DETECTED boxes are re-anchored ones
+            vel, vel_ok = self.velocity_filter.update([int(g.id) for g in out.groups], stamp, gg.position, gg.valid,
+                                                      reanchored=[g.source == g.SOURCE_DETECTED for g in out.groups])
+        elif velocity:
             vel, vel_ok = self._velocity.update([g.id for g in out.groups], stamp, gg.position, gg.valid)
         pos, vel_out = self._convert(camera, gg.position, vel)
         for i, g in enumerate(out.groups):

@@ -141,6 +141,47 @@ def callback_errors(node: Node) -> CallbackErrors:
     return errors
 
 
+class MessageLoss:
+    """Messages the middleware reported lost per subscribed topic (the ``message_lost`` event: best-effort samples
+    that never arrived whole, e.g. raw images whose fragments overflowed a socket buffer); thread-safe."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._counts: dict[str, int] = {}
+
+    def set(self, topic: str, total: int) -> None:
+        """The middleware's running total for ``topic``."""
+        with self._lock:
+            self._counts[topic] = max(self._counts.get(topic, 0), int(total))
+
+    @property
+    def total(self) -> int:
+        """Messages lost on every topic so far."""
+        with self._lock:
+            return sum(self._counts.values())
+
+    def values(self) -> dict[str, str]:
+        """``messages_lost`` (the total) and ``messages_lost.<topic>`` per topic that lost any, as strings."""
+        with self._lock:
+            out = {'messages_lost': str(sum(self._counts.values()))}
+            out.update({f'messages_lost.{t}': str(c) for t, c in sorted(self._counts.items()) if c})
+            return out
+
+
+def message_loss(node: Node) -> MessageLoss:
+    """The node's one :class:`MessageLoss` (its ``message_loss`` attribute, made on first use)."""
+    loss = getattr(node, 'message_loss', None)
+    if not isinstance(loss, MessageLoss):
+        loss = MessageLoss()
+        node.message_loss = loss  # type: ignore[attr-defined]
+    return loss
+
+
+def status_level(level: int) -> bytes:
+    """A watchdog level (0 OK, 1 WARN, 2 ERROR: ``zone_group_ros.sensors.watchdog``) as DiagnosticStatus.level."""
+    return bytes([max(0, min(2, int(level)))])
+
+
 def guard(node: Node, name: str) -> Callable[[F], F]:
     """:func:`guarded` counting in the node's own :func:`callback_errors`: the one way every callback, timer and
     worker step of the package's nodes is wrapped. Usage::
@@ -296,7 +337,8 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
 
     ``compressed`` subscribes ``<image_topic>/compressed`` (image_transport's naming). A publisher with
     incompatible QoS is warned about (throttled, with the fix), then ``on_incompatible_qos(info)`` is called if
-    given. Returns the topic and the subscription.
+    given. Samples the middleware reports lost are counted in the node's :func:`message_loss`. Returns the topic
+    and the subscription.
     """
     reliability = str(values['qos_reliability'])
     qos = image_qos(reliability, int(values['qos_depth']))
@@ -311,7 +353,13 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
         if on_incompatible_qos is not None:
             on_incompatible_qos(info)
 
-    events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
+    loss = message_loss(node)
+
+    def lost(info: Any) -> None:  # counted in the node's MessageLoss (its /diagnostics messages_lost)
+        loss.set(topic, int(info.total_count))
+
+    events = SubscriptionEventCallbacks(incompatible_qos=incompatible,
+                                        message_lost=guard(node, 'message_lost')(lost))
     return topic, node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
                                            event_callbacks=events)
 

@@ -48,16 +48,21 @@ from zone_group_ros.ros.node_base import (
     declare_parameter_table,
     guard,
     image_input_parameters,
+    message_loss,
     run_node,
+    status_level,
     subscribe_images,
     watch_parameters,
 )
 from zone_group_ros.sensors.images import decode_compressed_reduced, jpeg_size, reduction_for_scale
+from zone_group_ros.sensors.watchdog import Watchdog
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds, validate
 from zone_group_ros.tracking.config import TRACKING_PARAMETERS
 from zone_group_ros.tracking.draw import draw_groups
 from zone_group_ros.tracking.group_tracker import GroupTracker, TrackedFrame, TrackingConfig
+from zone_group_ros.tracking.live import LiveOutput
 from zone_group_ros.tracking.overload import Action, ArrivalQueue, LatencyBudget, OverloadConfig
+from zone_group_ros.tracking.velocity import PlausibleVelocity, VelocityConfig
 from zone_group_ros.types import Group, Pedestrian
 
 _TOPICS = ParamTable((
@@ -91,6 +96,16 @@ _NODE = ParamTable((
     ParamSpec('publish_debug_image', False, 'publish an annotated image on <output_topic>/debug_image'),
     ParamSpec('horizon_ratio', 0.5, 'far-away foot line drawn on the debug image at horizon_ratio * height, in '
               '[0, 1]', minimum=0.0, maximum=1.0),
+    ParamSpec('max_coast_frames', 15, 'a group whose visual tracker fails between keyframes is published COASTED '
+              '(its box moved by its last image velocity) for at most this many frames, or until the next keyframe, '
+              'instead of vanishing; 0: dropped at once, >= 0', minimum=0),
+    ParamSpec('max_speed', 4.0, 'ground velocities faster than this, m/s, are never marked valid (a walking group is '
+              'under 2 m/s), > 0 and finite; read at start-up', minimum=0.0, exclusive_minimum=True, read_only=True),
+    ParamSpec('velocity_window', 1.0, 'seconds of ground positions (by stamp) that a group\'s ground velocity is '
+              'fitted over (least squares; re-anchoring jumps on keyframes taken out), > 0 and finite; read at '
+              'start-up', minimum=0.0, exclusive_minimum=True, read_only=True),
+    ParamSpec('camera_info_required', True, 'ground positions are wanted: /diagnostics warns while no CameraInfo '
+              'comes (false: image-only use, no warning); read at start-up', read_only=True),
 ))
 #: The tracker node's own parameters: the camera input, its topics, the tracking (TrackingConfig's, with its
 #: defaults) and the latency budget. The camera parameters (ros/ground.py) are declared beside them.
@@ -163,6 +178,17 @@ class TrackerNode(Node):
         self.counts = _Counters(callback_errors(self), self._queue)
         self._latencies: deque[float] = deque(maxlen=_LATENCIES_KEPT)
         self._lag = 0.0
+        self._live = LiveOutput(int(self._values['max_coast_frames']))  # state, late keyframe flag, coasting
+        self._ground.velocity_filter = PlausibleVelocity(VelocityConfig(
+            max_speed=float(self._values['max_speed']), window=float(self._values['velocity_window'])))
+        self._watch_lock = threading.Lock()  # the watchdog is fed by callbacks, read by the worker and the timer
+        self._watchdog = Watchdog(time.monotonic())  # input rates, gaps, silence (sensors/watchdog.py)
+        self._watchdog.watch('image')
+        self._losses_reported = (0, 0)  # (input_gaps, messages_lost) at the last /diagnostics
+        self._watchdog.watch('keyframe_groups', required=False)  # judged once the first ones came
+        if self._values['camera_info_required']:
+            self._watchdog.watch('camera_info')
+            self._ground.on_camera_info = self._on_camera_info
 
         v = self._values
         self._image_topic, self._image_sub = subscribe_images(self, v, guard(self, 'image')(self._on_image))
@@ -204,8 +230,20 @@ class TrackerNode(Node):
             self.get_logger().warning(f'no publisher on {self._image_topic}; check image_topic and input_type',
                                       throttle_duration_sec=10.0)
 
+    def _watch(self, stream: str, stamp: float) -> int:
+        with self._watch_lock:
+            return self._watchdog.watch(stream).on_message(stamp, time.monotonic())
+
+    def _on_camera_info(self, stamp: float) -> None:
+        self._watch('camera_info', stamp)
+
     def _on_image(self, msg: Image | CompressedImage) -> None:
         self.counts.received += 1
+        missing = self._watch('image', stamp_to_sec(msg.header))
+        if missing:
+            self.get_logger().warning(
+                f'{missing} images missing before stamp {stamp_to_sec(msg.header):.3f} by stamp spacing (the camera, '
+                f'the middleware or this process lost them; counted in input_gaps)', throttle_duration_sec=_WARN_PERIOD)
         # over max_queue images, the queue drops the oldest (counted in skipped_overload): the newest matter more
         self._queue.put(('image', msg), time.monotonic(), image=True, max_queue=int(self._values['max_queue']))
 
@@ -214,6 +252,7 @@ class TrackerNode(Node):
             self._put('pedestrians', msg)
 
     def _on_keyframe_groups(self, msg: GroupArray) -> None:
+        self._watch('keyframe_groups', stamp_to_sec(msg.header))
         self._put('groups', msg)
 
     # ------------------------------------------------------------------ the worker thread
@@ -265,6 +304,7 @@ class TrackerNode(Node):
                                       f'state reset (a clock reset or a looped bag)', throttle_duration_sec=_WARN_PERIOD)
             self.counts.time_resets += 1
             self._publish(self._tracker.reset())
+            self._live.reset()
             self._pedestrians.clear()
             self._groups_waiting.clear()
         # the latency budget (tracking/overload.py): track, coast or drop; a late keyframe is still decoded
@@ -323,6 +363,7 @@ class TrackerNode(Node):
             self.counts.ignored_groups += 1
             self.get_logger().warning(f'ignored keyframe groups at {stamp:.3f}: {exc}', throttle_duration_sec=_WARN_PERIOD)
             return
+        self._live.applied(stamp, out)  # a keyframe published before its groups: the next frame carries the flag
         self._publish(out)
 
     def _tracker_held(self) -> int:
@@ -351,10 +392,20 @@ class TrackerNode(Node):
 
     # ------------------------------------------------------------------ output
 
+    def _keyframes_late(self) -> bool:
+        with self._watch_lock:
+            return bool(self._watchdog.check(time.monotonic(), only=('keyframe_groups',))[0])
+
     def _publish(self, frames: list[TrackedFrame]) -> None:
-        for frame in frames:
+        late = self._keyframes_late() if frames else False
+        for tracked in frames:
+            live = self._live.process(tracked, late=late)  # state, keyframe age, late keyframe flag, coasting
+            frame = live.frame
             header, image, arrived = frame.tag if frame.tag is not None else (Header(), None, None)
             msg = tracked_frame_to_msg(frame, header)
+            msg.state, msg.keyframe_age_sec = int(live.state), float(live.keyframe_age)
+            for g in msg.groups:
+                g.coasted_frames = int(live.coasted_frames.get(int(g.id), 0))
             self._ground.fill_groups_from_boxes(msg, stamp_to_sec(header))
             self._pub.publish(msg)
             self.counts.published += 1
@@ -389,14 +440,26 @@ class TrackerNode(Node):
             'keyframes_applied': str(st.keyframes_applied), 'keyframes_given_up': str(st.keyframes_given_up),
             'stale_results': str(st.stale_results), 'ignored_keyframe_groups': str(c.ignored_groups),
             'groups_outside_image': str(st.groups_skipped), 'tracker_failures': str(st.tracker_failures),
-            'time_resets': str(c.time_resets), **callback_errors(self).values(),
+            'time_resets': str(c.time_resets), 'coasted_groups': str(self._live.coasted_groups),
+            'late_keyframes_flagged': str(self._live.late_keyframes_flagged),
+            **callback_errors(self).values(), **message_loss(self).values(),
         }
+        with self._watch_lock:
+            now = time.monotonic()
+            watch_level, watch_problems = self._watchdog.check(now)
+            values.update(self._watchdog.values(now))
         problems = [f'{k} {values[k]}' for k in ('skipped_frames', 'callback_errors', 'time_resets') if values[k] != '0']
+        losses = (int(values['input_gaps']), message_loss(self).total)
+        new_gaps, new_lost = losses[0] - self._losses_reported[0], losses[1] - self._losses_reported[1]
+        self._losses_reported = losses
+        problems += [f'{n} {what} since the last report' for n, what in (
+            (new_gaps, 'images missing by stamp spacing'), (new_lost, 'messages lost by the middleware')) if n > 0]
+        problems += [p.text for p in watch_problems]
         budget = float(self._values['max_latency'])
         if budget > 0 and lag > budget:
             problems.append(f'lag {1000.0 * lag:.0f} ms over max_latency')
         status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            level=status_level(max(watch_level, 1 if problems else 0)),
             name=f'{self.get_name()}: tracking', hardware_id=self._image_topic,
             message='; '.join(problems) if problems else 'ok',
             values=[KeyValue(key=k, value=val) for k, val in values.items()])
