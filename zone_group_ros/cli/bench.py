@@ -21,6 +21,8 @@ BENCHES: dict[str, tuple[str, str]] = {
     'bags': ('zone_group_ros.bench.bags', 'converter and player throughput on a 600-frame 1080p synthetic sequence'),
     'batch': ('zone_group_ros.bench.batch', 'zone-group batch over 8 synthetic sequences (hog): serial vs a local Ray, '
               'wall times, ratio, identical results'),
+    'transport': ('zone_group_ros.bench.transport', 'raw bgr8 images best-effort at 30 fps from a camera process on the '
+                  'middleware defaults: answered by the tracker, default vs config/fastdds_live.xml'),
     'detectors': ('zone_group_ros.bench.detectors', 'fasterrcnn and onnx (YOLO) ms per frame at 960x540 and 1080p, CPU beside --device cuda'),
 }
 

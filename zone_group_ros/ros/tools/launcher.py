@@ -117,6 +117,24 @@ def _venv_command(name: str) -> list[str]:
     return [str(exe)] if exe.exists() else [name]
 
 
+#: the Fast DDS profile our nodes use (large UDP socket buffers for raw camera images: docs/live.md)
+DDS_PROFILE = 'fastdds_live.xml'
+_PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def dds_profile_env() -> dict[str, str]:
+    """The environment that gives the child processes config/fastdds_live.xml, unless the user set a profile."""
+    if any(os.environ.get(v) for v in _PROFILE_VARS):
+        return {}
+    from zone_group_ros.settings.files import find_config
+
+    try:
+        path = str(find_config(DDS_PROFILE))
+    except ZoneGroupError:
+        return {}
+    return dict.fromkeys(_PROFILE_VARS, path)
+
+
 class Pipeline:
     """The node processes, the optional recorder and player, and the monitor."""
 
@@ -131,7 +149,7 @@ class Pipeline:
 
     def start(self, name: str, cmd: list[str]) -> None:
         log = open(self.log_dir / f'{name}.log', 'wb')  # noqa: SIM115 - closed with the process
-        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        env = dict(os.environ, PYTHONUNBUFFERED='1', **dds_profile_env())
         self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
                                             start_new_session=True)
 
