@@ -115,7 +115,9 @@ PARAMETERS: ParamTable = (
     + _TOPICS + TRACKING_PARAMETERS + _NODE)
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
 _WARN_PERIOD = 5.0  # seconds between repeats of one warning
-_LATENCIES_KEPT = 300  # output latencies kept for the /diagnostics percentiles
+_LATENCIES_KEPT = 300
+_COST_SMOOTHING = 0.1  # of the tracking cost estimate
+_ALL_FRAMES = 1_000_000  # catch-up frames when catchup_frames is 0  # output latencies kept for the /diagnostics percentiles
 _Event = tuple[str, Any]  # (kind: image, groups, pedestrians, reconfigure or finish; payload), queued by callbacks
 
 
@@ -178,6 +180,7 @@ class TrackerNode(Node):
         self.counts = _Counters(callback_errors(self), self._queue)
         self._latencies: deque[float] = deque(maxlen=_LATENCIES_KEPT)
         self._lag = 0.0
+        self._track_cost = 0.0  # seconds the tracker update of one decoded frame takes (no decode), smoothed
         self._live = LiveOutput(int(self._values['max_coast_frames']))  # state, late keyframe flag, coasting
         self._ground.velocity_filter = PlausibleVelocity(VelocityConfig(
             max_speed=float(self._values['max_speed']), window=float(self._values['velocity_window'])))
@@ -327,7 +330,10 @@ class TrackerNode(Node):
                 image = image_from_msg(msg, 1.0 if v['publish_debug_image'] else float(v['scale']))
                 size = (int(msg.width), int(msg.height)) if isinstance(msg, Image) else None
             tag = (msg.header, image if v['publish_debug_image'] else None, arrived)
+            tracking = time.monotonic()
             out = self._tracker.on_frame(stamp, image, tag=tag, size=size, coast=coast)
+            if not coast and len(out) == 1:  # one frame tracked, no decode: what re-tracking a held frame costs
+                self._track_cost += _COST_SMOOTHING * (time.monotonic() - tracking - self._track_cost)
         except (ImageDecodeError, TrackingError) as exc:
             self._drop(exc)
             return
@@ -371,10 +377,19 @@ class TrackerNode(Node):
         return st.frames_in - st.frames_out
 
     def _catchup_allowed(self) -> int | None:
-        """How many published frames late keyframe groups may re-track (LatencyBudget.catchup_allowed)."""
+        """How many published frames late keyframe groups may re-track: LatencyBudget.catchup_allowed, or more when
+        half the budget pays for more at the cost of tracking alone (the held frames are decoded already, at the
+        tracking scale: re-tracking one costs the tracker update, about 1.5 ms a group with flow), up to
+        catchup_frames (0: all). Fewer catch-up frames mean longer jumps for the trackers on late keyframes."""
         now = time.monotonic()
         _, oldest = self._queue.images()
-        return self._budget.catchup_allowed(now - oldest if oldest is not None else 0.0)
+        wait = now - oldest if oldest is not None else 0.0
+        allowed = self._budget.catchup_allowed(wait)
+        if allowed is None or self._track_cost <= 0:
+            return allowed
+        spare = 0.5 * float(self._values['max_latency']) - wait
+        limit = int(self._values['catchup_frames']) or _ALL_FRAMES
+        return max(allowed, min(limit, int(spare / max(self._track_cost, 1e-4))))
 
     def _check_wait(self) -> None:
         """Stop waiting for a keyframe's groups after half the latency budget or keyframe_wait_timeout
