@@ -126,9 +126,9 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
         'output_fps': stats.get('output_fps'),
         'ground_points': sum(len(v) for v in tracks.values()),
-        # /pedestrian_groups frames flagged keyframe against keyframes whose groups came (evaluation/velocity.py)
+        # /pedestrian_groups frames flagged keyframe against keyframes whose groups the tracker applied
         'keyframe_flagged_frames': sum(1 for o in outputs if o.keyframe),
-        'keyframes_with_groups': sum(1 for o in keyframe_outputs if o.groups),
+        'keyframes_applied': diag_count('keyframes_applied'),
         'velocity': velocity_summary(seq, labels, record),
     }
 
@@ -217,8 +217,8 @@ def format_summary(s: dict[str, Any]) -> str:
         ('                         image -> /pedestrian_groups', ms('tracker')),
         ('output fps', s['output_fps']),
         ('group ground positions (birds_eye.png)', s.get('ground_points', 0)),
-        ('keyframe-flagged frames / keyframes with groups',
-         f'{_or_dash(s.get("keyframe_flagged_frames"))} / {_or_dash(s.get("keyframes_with_groups"))}'),
+        ('keyframe-flagged frames / keyframes applied',
+         f'{_or_dash(s.get("keyframe_flagged_frames"))} / {_or_dash(s.get("keyframes_applied"))}'),
         ('ground velocity: max valid m/s, within 0.5 m/s, valid',
          ', '.join(_or_dash((s.get('velocity') or {}).get(k)) for k in ('max_valid_mps', 'frac_within_0_5_mps',
                                                                           'frac_valid'))),
