@@ -53,7 +53,9 @@ from zone_group_ros.ros.node_base import (
     declare_parameter_table,
     guard,
     run_node,
+    status_level,
 )
+from zone_group_ros.sensors.watchdog import Watchdog
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds
 
 #: Node-only parameters, read at start-up (the grouping ones are GROUPING_PARAMETERS, GroupingParams' spec).
@@ -102,6 +104,9 @@ class GroupingNode(Node):
         self.resets = 0
         self._temporal = TemporalGrouper(self._params)
         self._fresh = True   # nothing since the last reset
+        self._watchdog = Watchdog(time.monotonic())  # keyframe pedestrians: judged once they came (sensors/watchdog.py)
+        self._watchdog.watch('pedestrians', required=False)
+        self._without_camera_reported = 0
 
         depth = int(node_values['qos_depth'])
         self._input_topic = str(node_values['input_topic'])
@@ -144,6 +149,7 @@ class GroupingNode(Node):
         """Group one message and publish its answer. Whatever fails on the way (a bug, an input nobody foresaw)
         is caught by the guard, and still answered with an empty array (one output per input)."""
         self.messages_in += 1
+        self._watchdog.watch('pedestrians').on_message(stamp_to_sec(msg.header), time.monotonic())
         try:
             self._group_and_publish(msg)
         except Exception:
@@ -233,10 +239,18 @@ class GroupingNode(Node):
             'messages_without_camera': str(self._ground.invalid_messages),
         }
         problems, self._problems_since_report = self._problems_since_report, 0
+        now = time.monotonic()
+        values.update(self._watchdog.values(now))
+        level, watch = self._watchdog.check(now)
+        texts = [f'{problems} message(s) with malformed or ungroupable input'] if problems else []
+        without = self._ground.invalid_messages - self._without_camera_reported
+        self._without_camera_reported = self._ground.invalid_messages
+        texts += [f'{without} message(s) without CameraInfo: ground positions invalid'] if without > 0 else []
+        texts += [w.text for w in watch]
         status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            level=status_level(max(level, 1 if texts else 0)),
             name=f'{self.get_name()}: grouping', hardware_id=self._input_topic,
-            message=f'{problems} message(s) with malformed or ungroupable input' if problems else 'ok',
+            message='; '.join(texts) if texts else 'ok',
             values=[KeyValue(key=k, value=v) for k, v in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
                                                status=[status]))
