@@ -62,3 +62,14 @@ def test_invalid_points_and_bad_config() -> None:
     assert not ok.any() and vel.shape == (2, 3)
     with pytest.raises(ValueError, match='max_speed must be finite'):
         VelocityConfig(max_speed=float('inf'))
+
+
+def test_last_velocity_for_a_coasted_group() -> None:
+    pv = PlausibleVelocity()
+    walk(pv, 30, (1.0, 0.0, 0.0))
+    last = pv.last(7)
+    assert last is not None and last[0] == pytest.approx(1.0, abs=0.05)
+    assert pv.last(8) is None
+    fast = PlausibleVelocity()
+    walk(fast, 30, (9.0, 0.0, 0.0))
+    assert fast.last(7) is None

@@ -222,8 +222,14 @@ class GroundFiller:
                     stamp: float = 0.0) -> None:
         vel, vel_ok = (None, None)
         if velocity and self.velocity_filter is not None:  # a keyframe's DETECTED boxes are re-anchored ones
-            vel, vel_ok = self.velocity_filter.update([int(g.id) for g in out.groups], stamp, gg.position, gg.valid,
+            coasted = np.array([g.source == g.SOURCE_COASTED for g in out.groups], dtype=bool)
+            vel, vel_ok = self.velocity_filter.update([int(g.id) for g in out.groups], stamp, gg.position,
+                                                      gg.valid & ~coasted,  # a coasted box is not measured
                                                       reanchored=[g.source == g.SOURCE_DETECTED for g in out.groups])
+            for row in np.flatnonzero(coasted & gg.valid).tolist():  # it keeps its last velocity
+                last = self.velocity_filter.last(int(out.groups[row].id))
+                if last is not None:
+                    vel[row], vel_ok[row] = last, True
         elif velocity:
             vel, vel_ok = self._velocity.update([g.id for g in out.groups], stamp, gg.position, gg.valid)
         pos, vel_out = self._convert(camera, gg.position, vel)

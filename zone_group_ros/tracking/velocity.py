@@ -123,6 +123,13 @@ class PlausibleVelocity:
         track.points = deque((p + shift for p in track.points), maxlen=_KEPT)
         self.jumps_removed += 1
 
+    def last(self, gid: int) -> NDArray[np.float64] | None:
+        """The last fitted velocity of ``gid`` when it is plausible (for a coasted group, whose position is not
+        measured and so not fitted), else None."""
+        track = self._tracks.get(int(gid))
+        v = track.velocity if track is not None else None
+        return v if v is not None and float(np.linalg.norm(v)) <= self.config.max_speed else None
+
     def forget(self, gid: int) -> None:
         """Drop what is known of ``gid``."""
         self._tracks.pop(int(gid), None)
