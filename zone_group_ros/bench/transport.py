@@ -116,7 +116,7 @@ def _one(width: int, height: int, receiver: str, args: argparse.Namespace) -> di
                                str(height), str(args.seconds), str(args.fps)], env=base,
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
-        end = time.monotonic() + args.seconds + 120.0
+        end = time.monotonic() + 6.0 * args.seconds + 120.0  # a starved camera process sends slower than its rate
         while camera.poll() is None and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
         quiet = time.monotonic() + 3.0  # the last answers and one more /diagnostics
