@@ -115,9 +115,9 @@ PARAMETERS: ParamTable = (
     + _TOPICS + TRACKING_PARAMETERS + _NODE)
 _KEEP_PEDESTRIANS = 30  # keyframe pedestrian arrays (and groups waiting for them) kept, by stamp
 _WARN_PERIOD = 5.0  # seconds between repeats of one warning
-_LATENCIES_KEPT = 300
+_LATENCIES_KEPT = 300  # output latencies kept for the /diagnostics percentiles
 _COST_SMOOTHING = 0.1  # of the tracking cost estimate
-_ALL_FRAMES = 1_000_000  # catch-up frames when catchup_frames is 0  # output latencies kept for the /diagnostics percentiles
+_ALL_FRAMES = 1_000_000  # catch-up frames when catchup_frames is 0
 _Event = tuple[str, Any]  # (kind: image, groups, pedestrians, reconfigure or finish; payload), queued by callbacks
 
 
@@ -187,8 +187,8 @@ class TrackerNode(Node):
         self._watch_lock = threading.Lock()  # the watchdog is fed by callbacks, read by the worker and the timer
         self._watchdog = Watchdog(time.monotonic())  # input rates, gaps, silence (sensors/watchdog.py)
         self._watchdog.watch('image')
-        self._losses_reported = (0, 0)  # (input_gaps, messages_lost) at the last /diagnostics
         self._watchdog.watch('keyframe_groups', required=False)  # judged once the first ones came
+        self._losses_reported = (0, 0)  # (input_gaps, messages_lost) at the last /diagnostics
         if self._values['camera_info_required']:
             self._watchdog.watch('camera_info')
             self._ground.on_camera_info = self._on_camera_info
