@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='tracker on the middleware defaults and/or with config/fastdds_live.xml')
     parser.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
                         help='ROS_DOMAIN_ID of the runs (default: $ROS_DOMAIN_ID or 0)')
+    parser.add_argument('--set', nargs='*', default=[], metavar='PARAM:=VALUE',
+                        help='extra tracker_node parameters, e.g. qos_depth:=100')
     parser.add_argument('--camera', nargs=4, metavar=('W', 'H', 'SECONDS', 'FPS'), help=argparse.SUPPRESS)
 
 
@@ -91,7 +93,8 @@ def _one(width: int, height: int, receiver: str, args: argparse.Namespace) -> di
     base['ROS_DOMAIN_ID'] = str(args.domain)
     tracker_env = dict(base, **(dict.fromkeys(_PROFILE_VARS, _profile()) if receiver == 'profile' else {}))
     tracker = subprocess.Popen([console_script('tracker_node'), '--ros-args', '-p', 'keyframe_interval:=0',
-                                '-p', 'camera_info_required:=false'], env=tracker_env,
+                                '-p', 'camera_info_required:=false',
+                                *[a for p in args.set for a in ('-p', p)]], env=tracker_env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=args.domain)
@@ -149,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
     rmem = Path('/proc/sys/net/core/rmem_max')
     print(f"net.core.rmem_max {rmem.read_text().strip() if rmem.exists() else '?'}; load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}; {args.seconds:g} s at {args.fps:g} fps, bgr8, "
-          f"best-effort, camera on the middleware defaults", flush=True)
+          f"best-effort, camera on the middleware defaults; tracker {' '.join(args.set) or 'defaults'}", flush=True)
     print(f"{'size':>10} {'receiver':>8} {'sent':>6} {'answered':>9} {'%':>6} {'received':>8} {'input_gaps':>10} "
           f"{'lost':>6} {'skipped':>7} {'camera_s':>8}", flush=True)
     for size in args.sizes:
