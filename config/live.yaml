@@ -19,7 +19,7 @@
     input_type: raw               # camera/image_raw, sensor_msgs/Image
     image_topic: camera/image_raw
     qos_reliability: best_effort  # every camera driver publishes sensor-data (best-effort) images
-    qos_depth: 5
+    qos_depth: 300                # as the tracker's (below): a starved node loses no frame from the DDS queue
     keyframe_interval: 10         # detect and group every 10th frame (3 a second at 30 fps), track in between
     backend: ssdlite              # the shipped ONNX person detector
 
@@ -28,7 +28,9 @@
     input_type: raw
     image_topic: camera/image_raw
     qos_reliability: best_effort
-    qos_depth: 30                 # images wait here while the worker tracks: a short stall loses none
+    qos_depth: 300                # 10 s at 30 fps: on a loaded machine (load 21 on 2 cores) 960x540 bgr8 was
+                                  # answered 100 % with 300, 82.8 % with 100, 70 % with 30 (bench transport);
+                                  # memory is only taken while frames wait: up to depth x frame size
     keyframe_interval: 10         # must equal the detector's
     tracker: flow                 # median-flow LK, about 1.5 ms a group a frame: keeps up with 30 fps on 2 cores
     scale: 0.5
