@@ -38,6 +38,7 @@
     overload_policy: coast        # frames over the budget are published at once with the last boxes (COASTED)
     keyframe_wait_timeout: 2.0
     buffer_size: 90               # 3 s at 30 fps: late keyframe groups still find their frame
+    catchup_frames: 0             # late groups re-track every published frame that half the budget pays for
     max_coast_frames: 15          # a group the tracker loses between keyframes is coasted for at most 0.5 s
     max_speed: 4.0                # m/s: faster ground velocities are never marked valid
     camera_info_required: true    # /diagnostics warns while no CameraInfo comes
