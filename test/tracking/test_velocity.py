@@ -73,3 +73,9 @@ def test_last_velocity_for_a_coasted_group() -> None:
     fast = PlausibleVelocity()
     walk(fast, 30, (9.0, 0.0, 0.0))
     assert fast.last(7) is None
+
+
+def test_slow_stream_uses_the_last_points() -> None:
+    """One frame a second: the 1 s window holds two positions; the last three are fitted."""
+    vel, ok = walk(PlausibleVelocity(), 4, (0.1, 0.0, 0.0), fps=1.0)
+    assert ok[0] and vel[0] == pytest.approx([0.1, 0.0, 0.0], abs=1e-6)

@@ -6,7 +6,8 @@ camera is a metre. Differencing successive positions (``geometry.ground.GroundVe
 velocity: up to 100 m/s were seen on the demo. :class:`PlausibleVelocity` instead
 
 * fits a straight line (least squares, ``numpy.polyfit``) through the positions of the last ``window`` seconds
-  of stamps, so a pixel of jitter is averaged over the window, not divided by one frame's 33 ms;
+  of stamps (at least the last ``min_points`` of a slow stream), so a pixel of jitter is averaged over the
+  window, not divided by one frame's 33 ms;
 * removes a re-anchoring jump: on a frame whose boxes were re-anchored (a keyframe applied, a coasted group
   measured again) the positions kept are shifted by the jump, so that the fit goes on across keyframes with the
   same slope (the velocity is smoothed across keyframes, and no jump turns into speed);
@@ -55,6 +56,8 @@ class _Track:
     def fit(self, cfg: VelocityConfig) -> NDArray[np.float64] | None:
         t = np.array(self.stamps)
         keep = t >= t[-1] - cfg.window
+        if keep.sum() < cfg.min_points:  # a slow stream: the last min_points positions, if recent enough
+            keep = (np.arange(len(t)) >= len(t) - cfg.min_points) & (t >= t[-1] - cfg.forget_after)
         t = t[keep]
         if len(t) < cfg.min_points or t[-1] - t[0] < cfg.min_span:
             return None
