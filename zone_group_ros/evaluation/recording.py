@@ -76,6 +76,7 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
     ``end_to_end.kept`` and ``end_to_end.within_20m`` blocks (the latter only with the sequence's calib.txt).
     """
     from zone_group_ros.evaluation.online import score_run
+    from zone_group_ros.evaluation.velocity import velocity_summary
 
     outputs, detections, methods = read_recording(record, seq.frame_rate, seq.first_frame)
     scores = score_run(outputs, detections, seq.boxes, labels)
@@ -131,6 +132,10 @@ def summarise(seq: Any, labels: dict[int, dict[int, int]], record: Path, stats: 
         'latency': {k: stats.get(k) for k in ('detector', 'grouping', 'tracker')},
         'output_fps': stats.get('output_fps'),
         'ground_points': sum(len(v) for v in tracks.values()),
+        # /pedestrian_groups frames flagged keyframe against keyframes whose groups the tracker applied
+        'keyframe_flagged_frames': sum(1 for o in outputs if o.keyframe),
+        'keyframes_applied': diag_count('keyframes_applied'),
+        'velocity': velocity_summary(seq, labels, record),
     }
 
 
@@ -248,6 +253,11 @@ def format_summary(s: dict[str, Any]) -> str:
         ('                         image -> /pedestrian_groups', ms('tracker')),
         ('output fps', s['output_fps']),
         ('group ground positions (birds_eye.png)', s.get('ground_points', 0)),
+        ('keyframe-flagged frames / keyframes applied',
+         f'{_or_dash(s.get("keyframe_flagged_frames"))} / {_or_dash(s.get("keyframes_applied"))}'),
+        ('ground velocity: max valid m/s, within 0.5 m/s, valid',
+         ', '.join(_or_dash((s.get('velocity') or {}).get(k)) for k in ('max_valid_mps', 'frac_within_0_5_mps',
+                                                                          'frac_valid'))),
     ]
     width = max(len(k) for k, _ in rows)
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)
