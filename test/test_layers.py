@@ -44,6 +44,7 @@ LAYERS: dict[str, int] = {
     'settings': 1, 'sensors': 1,
     'datasets': 2,
     'geometry': 3, 'grouping': 3, 'tracking': 3, 'detection': 3, 'bags': 3,
+    'fusion': 3,
     'evaluation': 4,
     'batch': 5,
     'ros': 6,
@@ -51,8 +52,8 @@ LAYERS: dict[str, int] = {
     'cli': 8,
 }
 #: Within the core (one rank, several packages): which package may import which other.
-CORE_USES: dict[str, frozenset[str]] = {'grouping': frozenset({'geometry'})}
-CORE = frozenset({'geometry', 'grouping', 'tracking', 'detection', 'bags'})
+CORE_USES: dict[str, frozenset[str]] = {'grouping': frozenset({'geometry'}), 'fusion': frozenset({'geometry'})}
+CORE = frozenset({'geometry', 'grouping', 'tracking', 'detection', 'bags', 'fusion'})
 #: The issue's explicit rules: (importing layers, imported layers, why).
 FORBIDDEN: tuple[tuple[frozenset[str], frozenset[str], str], ...] = (
     (CORE, frozenset({'ros', 'cli', 'bench', 'evaluation'}), 'the core imports none of ros, cli, bench, evaluation'),
