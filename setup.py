@@ -31,6 +31,7 @@ setup(
             'detector_node = zone_group_ros.ros.detector_node:main',
             'tracker_node = zone_group_ros.ros.tracker_node:main',
             'markers_node = zone_group_ros.ros.markers_node:main',
+            'fusion_node = zone_group_ros.ros.fusion_node:main',
             'bag_player_node = zone_group_ros.ros.tools.bag_player_node:main',
         ],
     },

@@ -3,7 +3,7 @@
 Messages whose stamps lie within ``tolerance`` seconds of a step's first stamp join that step (one per camera). A
 step is ready, oldest first, once every expected camera has either joined it or already sent a message for a
 later step (cameras send in stamp order, so that camera skipped this one), or after ``wait`` seconds of the
-caller's clock. A message older than the last step handed out is late: it is dropped and counted.
+caller's clock. A message no newer than the last step handed out (within ``tolerance``) is late: it is dropped and counted.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class StepCollector(Generic[T]):
 
     def add(self, camera: str, stamp: float, payload: T, now: float) -> bool:
         """Add one camera's message; False when it was late (dropped, counted in :attr:`late`)."""
-        if stamp < self._emitted - self.tolerance:
+        if stamp <= self._emitted + self.tolerance:
             self.late += 1
             return False
         self._latest[camera] = max(stamp, self._latest.get(camera, -math.inf))

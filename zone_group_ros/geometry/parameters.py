@@ -30,8 +30,15 @@ GROUND_PARAMETERS = ParamTable((
               minimum=0.0),
     ParamSpec('height_cue', True, 'fuse the box-height cue (person_height prior) with the foot line; false: foot '
               'line only (exact on a flat ground with a known mounting, e.g. the synthetic scene)'),
-    ParamSpec('ground_frame_id', '', "frame of the ground positions: '' = the camera's optical frame "
-              "(header.frame_id); a name = a base_footprint-style frame below the camera (x forward, y left, z up)"),
+    ParamSpec('ground_frame_id', '', "frame of the ground positions while the mounting comes from the camera_* "
+              "parameters (no transform vehicle_frame <- camera on TF): '' = the camera's optical frame "
+              "(header.frame_id); a name (e.g. camera_ground) = a frame on the ground right below the camera, x "
+              "forward along its view, y left, z up (not the vehicle's base_footprint)"),
+    ParamSpec('vehicle_frame', 'base_link', "vehicle frame whose z = 0 plane is the ground (REP 103: x forward, y "
+              "left, z up): the camera's height, pitch, roll and pose on the vehicle come from the transform "
+              "vehicle_frame <- the camera's frame_id on /tf_static or /tf, and the ground positions are published "
+              "in it; until that transform arrives the camera_* parameters are used, with a warning; '' = never "
+              "use TF; read at start-up", read_only=True),
 ))
 
 

@@ -2,10 +2,17 @@
 ``zone_group_ros.geometry``).
 
 :class:`GroundFiller` declares its parameters on a node (:data:`GROUND_PARAMETERS`), subscribes ``camera_info_topic``
-and fills the GroundPoint fields of outgoing messages. Frames (see ``msg_defs/msg/GroundPoint.msg``): with
-``ground_frame_id`` empty the positions are in the camera's optical frame and ``ground_frame_id`` of the message is
-the header's ``frame_id`` (or the CameraInfo's, or ``camera`` when both are empty); otherwise they are in a
-base_footprint-style frame of that name below the camera (x forward, y left, z up).
+and fills the GroundPoint fields of outgoing messages.
+
+Mounting and frames (see ``msg_defs/msg/GroundPoint.msg``): with ``vehicle_frame`` set (default ``base_link``) the
+camera's height, pitch and roll and its pose on the vehicle come from the transform ``vehicle_frame <- camera
+frame`` on ``/tf_static`` / ``/tf`` (``ros/tf.py``; the camera frame is the CameraInfo's ``frame_id``, else the
+message header's), and the positions are published in ``vehicle_frame``. Until such a transform arrives (or with
+``vehicle_frame`` empty) the ``camera_*`` parameters are the mounting, with a throttled warning that counts the
+messages (:attr:`GroundFiller.tf_fallbacks`), and: with ``ground_frame_id`` empty the positions are in the
+camera's optical frame and ``ground_frame_id`` of the message is the header's ``frame_id`` (or the CameraInfo's,
+or ``camera`` when both are empty); otherwise they are in a frame of that name on the ground right below the
+camera (x forward along the camera's view, y left, z up), which is not the vehicle's base_footprint.
 
 A bad CameraInfo (K and P zero, NaN, wrong sizes) or none at all gives a throttled warning and ground points with
 ``valid`` false; nothing raises out of here: the CameraInfo callback and the ground computations are guarded
@@ -39,7 +46,9 @@ from zone_group_ros.geometry.ground import (
 )
 from zone_group_ros.geometry.online import OnlineCalibration
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
+from zone_group_ros.geometry.transform import RigidTransform, VehicleMounting, vehicle_mounting
 from zone_group_ros.ros.node_base import guard
+from zone_group_ros.ros.tf import TfListener
 
 _WARN = 5.0
 
@@ -73,6 +82,11 @@ class GroundFiller:
         self.invalid_messages = 0
         self._online = OnlineCalibration()  # the boxes kept and when to re-calibrate (geometry/online.py)
         self._velocity = GroundVelocity()
+        self.tf_fallbacks = 0
+        self._tf = TfListener(node) if values['vehicle_frame'] else None
+        self._header_frame = ''
+        self._from_tf: tuple[RigidTransform, VehicleMounting] | None = None
+        self._vehicle: VehicleMounting | None = None  # the mounting of the message being filled, when from TF
         node.create_subscription(CameraInfo, str(values['camera_info_topic']),
                                  guard(node, 'camera_info')(self._on_camera_info), qos_profile_sensor_data)
         # the ground computations a node's callbacks call: an unexpected error is counted, the message goes on
@@ -109,6 +123,9 @@ class GroundFiller:
             self._node.get_logger().warning(f'{self._problem}; ground positions are marked invalid',
                                             throttle_duration_sec=_WARN)
             return None
+        self._vehicle = self._tf_mounting()
+        if self._vehicle is not None:
+            return self._camera.with_mounting(self._vehicle.mounting)
         v = self._values
         if v['auto_calibrate'] and self.calibration is not None:
             return self._camera.with_mounting(self.calibration.mounting)
@@ -119,8 +136,34 @@ class GroundFiller:
             return None
         return self._camera.with_mounting(mounting)
 
+    def _tf_mounting(self) -> VehicleMounting | None:
+        """The mounting from TF (vehicle_frame <- camera frame), or None (throttled, counted warning)."""
+        if self._tf is None:
+            return None
+        vehicle = str(self._values['vehicle_frame'])
+        camera = (self._info.header.frame_id if self._info is not None else '') or self._header_frame
+        try:
+            transform = self._tf.buffer.lookup(vehicle, camera.lstrip('/'))
+            if self._from_tf is None or self._from_tf[0] is not transform:
+                self._from_tf = (transform, vehicle_mounting(transform))
+                self._node.get_logger().info(f'camera mounting from TF: {self._from_tf[1].describe()}',
+                                             throttle_duration_sec=60.0)
+            return self._from_tf[1]
+        except ZoneGroupError as exc:
+            self.tf_fallbacks += 1
+            self._node.get_logger().warning(
+                f'{exc}: the mounting comes from camera_height/pitch/roll, positions in '
+                f"{self._fallback_frame(self._header_frame)!r} ({self.tf_fallbacks} messages so far)",
+                throttle_duration_sec=_WARN)
+            return None
+
     def frame_id(self, header_frame: str) -> str:
         """The ground_frame_id the messages carry."""
+        if self._vehicle is not None:
+            return str(self._values['vehicle_frame'])
+        return self._fallback_frame(header_frame)
+
+    def _fallback_frame(self, header_frame: str) -> str:
         name = str(self._values['ground_frame_id'])
         if name:
             return name
@@ -148,6 +191,9 @@ class GroundFiller:
 
     def _convert(self, camera: CameraModel, points: NDArray[np.float64],
                  vectors: NDArray[np.float64] | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        if self._vehicle is not None:
+            return (self._vehicle.to_vehicle(points),
+                    None if vectors is None else self._vehicle.vectors_to_vehicle(vectors))
         if not self._values['ground_frame_id']:
             return points, vectors
         return camera.to_base_footprint(points), (None if vectors is None else camera.vectors_to_base_footprint(vectors))
@@ -167,6 +213,7 @@ class GroundFiller:
 
     def fill_pedestrians(self, msg: PedestrianArray, estimate: GroundEstimate | None) -> None:
         """Set each pedestrian's ground point (message order = estimate order) and the ground_frame_id."""
+        self._header_frame = msg.header.frame_id
         camera = self.camera() if estimate is not None else None
         if estimate is None or camera is None or len(estimate) != len(msg.pedestrians):
             for p in msg.pedestrians:
@@ -185,6 +232,7 @@ class GroundFiller:
 
     def _fill_groups_from_members(self, out: GroupArray, member_ids: list[int],
                                   estimate: GroundEstimate | None) -> None:
+        self._header_frame = out.header.frame_id
         camera = self.camera() if estimate is not None else None
         if estimate is None or camera is None:
             return
@@ -202,6 +250,7 @@ class GroundFiller:
         self._groups_from_boxes(out, stamp)
 
     def _fill_groups_from_boxes(self, out: GroupArray, stamp: float) -> None:
+        self._header_frame = out.header.frame_id
         camera = self.camera()
         if camera is None:
             return

@@ -14,7 +14,7 @@ from zone_group_ros.settings.spec import ParamSpec, ParamTable
 def tables() -> list[tuple[str, str, ParamTable]]:
     """(heading, what the node does, every parameter it declares) for each node, as documented."""
     from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
-    from zone_group_ros.ros import detector_node, grouping_node, markers_node, tracker_node
+    from zone_group_ros.ros import detector_node, fusion_node, grouping_node, markers_node, tracker_node
     from zone_group_ros.ros.tools import bag_player_node, recorder
 
     return [
@@ -26,6 +26,9 @@ def tables() -> list[tuple[str, str, ParamTable]]:
          'optional `/pedestrian_groups/debug_image`', tracker_node.PARAMETERS + GROUND_PARAMETERS),
         ('markers_node', '`/pedestrian_groups` in, RViz markers and Foxglove image overlays out',
          markers_node.PARAMETERS),
+        ('fusion_node', '`<camera>/pedestrian_groups` of N pipelines and `/tf`, `/tf_static` in, '
+         '`/pedestrian_groups_fused` (GroupArray in the vehicle frame) and its markers out, one per time step',
+         fusion_node.PARAMETERS),
         ('bag_player (`bag_player_node`, `zone-group play`)', 'a bag\'s serialized messages out at recorded timing',
          bag_player_node.PARAMETERS),
         ('bag_recorder (`zone-group record`)', 'subscribed topics to an MCAP bag', recorder.PARAMETERS),
