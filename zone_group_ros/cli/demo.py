@@ -27,7 +27,11 @@ from zone_group_ros.errors import ZoneGroupError
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``zone-group demo``."""
-    parser.add_argument('--out', type=Path, default=Path('out/demo'), help='output folder (default out/demo)')
+    parser.add_argument('--out', type=Path, help='output folder (default out/demo, with --cameras 2 '
+                        'out/demo_cameras)')
+    parser.add_argument('--cameras', type=int, choices=(1, 2), default=1,
+                        help='1 (default): one camera through zone-group launch; 2: the scene from two cameras, two '
+                        'namespaced pipelines and the fusion node (cli/demo_cameras.py)')
     parser.add_argument('--frames', type=int, default=150, help='frames of the synthetic scene (default 150)')
     parser.add_argument('--size', default='960x540', help='image size WxH (default 960x540)')
     parser.add_argument('--seed', type=int, default=0, help='scene seed (default 0)')
@@ -54,9 +58,14 @@ def run(args: argparse.Namespace) -> int:
     from zone_group_ros.ros.tools.scripts import console_script
     from zone_group_ros.settings.files import config_or_default, write_params
 
+    if args.cameras == 2:
+        from zone_group_ros.cli import demo_cameras
+
+        args.out = args.out or Path('out/demo_cameras')
+        return demo_cameras.run(args)
     size = parse_size(args.size)
     assert size is not None
-    out: Path = args.out
+    out: Path = args.out or Path('out/demo')
     out.mkdir(parents=True, exist_ok=True)
     scene_dir = out / 'scene'
     bag = out / 'scene_bag'

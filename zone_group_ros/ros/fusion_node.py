@@ -18,7 +18,8 @@ within ``sync_tolerance``), merges the same group seen by several cameras and ke
 Bad input is warned about (throttled), counted in ``/diagnostics`` and skipped, and the node goes on: a camera
 whose ground frame has no transform to ``vehicle_frame`` (its groups are left out of the step), a transform
 that jumps (held back, ``fusion/frames.py``), a camera namespace that sends nothing for ``camera_timeout``
-seconds (not waited for), a message older than the steps handed out (late). Every callback and timer is
+seconds (not waited for; a camera not heard from yet is waited for that long after the first message of any
+camera), a message older than the steps handed out (late). Every callback and timer is
 guarded (``node_base.guard``).
 """
 
@@ -114,6 +115,7 @@ class FusionNode(Node):
         self._started = time.monotonic()
         self._last_seen: dict[str, float] = {}
         self._warned: dict[str, float] = {}
+        self._first: float | None = None  # the first message of any camera: a camera's silence counts from then
         self._shown: set[int] = set()
         self._pub = self.create_publisher(GroupArray, str(v['output_topic']), 10)
         self._markers_pub = self.create_publisher(MarkerArray, str(v['markers_topic']), 10)
@@ -130,6 +132,8 @@ class FusionNode(Node):
             now = time.monotonic()
             self.counts['messages_in'] += 1
             self._last_seen[camera] = now
+            if self._first is None:
+                self._first = now
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             if not self.steps.add(camera, stamp, msg, now):
                 self.get_logger().warning(f'late message from {camera} (stamp {stamp:.3f}) dropped '
@@ -139,14 +143,14 @@ class FusionNode(Node):
 
     def _alive(self, now: float) -> list[str]:
         timeout = float(self._values['camera_timeout'])
-        return [c for c in self.cameras if now - self._last_seen.get(c, self._started) < timeout]
+        return [c for c in self.cameras if now - self._last_seen.get(c, self._first or self._started) < timeout]
 
     def _tick(self) -> None:
         now = time.monotonic()
         self._flush(now)
         timeout = float(self._values['camera_timeout'])
         for camera, topic in zip(self.cameras, self.topics, strict=True):
-            silent = now - self._last_seen.get(camera, self._started)
+            silent = now - self._last_seen.get(camera, self._first or self._started)
             if silent >= timeout and now - self._warned.get(camera, -_WARN) >= _WARN:  # throttled per camera
                 self._warned[camera] = now
                 self.counts['silent_camera_warnings'] += 1
