@@ -28,7 +28,7 @@ MOUNT = optical_transform('base_link', 'camera_optical', 2.0, 0.5, 1.5, 0.0)
 def test_mounting_from_tf_static_and_the_fallback_before_it(processes: Processes) -> None:
     # wrong height parameter: the transform's 1.5 m must win once it is there
     proc = processes.start([str(VENV_BIN / 'grouping_node'), '--ros-args', '-p', 'method:=z-dbscan',
-                            '-p', 'camera_height:=1.0', '-p', 'horizon_ratio:=0.0'], ros_env(DOMAIN))
+                            '-p', 'camera_height:=1.0', '-p', 'horizon_ratio:=0.0', '-p', 'height_cue:=false'], ros_env(DOMAIN))
     with own_node(DOMAIN) as (node, ex):
         info_pub = node.create_publisher(CameraInfo, '/camera/camera_info', qos_profile_sensor_data)
         ped_pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
@@ -60,7 +60,7 @@ def test_mounting_from_tf_static_and_the_fallback_before_it(processes: Processes
     _, err = proc.communicate(timeout=20)
     assert before.ground_frame_id == 'camera_optical'  # the parameters' frame: the optical one
     z_param = before.pedestrians[0].ground.position.z
-    assert z_param == pytest.approx(PEOPLE[0][2] * 1.0 / 1.5, rel=0.03)  # the wrong height shows
+    assert z_param == pytest.approx(PEOPLE[0][2] * 1.0 / 1.5, rel=0.03)  # the wrong height shows (foot line only)
     assert after is not None, err[-2000:]
     for p, (_, x, z, _) in zip(after.pedestrians, PEOPLE, strict=True):
         assert p.ground.valid
