@@ -53,6 +53,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CompressedImage, Image
@@ -62,6 +63,10 @@ from zone_group_ros.ros.params_file import check_params_file_sections, check_par
 from zone_group_ros.settings.spec import READ_AT_STARTUP, ParamSpec, ParamTable, validate
 
 F = TypeVar('F', bound=Callable[..., Any])
+#: QoS of a node's topics overridable the ROS way (``qos_overriding_options`` of every pipeline publisher and
+#: subscription): ``qos_overrides./<topic>.<publisher|subscription>.<history|depth|reliability>`` parameters, read at
+#: start-up (``-p`` or a parameter file; docs/parameters.md)
+QOS_OVERRIDES = QoSOverridingOptions.with_default_policies()
 #: seconds between repeated log lines of one failing callback
 GUARD_LOG_PERIOD = 5.0
 
@@ -281,7 +286,7 @@ def image_input_parameters(qos_depth: int, qos_depth_description: str) -> ParamT
     return ParamTable((
         ParamSpec('input_type', 'raw', 'raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage); read '
                   'at start-up', choices=('raw', 'compressed'), read_only=True),
-        ParamSpec('image_topic', '/camera/image_raw', 'camera topic; with input_type compressed, '
+        ParamSpec('image_topic', 'camera/image_raw', 'camera topic; with input_type compressed, '
                   '<image_topic>/compressed is subscribed (image_transport naming); read at start-up',
                   read_only=True),
         ParamSpec('qos_reliability', 'best_effort', 'image subscription reliability: best_effort (sensor-data QoS) '
@@ -296,24 +301,26 @@ def subscribe_images(node: Node, values: Mapping[str, Any], callback: Callable[[
 
     ``compressed`` subscribes ``<image_topic>/compressed`` (image_transport's naming). A publisher with
     incompatible QoS is warned about (throttled, with the fix), then ``on_incompatible_qos(info)`` is called if
-    given. Returns the topic and the subscription.
+    given. Returns the resolved topic name and the subscription.
     """
     reliability = str(values['qos_reliability'])
     qos = image_qos(reliability, int(values['qos_depth']))
     compressed = values['input_type'] == 'compressed'
     topic = f"{str(values['image_topic']).rstrip('/')}/compressed" if compressed else str(values['image_topic'])
+    resolved = node.resolve_topic_name(topic)  # namespace and remapping applied: the name in logs and diagnostics
 
     def incompatible(info: Any) -> None:
         node.get_logger().warning(
-            f'a publisher on {topic} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
+            f'a publisher on {resolved} has incompatible QoS (policy id {int(info.last_policy_kind)}, '
             f'{info.total_count} so far); this node subscribes {reliability}: set qos_reliability to match the '
             f'camera', throttle_duration_sec=5.0)
         if on_incompatible_qos is not None:
             on_incompatible_qos(info)
 
     events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
-    return topic, node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
-                                           event_callbacks=events)
+    sub = node.create_subscription(CompressedImage if compressed else Image, topic, callback, qos,
+                                   event_callbacks=events, qos_overriding_options=QOS_OVERRIDES)
+    return resolved, sub
 
 
 #: seconds, at shutdown: the drain ends when no message came for DRAIN_QUIET, or after DRAIN_LIMIT; then at
