@@ -106,7 +106,8 @@ def camera_params(config: Path, ns: str, detector: str, method: str | None) -> d
     }
     out: dict[str, Any] = {}
     for node, names in topics.items():
-        values = dict((data.get(f'/{node}') or data.get(node) or {}).get('ros__parameters', {}))
+        section = next((data[k] for k in (f'/**/{node}', f'/{node}', node) if k in data), None) or {}
+        values = dict(section.get('ros__parameters', {}))
         values.update({k: f'{ns}{v}' for k, v in names.items() if v is not None})
         if node == 'detector_node':
             values['backend'] = detector
