@@ -22,6 +22,13 @@ def test_the_same_group_of_two_cameras_merges_and_others_do_not() -> None:
     assert keys == [[('/cam1', 0), ('/cam2', 7)], [('/cam1', 1)], [('/cam2', 8)]]
 
 
+def test_uncertain_far_groups_merge_further_apart() -> None:
+    far = [CameraGroup('/cam1', 0, np.array([20.0, 0.0, 0.0]), sigma=1.2),
+           CameraGroup('/cam2', 1, np.array([22.2, 0.0, 0.0]), sigma=1.2)]
+    assert len(merge(far, ['/cam1', '/cam2'], FusionParams(merge_sigmas=1.0))) == 1
+    assert len(merge(far, ['/cam1', '/cam2'], FusionParams(merge_sigmas=0.0))) == 2
+
+
 def test_one_camera_never_merges_its_own_groups() -> None:
     clusters = merge([_g('/cam1', 0, 10.0, 0.0), _g('/cam1', 1, 10.3, 0.0)], ['/cam1'], FusionParams())
     assert len(clusters) == 2
@@ -60,6 +67,7 @@ def test_forgotten_after_max_missed_steps() -> None:
 @pytest.mark.parametrize(('kwargs', 'match'), [({'merge_distance': float('nan')}, 'merge_distance'),
                                                ({'id_distance': 0.0}, 'id_distance'),
                                                ({'size_weight': -1.0}, 'size_weight'),
+                                               ({'merge_sigmas': float('inf')}, 'merge_sigmas'),
                                                ({'max_missed_steps': -1}, 'max_missed_steps')])
 def test_bad_params(kwargs: dict[str, float], match: str) -> None:
     with pytest.raises(ConfigError, match=match):

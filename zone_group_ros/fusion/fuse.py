@@ -4,7 +4,8 @@ ids (ROS-free; the node that feeds it is ``zone_group_ros.ros.fusion_node``).
 Merging: the cameras are taken in a fixed order; each camera's groups are assigned to the fused groups built so
 far that no group of this camera is in yet (one camera never sees the same group twice), with scipy's
 ``linear_sum_assignment`` on the cost ``ground distance + size_weight * relative member-count difference``,
-a pair further apart than ``merge_distance`` never merging; what is left opens a new fused group. The member
+a pair further apart than ``merge_distance + merge_sigmas * sqrt(sigma_a^2 + sigma_b^2)`` never merging (the
+ground points of far groups are less certain: their one-sigma errors grow about with range squared); what is left opens a new fused group. The member
 ids of different pipelines are different id spaces (each pipeline numbers its own tracks), so membership
 enters as the number of members, not their ids. The fused position is the mean of its sources' positions
 weighted by ``weight / sigma^2`` (the node lowers the weight of a group whose box touches the image border: its
@@ -97,6 +98,7 @@ class FusionParams:
     size_weight: float = 0.5
     id_distance: float = 2.0
     max_missed_steps: int = 5
+    merge_sigmas: float = 1.0
 
     def __post_init__(self) -> None:
         """Raise ConfigError naming the bad value."""
@@ -104,8 +106,10 @@ class FusionParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(f'{name} must be a finite number of metres > 0, got {value}')
-        if not (math.isfinite(self.size_weight) and self.size_weight >= 0.0):
-            raise ConfigError(f'size_weight must be finite and >= 0, got {self.size_weight}')
+        for name in ('size_weight', 'merge_sigmas'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f'{name} must be finite and >= 0, got {value}')
         if self.max_missed_steps < 0:
             raise ConfigError(f'max_missed_steps must be >= 0, got {self.max_missed_steps}')
 
@@ -135,9 +139,10 @@ def merge(groups: Sequence[CameraGroup], cameras: Sequence[str], params: FusionP
             for j, ci in enumerate(open_):
                 centre = _weighted_position(clusters[ci])
                 size = np.mean([s.members for s in clusters[ci]])
+                sigma = min(s.sigma for s in clusters[ci])
                 for i, g in enumerate(mine):
                     d = float(np.linalg.norm(g.position[:2] - centre[:2]))
-                    if d <= params.merge_distance:
+                    if d <= params.merge_distance + params.merge_sigmas * math.hypot(sigma, g.sigma):
                         cost[i, j] = d + params.size_weight * abs(g.members - size) / max(g.members, size, 1.0)
             for r, c in zip(*linear_sum_assignment(cost), strict=True):
                 if cost[r, c] < _FORBIDDEN:

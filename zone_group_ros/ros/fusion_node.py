@@ -57,6 +57,8 @@ PARAMETERS = ParamTable((
               'through /tf_static and /tf; read at start-up', read_only=True),
     ParamSpec('merge_distance', 1.5, 'two cameras\' groups further apart on the ground never merge, metres, > 0',
               minimum=0.0, exclusive_minimum=True),
+    ParamSpec('merge_sigmas', 1.0, 'the merge distance grows by this many combined one-sigma errors of the two '
+              'ground points (far groups are less certain), >= 0', minimum=0.0),
     ParamSpec('size_weight', 0.5, 'metres of merge cost per unit of relative member-count difference, >= 0',
               minimum=0.0),
     ParamSpec('id_distance', 2.0, 'a fused group with no source in common with the previous step keeps the id of '
@@ -108,7 +110,8 @@ class FusionNode(Node):
         buffer = TransformBuffer(float(v['max_jump_m']), float(v['max_jump_deg']))
         self.tf = TfListener(self, buffer)
         self.fuser = GroupFuser(self.cameras, FusionParams(float(v['merge_distance']), float(v['size_weight']),
-                                                           float(v['id_distance']), int(v['max_missed_steps'])))
+                                                           float(v['id_distance']), int(v['max_missed_steps']),
+                                                           float(v['merge_sigmas'])))
         self.steps: StepCollector[GroupArray] = StepCollector(float(v['sync_tolerance']), float(v['max_wait']))
         self.callback_errors = callback_errors(self)
         self.counts = {'messages_in': 0, 'steps_out': 0, 'no_transform': 0, 'silent_camera_warnings': 0}
