@@ -49,8 +49,8 @@ from zone_group_ros.geometry.online import OnlineCalibration
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
 from zone_group_ros.geometry.transform import RigidTransform, VehicleMounting, vehicle_mounting
 from zone_group_ros.ros.node_base import guard
-from zone_group_ros.tracking.velocity import PlausibleVelocity
 from zone_group_ros.ros.tf import TfListener
+from zone_group_ros.tracking.velocity import PlausibleVelocity
 
 _WARN = 5.0
 
