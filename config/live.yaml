@@ -4,7 +4,7 @@
 # Raise the kernel's socket-buffer cap once for that profile's 32 MB buffers (raw 1080p frames are 6 MB):
 #   sudo sysctl -w net.core.rmem_max=33554432 net.core.wmem_max=33554432
 # Topic names are relative: a namespace (ros2 run ... --ros-args -r __ns:=/cam1) moves them with the nodes.
-/grouping_node:
+/**/grouping_node:
   ros__parameters:
     method: temporal              # online: track ids, evidence over keyframes, persistent group ids
     temporal_base_method: z-dbscan
@@ -14,7 +14,7 @@
     camera_height: 1.5            # metres: set your camera's mounting (or auto_calibrate: true)
     camera_pitch: 0.0
 
-/detector_node:
+/**/detector_node:
   ros__parameters:
     input_type: raw               # camera/image_raw, sensor_msgs/Image
     image_topic: camera/image_raw
@@ -23,7 +23,7 @@
     keyframe_interval: 10         # detect and group every 10th frame (3 a second at 30 fps), track in between
     backend: ssdlite              # the shipped ONNX person detector
 
-/tracker_node:
+/**/tracker_node:
   ros__parameters:
     input_type: raw
     image_topic: camera/image_raw

@@ -30,7 +30,7 @@ def test_messages_import_in_fresh_interpreter_with_empty_environment() -> None:
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60,
                             env={'PATH': '/usr/bin:/bin'}, cwd='/')
     assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "types 9"
+    assert result.stdout.strip() == "types 11"
 
 
 def test_fix_ros_wheel_cmake_is_idempotent() -> None:

@@ -11,6 +11,7 @@ and nothing is built. Run by the venv's interpreter, so it sees the same ``sys.p
 
 from __future__ import annotations
 
+import importlib.machinery
 import importlib.util
 import sys
 from pathlib import Path
@@ -18,13 +19,9 @@ from pathlib import Path
 
 def decide(name: str, source_hash: str, prefix: Path, search: list[str] | None = None) -> str:
     """``'build'``, ``'up-to-date'`` or ``'real <location>'`` for interface package ``name`` (see module doc)."""
-    saved = sys.path
-    if search is not None:
-        sys.path = list(search)
-    try:
-        spec = importlib.util.find_spec(name)
-    finally:
-        sys.path = saved
+    # PathFinder, not importlib.util.find_spec: the latter answers from sys.modules once the package has been
+    # imported in this process, whatever the search path says.
+    spec = importlib.machinery.PathFinder.find_spec(name, None if search is None else list(search))
     stamp = prefix / f'.stamp-upstream-{name}'
     ours = stamp.is_file()
     if spec is None or not spec.submodule_search_locations:

@@ -31,7 +31,7 @@ def test_bench_detectors_prints_one_row_per_size_and_device(tmp_path: Path, caps
         out = capsys.readouterr().out
         assert "onnx        cuda       n/a: device 'cuda' needs onnxruntime's CUDAExecutionProvider" in out
     assert main(['bench', 'detectors', '--backends', 'yolo']) == 1
-    assert 'bench detectors times fasterrcnn, onnx, not yolo' in capsys.readouterr().err
+    assert 'bench detectors times fasterrcnn, onnx, hog, zone_hog, not yolo' in capsys.readouterr().err
 
 
 def test_standin_has_yolo11n_shapes_and_cost(tmp_path: Path) -> None:

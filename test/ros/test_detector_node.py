@@ -213,7 +213,8 @@ def test_raw_images_hog_keyframes_and_bad_images(processes: Processes, driver: D
 
 @pytest.mark.parametrize('driver', [DOMAIN + 1], indirect=True)
 def test_compressed_images_ssdlite_and_undecodable_jpeg(processes: Processes, driver: Driver) -> None:
-    proc = start_node(processes, DOMAIN + 1, 'input_type:=compressed', 'image_topic:=/cam', 'keyframe_interval:=2',
+    proc = start_node(processes, DOMAIN + 1, 'backend:=ssdlite', 'input_type:=compressed', 'image_topic:=/cam',
+                      'keyframe_interval:=2',
                       'qos_depth:=20', 'diagnostics_period:=0.5')
     pub = driver.node.create_publisher(CompressedImage, '/cam/compressed', RELIABLE)  # node: best effort
     driver.wait_for_node(pub, proc)

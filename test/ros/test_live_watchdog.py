@@ -71,7 +71,7 @@ def test_camera_stopped_is_warned_within_2_s(processes: Processes) -> None:
         assert spin_until(executor, lambda: pub.get_subscription_count() >= 2, 60.0), \
             f'nodes not discovered (tracker {tracker.poll()}, detector {detector.poll()})'
         spin_until(executor, lambda: False, 1.0)
-        names = ('tracker_node: tracking', 'detector_node: detection')
+        names = ('/tracker_node: tracking', '/detector_node: detection')  # the nodes' full names
         start = time.monotonic()
         i = 0
         while time.monotonic() - start < 4.0:  # stream 4 s at 30 fps

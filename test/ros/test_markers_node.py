@@ -77,7 +77,7 @@ def test_bad_groups_give_finite_markers_and_are_counted(processes: Processes) ->
 
         def on_diag(m: DiagnosticArray) -> None:
             for status in m.status:
-                if status.name.startswith('markers_node'):
+                if status.name.startswith('/markers_node'):
                     diagnostics.update({kv.key: kv.value for kv in status.values})
 
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)

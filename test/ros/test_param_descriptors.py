@@ -193,7 +193,7 @@ def test_values_out_of_range_are_refused_over_dds(client: Client, nodes: dict[st
     assert not at_open_end.successful and at_open_end.reason == 'scale must be in (0, 1], got 0.0'
     choice = _set(client, 'tracker_node', 'tracker',
                   ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='csrtt'))
-    assert not choice.successful and choice.reason == "tracker must be one of csrt, kcf, flow, got 'csrtt'"
+    assert not choice.successful and choice.reason == "tracker must be one of csrt, kcf, flow, flow-box, got 'csrtt'"
     integer = _set(client, 'grouping_node', 'eps_ratio',
                    ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=2))
     assert integer.successful, integer.reason  # an integer for a double, within the range

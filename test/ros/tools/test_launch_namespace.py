@@ -28,7 +28,7 @@ from zone_group_ros.settings.files import write_params
 DOMAIN = 20
 CONFIG = Path(__file__).resolve().parents[3] / 'config' / 'synthetic.yaml'
 CAMERAS = {'cam1': (30, 5), 'cam2': (20, 8)}  # namespace -> (frames, scene seed): different counts and groups
-GLOBAL_TOPICS = {'/rosout', '/parameter_events', '/diagnostics'}
+GLOBAL_TOPICS = {'/rosout', '/parameter_events', '/diagnostics', '/tf', '/tf_static'}  # one TF tree per graph
 
 
 def _stamp(msg: object) -> int:
