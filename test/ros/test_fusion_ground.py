@@ -8,6 +8,7 @@ import math
 
 import pytest
 from conftest import VENV_BIN, Processes, ros_env
+from diagnostic_msgs.msg import DiagnosticArray
 
 rclpy = pytest.importorskip('rclpy')
 tf2_msgs = pytest.importorskip('tf2_msgs.msg', reason='tf2_msgs not built (make setup builds it)')
@@ -37,6 +38,9 @@ def test_mounting_from_tf_static_and_the_fallback_before_it(processes: Processes
         located: list[PedestrianArray] = []
         node.create_subscription(PedestrianArray, '/tracked_pedestrians', located.append, 10)
         node.create_subscription(GroupArray, '/keyframe_groups', lambda m: None, 10)
+        fallbacks: list[int] = []  # the grouping node's /diagnostics count of messages located from the parameters
+        node.create_subscription(DiagnosticArray, '/diagnostics', lambda a: fallbacks.extend(
+            int(kv.value) for st in a.status for kv in st.values if kv.key == 'mounting_from_parameters'), 10)
         assert spin_until(ex, lambda: ped_pub.get_subscription_count() >= 1 and info_pub.get_subscription_count() >= 1)
 
         def exchange(i: int) -> PedestrianArray:
@@ -48,6 +52,7 @@ def test_mounting_from_tf_static_and_the_fallback_before_it(processes: Processes
 
         before = next(m for i in range(1, 10) if (m := exchange(i)).pedestrians[0].ground.valid)
         static_pub.publish(tf2_msgs.TFMessage(transforms=[_tf_msg(MOUNT)]))
+        assert spin_until(ex, lambda: bool(fallbacks) and fallbacks[-1] >= 1, 10.0), fallbacks  # counted
         n = len(located)
         after = None
         for i in range(n + 1, n + 15):

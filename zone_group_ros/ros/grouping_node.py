@@ -303,6 +303,7 @@ class GroupingNode(Node):
             **self.callback_errors.values(),
             'bad_camera_infos': str(self._ground.bad_camera_infos),
             'messages_without_camera': str(self._ground.invalid_messages),
+            'mounting_from_parameters': str(self._ground.tf_fallbacks),  # messages with no TF transform (fallback)
         }
         problems, self._problems_since_report = self._problems_since_report, 0
         now = time.monotonic()

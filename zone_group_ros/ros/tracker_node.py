@@ -464,6 +464,11 @@ class TrackerNode(Node):
             **callback_errors(self).values(), **message_loss(self).values(),
         }
         values['capped_groups'] = str(st.capped_groups)  # group-frames coasted by max_groups_per_frame
+        # the ground positions' inputs, as the grouping node reports them: bad CameraInfos, messages without a
+        # camera model, messages whose mounting came from the parameters because no TF transform arrived
+        values.update(bad_camera_infos=str(self._ground.bad_camera_infos),
+                      messages_without_camera=str(self._ground.invalid_messages),
+                      mounting_from_parameters=str(self._ground.tf_fallbacks))
         with self._watch_lock:
             now = time.monotonic()
             watch_level, watch_problems = self._watchdog.check(now)
