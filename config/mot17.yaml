@@ -31,7 +31,7 @@
     backend: ssdlite              # ssdlite (offline default) | hog | fasterrcnn (the paper's) | onnx | ground_truth
                                   # | recorded (public detections: config/mot17-public.yaml)
     score_threshold: -1.0         # negative: the backend's default (ssdlite 0.3, fasterrcnn 0.5)
-    max_detections: 100
+    max_detections: 1000          # does not cut a crowd (the node default)
     classes: ['person']
     tiling: true                  # frame + 2x2 tiles: MOT17 recall 0.10 -> 0.22 at ~4x the time
     weights_path: ''              # fasterrcnn: a state-dict file; '' downloads torchvision's COCO weights

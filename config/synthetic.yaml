@@ -40,7 +40,7 @@
     keyframe_interval: 10         # the paper: detect and group on every 10th frame, track in between
     backend: hog                  # ssdlite | hog | fasterrcnn | ground_truth
     score_threshold: -1.0         # negative: the backend's default (hog 0.3)
-    max_detections: 100
+    max_detections: 1000          # does not cut a crowd (the node default)
     classes: ['person']
     hog_scale: 1.05
     ground_truth_topic: ground_truth/pedestrians
@@ -56,7 +56,7 @@
     keyframe_interval: 10         # must equal the detector's
     tracker: flow                 # median-flow LK: keeps up with 30 fps on 2 cores; csrt is the paper's tracker
     scale: 0.5                    # track on a half-size frame (JPEGs are decoded at half size)
-    threads: 2                    # update the group trackers of a frame in parallel
+    threads: 1                    # flow tracks every group in one pass (no pool); csrt/kcf/flow-box may use more
     max_misses: 3
     keyframe_wait_timeout: 2.0
     max_latency: 0.0              # replay: hold keyframes back (no frame coasted, group ids kept); 0.1 live
