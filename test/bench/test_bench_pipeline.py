@@ -52,7 +52,7 @@ def test_registered_in_bench_and_run_through_the_cli(capsys: pytest.CaptureFixtu
 
 def test_detector_settings_come_from_the_pipeline_configs() -> None:
     assert bench.detector_kwargs('synthetic.yaml', 'hog') == {
-        'score_threshold': None, 'max_detections': 100, 'classes': ('person',), 'scale': 1.05}
+        'score_threshold': None, 'max_detections': 1000, 'classes': ('person',), 'scale': 1.05}
     assert bench.detector_kwargs('mot17.yaml', 'ssdlite')['tiling'] is True
     assert bench.detector_kwargs('mot17.yaml', 'hog') == {}  # the config is for another backend: defaults
     # a missing config is an error, not a silent fall-back to other settings
