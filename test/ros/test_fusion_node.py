@@ -120,7 +120,11 @@ def test_two_cameras_fused_in_base_link_and_bad_input_survived(processes: Proces
             tf_pub.publish(tf2_msgs.TFMessage(transforms=[_tf_msg(jumped if step == 8 else CAM1)]))
             _spin_until(ex, lambda: False, 0.1)
             frame2 = 'cam9_optical' if step == 5 else 'cam2_optical'  # step 5: cam2's frame has no transform
-            pubs['cam1'].publish(_groups(step, 'cam1_optical', [_group(4, BOTH, CAM1, 3)]))
+            cam1 = [_group(4, BOTH, CAM1, 3)]
+            if step == 3:  # a group marked valid at a NaN point (someone else's bug): left out, counted
+                cam1.append(_group(9, BOTH, CAM1, 2))
+                cam1[-1].ground.position.x = float('nan')
+            pubs['cam1'].publish(_groups(step, 'cam1_optical', cam1))
             pubs['cam2'].publish(_groups(step, frame2, [_group(7, BOTH, CAM2, 3), _group(8, ONLY2, CAM2, 1)]))
             _spin_until(ex, lambda step=step: len(fused) > step, 5.0)
         _spin_until(ex, lambda: int(diag.get('steps_out', '0')) >= 12, 5.0)
@@ -149,4 +153,5 @@ def test_two_cameras_fused_in_base_link_and_bad_input_survived(processes: Proces
     assert 'does the namespace /cam3 exist' in err and 'jumped by 3.00 m' in err, err[-3000:]
     assert int(diag['no_transform']) >= 1 and int(diag['tf_jumps']) >= 1, diag
     assert int(diag['silent_camera_warnings']) >= 1 and diag['cameras_silent'] == '/cam3', diag
+    assert int(diag['bad_groups']) == 1 and any(_step(m) == 3 for m in ok), diag
     assert 'Traceback' not in err

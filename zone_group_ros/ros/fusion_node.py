@@ -25,6 +25,7 @@ guarded (``node_base.guard``).
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -114,7 +115,8 @@ class FusionNode(Node):
                                                            float(v['merge_sigmas'])))
         self.steps: StepCollector[GroupArray] = StepCollector(float(v['sync_tolerance']), float(v['max_wait']))
         self.callback_errors = callback_errors(self)
-        self.counts = {'messages_in': 0, 'steps_out': 0, 'no_transform': 0, 'silent_camera_warnings': 0}
+        self.counts = {'messages_in': 0, 'steps_out': 0, 'no_transform': 0, 'silent_camera_warnings': 0,
+                       'bad_groups': 0}
         self._started = time.monotonic()
         self._last_seen: dict[str, float] = {}
         self._warned: dict[str, float] = {}
@@ -181,12 +183,18 @@ class FusionNode(Node):
             if not g.ground.valid:
                 continue
             p = g.ground.position
+            numbers = [p.x, p.y, p.z, g.ground.sigma_range, g.ground.sigma_lateral, g.extent_radius]
+            if not all(math.isfinite(float(v)) for v in numbers):  # another publisher's NaN / inf would poison
+                self.counts['bad_groups'] += 1                       # the whole step's assignment
+                self.get_logger().warning(f'{camera}: group {g.id} has a non-finite ground point, sigma or extent; '
+                                          f'left out ({self.counts["bad_groups"]} so far)', throttle_duration_sec=_WARN)
+                continue
             pos = transform.apply([p.x, p.y, p.z])[0]
             vel = None
             if g.ground.velocity_valid:
                 w = g.ground.velocity
                 vel = transform.apply_vectors([w.x, w.y, w.z])[0]
-            sigma = max(float(g.ground.sigma_range), float(g.ground.sigma_lateral), 0.05)
+            sigma = max(abs(float(g.ground.sigma_range)), abs(float(g.ground.sigma_lateral)), 0.05)
             weight = float(self._values['edge_weight']) if _touches_border(msg, g) else 1.0
             out.append(CameraGroup(camera, int(g.id), pos, max(len(g.member_ids), 1), float(g.extent_radius), sigma,
                                    weight, vel, index))

@@ -42,10 +42,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from zone_group_ros.errors import TrackingError
-from zone_group_ros.tracking.flow import _check_image, _finite_box
+from zone_group_ros.tracking.flow import _LK_CRITERIA, _check_image, _finite_box
 from zone_group_ros.types import Box
-
-_LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03)
 
 
 @dataclass(frozen=True, slots=True)
