@@ -39,13 +39,20 @@ def scene_bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return scene, bag
 
 
-def _launch(tmp: Path, bag: Path, domain: int, overrides: dict[str, dict[str, object]]) -> subprocess.CompletedProcess[str]:
+def _launch(tmp: Path, bag: Path, domain: int, overrides: dict[str, dict[str, object]],
+            rate: float = 1.0) -> subprocess.CompletedProcess[str]:
     params = write_params(REPO_CONFIG, tmp / 'params.yaml', overrides)
     return subprocess.run(
         [str(VENV_BIN / 'zone-group'), 'launch', '--config', str(params), '--bag', str(bag), '--record',
          str(tmp / 'rec'), '--stats', str(tmp / 'stats.json'), '--log-dir', str(tmp / 'logs'), '--no-progress',
-         '--drain-timeout', '60'],
+         '--drain-timeout', '60', '--rate', str(rate)],
         env=ros_env(domain), capture_output=True, text=True, timeout=400)
+
+
+def _busy_skips(stats_file: Path) -> str:
+    """The detector's last reported count of keyframes skipped because it was still busy (for failure messages)."""
+    diagnostics = json.loads(stats_file.read_text()).get('diagnostics', {})
+    return next((v.get('skipped_keyframes_busy', '?') for k, v in diagnostics.items() if 'detector_node' in k), '?')
 
 
 def _image_stamps(bag: Path) -> list[int]:
@@ -59,9 +66,12 @@ def test_one_group_message_per_image_with_stable_ids(scene_bag: tuple[Path, Path
     scene, bag = scene_bag
     # max_latency 0: the paper's hold-back (every keyframe waits for its groups), so each keyframe is flagged; the
     # wait is long enough for HOG on a loaded 2-core CI machine (it took over the config's 2 s there, and the
-    # tracker then released the held frames unflagged)
+    # tracker then released the held frames unflagged). HOG plays at a quarter of the bag's 10 fps: on the loaded
+    # CI machine it once took over two keyframe intervals (2 s), and the detector then skips a keyframe by design
+    # (skipped_keyframes_busy), which is not what this test is about.
     result = _launch(tmp_path, bag, domain, {'detector_node': {'backend': backend},
-                                             'tracker_node': {'max_latency': 0.0, 'keyframe_wait_timeout': 30.0}})
+                                             'tracker_node': {'max_latency': 0.0, 'keyframe_wait_timeout': 30.0}},
+                     rate=1.0 if backend == 'ground_truth' else 0.25)
     assert result.returncode == 0, result.stderr[-3000:]
     with BagReader(tmp_path / 'rec') as reader:
         stamps = []
@@ -73,7 +83,8 @@ def test_one_group_message_per_image_with_stable_ids(scene_bag: tuple[Path, Path
     images = _image_stamps(bag)
     assert len(images) == FRAMES
     assert sorted(stamps) == images                 # one message per image, each with that image's stamp
-    assert keyframes == FRAMES // 10                # the first image and every 10th after it
+    # the first image and every 10th after it
+    assert keyframes == FRAMES // 10, f'detector skipped (busy): {_busy_skips(tmp_path / "stats.json")}'
     seq = open_mot_sequence(scene)
     outputs, detections, methods = read_recording(tmp_path / 'rec', seq.frame_rate, seq.first_frame)
     assert set(methods) == {'temporal'}           # config/synthetic.yaml's method
@@ -98,13 +109,14 @@ def test_launch_fails_when_a_node_dies(scene_bag: tuple[Path, Path], tmp_path: P
 
 def test_demo_writes_video_sheet_and_sane_summary(tmp_path: Path) -> None:
     out = tmp_path / 'demo'
-    result = subprocess.run([str(VENV_BIN / 'zone-group'), 'demo', '--frames', '30', '--out', str(out)],
+    # half rate: a keyframe every 2 s, so that zone_hog on a loaded CI machine does not skip one (it did at 1 s)
+    result = subprocess.run([str(VENV_BIN / 'zone-group'), 'demo', '--frames', '30', '--rate', '0.5', '--out', str(out)],
                             env=ros_env(93), capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['scene']['frames'] == 30
     assert summary['published_frames'] == 30 and summary['distinct_frames'] == 30
-    assert summary['keyframes'] == 3
+    assert summary['keyframes'] == 3, summary.get('detector_diagnostics', summary.get('latency'))
     assert summary['detector'] == 'zone_hog' and summary['method'] == 'temporal'
     assert 0.0 <= summary['end_to_end']['pedestrian_recall'] <= 1.0
     assert summary['end_to_end']['2_3']['true'] > 0
