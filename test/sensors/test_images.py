@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import re
 from array import array
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
 from zone_group_ros.sensors.images import (
     SUPPORTED_ENCODINGS,
+    check_raw,
     decode_compressed,
     decode_raw,
     encode_compressed,
@@ -203,3 +207,22 @@ def test_image_to_msg_rejects_grey() -> None:
 
     with pytest.raises(ValueError, match=r'^expected an \(H, W, 3\) uint8 BGR array, got shape \(4, 5\) dtype uint8$'):
         image_to_msg(np.zeros((4, 5), np.uint8), Header())
+
+
+@settings(max_examples=60, deadline=None)
+@given(width=st.integers(-2, 12), height=st.integers(-2, 12), extra_step=st.integers(-3, 3),
+       cut=st.integers(-2, 2), encoding=st.sampled_from(['bgr8', 'rgb8', 'mono8', 'mono16', 'yuv422',
+                                                         'bayer_rggb8', 'nv12', '']))
+def test_check_raw_refuses_exactly_what_decode_raw_refuses(width: int, height: int, extra_step: int, cut: int,
+                                                           encoding: str) -> None:
+    """The detector node counts a non-keyframe after check_raw only: it must agree with decode_raw."""
+    bpp = {'bgr8': 3, 'rgb8': 3, 'mono8': 1, 'mono16': 2, 'yuv422': 2, 'bayer_rggb8': 1}.get(encoding, 1)
+    step = max(0, width) * bpp + extra_step
+    data = bytes(max(0, step * max(0, height) + cut))
+    try:
+        decode_raw(data, encoding, width, height, step)
+    except ImageDecodeError as exc:
+        with pytest.raises(ImageDecodeError, match=re.escape(str(exc))):
+            check_raw(data, encoding, width, height, step)
+    else:
+        check_raw(data, encoding, width, height, step)

@@ -17,7 +17,7 @@ from zone_group_msgs.msg import Group as GroupMsg
 from zone_group_msgs.msg import GroupArray, ImageBox, PedestrianArray
 from zone_group_msgs.msg import Pedestrian as PedestrianMsg
 
-from zone_group_ros.sensors.images import decode_compressed, decode_raw
+from zone_group_ros.sensors.images import check_raw, decode_compressed, decode_compressed_reduced, decode_raw
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 
@@ -110,6 +110,22 @@ def image_from_msg(msg: Image | CompressedImage, scale: float = 1.0) -> NDArray[
         return decode_compressed(msg.data, msg.format)
     return decode_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step),
                       is_bigendian=bool(msg.is_bigendian), scale=scale)
+
+
+def check_image_msg(msg: Image | CompressedImage) -> None:
+    """Raise what :func:`image_from_msg` would on a bad image, at a fraction of its cost: a raw image's fields are
+    checked without converting its pixels, a compressed one is decoded at 1/8 of its size where the codec allows
+    (JPEG), so a corrupt payload still fails (the detector node's frames that are counted but not detected on).
+
+    Raises
+    ------
+    zone_group_ros.errors.ImageDecodeError
+        As :func:`image_from_msg`.
+    """
+    if isinstance(msg, CompressedImage):
+        decode_compressed_reduced(msg.data, msg.format, 8)
+    else:
+        check_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step))
 
 
 def image_to_msg(bgr: NDArray[np.uint8], header: Header) -> Image:

@@ -5,7 +5,8 @@ image and every ``keyframe_interval``-th after it are keyframes (the paper's key
 tracker node counts frames the same way). Each keyframe's pedestrians are published as a
 ``zone_group_msgs/PedestrianArray`` with the image's header. Detection runs on a worker thread so that the image
 callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
-(counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames.
+(counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames; only
+keyframe images are decoded in full, the others are checked (``conversions.check_image_msg``).
 Anything else a callback or the detection worker meets is logged (throttled), counted as ``callback_errors``
 in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guard`), and the node goes on.
 
@@ -42,7 +43,13 @@ from zone_group_ros.detection.factory import make_detector
 from zone_group_ros.detection.parameters import DETECTOR_PARAMETERS, detector_arguments
 from zone_group_ros.detection.stamp_match import StampMatcher
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
-from zone_group_ros.ros.conversions import detection_array_type, detections_to_msg, frame_to_msg, image_from_msg
+from zone_group_ros.ros.conversions import (
+    check_image_msg,
+    detection_array_type,
+    detections_to_msg,
+    frame_to_msg,
+    image_from_msg,
+)
 from zone_group_ros.ros.node_base import (
     QOS_OVERRIDES,
     callback_errors,
@@ -219,8 +226,17 @@ class DetectorNode(Node):
     def _on_image(self, msg: Image | CompressedImage) -> None:
         with self._lock:
             self._watchdog.watch('image').on_message(stamp_ns(msg.header) * 1e-9, time.monotonic())
+        with self._lock:
+            index = self._frames
+        is_keyframe = index % int(self._values['keyframe_interval']) == 0
         try:
-            image = image_from_msg(msg)
+            # Only keyframes are decoded in full: at 30 fps 1080p, decoding every JPEG to throw nine of ten away
+            # cost the node 80 % of a core with the ground_truth backend (bench realtime --crowd); the others are
+            # only checked, so that a bad one is still dropped and not counted as a frame.
+            if is_keyframe:
+                image = image_from_msg(msg)
+            else:
+                check_image_msg(msg)
         except ImageDecodeError as exc:
             with self._lock:
                 self._dropped += 1
@@ -229,9 +245,8 @@ class DetectorNode(Node):
                                       throttle_duration_sec=_WARN_PERIOD)
             return
         with self._lock:
-            index = self._frames
             self._frames += 1
-        if index % int(self._values['keyframe_interval']) != 0:
+        if not is_keyframe:
             return
         keyframe = _Keyframe(index, msg.header, int(image.shape[1]), int(image.shape[0]), image, time.monotonic())
         with self._lock:

@@ -97,26 +97,7 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
         On an unsupported encoding, a non-positive size (or more than MAX_PIXELS), a step shorter than a row,
         a data length other than ``step * height``, an odd width for YUV 4:2:2, or a Bayer image under 2x2.
     """
-    if encoding not in _RAW_ENCODINGS:
-        raise ImageDecodeError(
-            f"unsupported encoding {encoding[:40]!r} (supported: {', '.join(SUPPORTED_ENCODINGS)})")
-    if width <= 0 or height <= 0:
-        raise ImageDecodeError(f'image size {width}x{height} is not positive')
-    if width * height > MAX_PIXELS:
-        raise ImageDecodeError(f'image size {width}x{height} is more than {MAX_PIXELS} pixels')
-    channels, depth, conversion = _RAW_ENCODINGS[encoding]
-    if channels == 2 and width % 2:
-        raise ImageDecodeError(f'{encoding} needs an even width (two pixels share their U and V), got {width}')
-    if encoding.startswith('bayer_') and (width < 2 or height < 2):
-        raise ImageDecodeError(f'{encoding} needs at least 2x2 pixels, got {width}x{height}')
-    row_bytes = width * channels * depth
-    if step < row_bytes:
-        raise ImageDecodeError(
-            f'step {step} is less than width {width} x {channels * depth} bytes per pixel = {row_bytes}')
-    flat = _as_uint8(data)
-    if flat.size != step * height:
-        raise ImageDecodeError(f'data length {flat.size} does not match step {step} x height {height} = '
-                               f'{step * height}')
+    channels, depth, conversion, row_bytes, flat = _raw_layout(data, encoding, width, height, step)
     rows = flat.reshape(height, step)[:, :row_bytes]
     if depth == 2:
         # mono16 -> 8 bits: keep the most significant byte of each pixel.
@@ -137,6 +118,43 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
     if conversion is None:
         return np.array(pixels, dtype=np.uint8, order='C', copy=True)
     return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)  # type: ignore[return-value]
+
+
+def check_raw(data: ImageBytes, encoding: str, width: int, height: int, step: int) -> None:
+    """The checks of :func:`decode_raw` without the conversion (a frame that is counted but not used).
+
+    Raises
+    ------
+    ImageDecodeError
+        Where :func:`decode_raw` would.
+    """
+    _raw_layout(data, encoding, width, height, step)
+
+
+def _raw_layout(data: ImageBytes, encoding: str, width: int, height: int, step: int
+                ) -> tuple[int, int, int | None, int, NDArray[np.uint8]]:
+    """Validate a raw image's fields: (channels, bytes per channel, OpenCV conversion, row bytes, flat data)."""
+    if encoding not in _RAW_ENCODINGS:
+        raise ImageDecodeError(
+            f"unsupported encoding {encoding[:40]!r} (supported: {', '.join(SUPPORTED_ENCODINGS)})")
+    if width <= 0 or height <= 0:
+        raise ImageDecodeError(f'image size {width}x{height} is not positive')
+    if width * height > MAX_PIXELS:
+        raise ImageDecodeError(f'image size {width}x{height} is more than {MAX_PIXELS} pixels')
+    channels, depth, conversion = _RAW_ENCODINGS[encoding]
+    if channels == 2 and width % 2:
+        raise ImageDecodeError(f'{encoding} needs an even width (two pixels share their U and V), got {width}')
+    if encoding.startswith('bayer_') and (width < 2 or height < 2):
+        raise ImageDecodeError(f'{encoding} needs at least 2x2 pixels, got {width}x{height}')
+    row_bytes = width * channels * depth
+    if step < row_bytes:
+        raise ImageDecodeError(
+            f'step {step} is less than width {width} x {channels * depth} bytes per pixel = {row_bytes}')
+    flat = _as_uint8(data)
+    if flat.size != step * height:
+        raise ImageDecodeError(f'data length {flat.size} does not match step {step} x height {height} = '
+                               f'{step * height}')
+    return channels, depth, conversion, row_bytes, flat
 
 
 def jpeg_size(data: ImageBytes) -> tuple[int, int] | None:
