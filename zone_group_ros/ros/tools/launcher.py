@@ -212,11 +212,15 @@ class _Monitor:
         image_type = CompressedImage if args.image_topic.endswith('compressed') else Image
         # Best effort like a camera, but deep enough that the monitor misses no image while it is busy.
         sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
-        monitor.create_subscription(image_type, args.image_topic, guard(monitor, 'image')(self.on_image), sensor)
+        self.image_sub: Any = monitor.create_subscription(image_type, args.image_topic,
+                                                          guard(monitor, 'image')(self.on_image), sensor)
         # The player sends each frame's CameraInfo with the image's stamp: a few hundred bytes that a busy monitor
-        # does not fall behind on as it does on 1080p images, so the earlier arrival of the two times the frame.
+        # does not fall behind on as it does on 1080p images. Once CameraInfo comes, it alone times the frames and
+        # the image subscription is dropped: deserialising 1080p JPEGs at 30 fps starved the monitor on two cores
+        # (bench realtime --crowd: 2.5 s stalls in its /pedestrian_groups arrival times, not in the pipeline).
         info_topic = args.image_topic.removesuffix('/compressed').rsplit('/', 1)[0] + '/camera_info'
-        monitor.create_subscription(CameraInfo, info_topic, guard(monitor, 'camera_info')(self.on_image), sensor)
+        monitor.create_subscription(CameraInfo, info_topic, guard(monitor, 'camera_info')(self.on_camera_info),
+                                    sensor)
         monitor.create_subscription(PedestrianArray, 'pedestrians', guard(monitor, 'pedestrians')(
             lambda m: _first_arrival(stats.pedestrians, m)), reliable)
         monitor.create_subscription(GroupArray, 'keyframe_groups', guard(monitor, 'keyframe_groups')(
@@ -235,6 +239,12 @@ class _Monitor:
         if self.stats.first_image is None:
             self.stats.first_image = now
             self.cpu_start.update(self.cpu_snapshot())
+
+    def on_camera_info(self, msg: Any) -> None:
+        self.on_image(msg)
+        if self.image_sub is not None:
+            self.node.destroy_subscription(self.image_sub)
+            self.image_sub = None
 
     def on_groups(self, msg: Any) -> None:
         now = time.monotonic()
