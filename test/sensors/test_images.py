@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from zone_group_ros.errors import ImageDecodeError, ZoneGroupError
 from zone_group_ros.sensors.images import (
     SUPPORTED_ENCODINGS,
+    check_compressed,
     check_raw,
     decode_compressed,
     decode_raw,
@@ -226,3 +227,25 @@ def test_check_raw_refuses_exactly_what_decode_raw_refuses(width: int, height: i
             check_raw(data, encoding, width, height, step)
     else:
         check_raw(data, encoding, width, height, step)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cut=st.integers(0, 400), flip=st.integers(0, 399), fmt=st.sampled_from(['jpeg', 'png', 'rgb8; compressedDepth']))
+def test_check_compressed_passes_what_decodes_and_refuses_what_has_no_sane_header(cut: int, flip: int,
+                                                                                 fmt: str) -> None:
+    """A payload that decodes always passes check_compressed; one that check_compressed refuses never decodes."""
+    image = encode_compressed(_bgr(16, 24), 'png' if fmt == 'png' else 'jpeg')
+    data = bytearray(image[:len(image) - cut] if cut < len(image) else b'')
+    if data:
+        data[flip % len(data)] ^= 0xFF
+    try:
+        decode_compressed(bytes(data), fmt)
+        decodes = True
+    except ImageDecodeError:
+        decodes = False
+    try:
+        check_compressed(bytes(data), fmt)
+        passes = True
+    except ImageDecodeError:
+        passes = False
+    assert passes or not decodes

@@ -17,7 +17,7 @@ from zone_group_msgs.msg import Group as GroupMsg
 from zone_group_msgs.msg import GroupArray, ImageBox, PedestrianArray
 from zone_group_msgs.msg import Pedestrian as PedestrianMsg
 
-from zone_group_ros.sensors.images import check_raw, decode_compressed, decode_compressed_reduced, decode_raw
+from zone_group_ros.sensors.images import check_compressed, check_raw, decode_compressed, decode_raw
 from zone_group_ros.types import Box, Frame, Group, Pedestrian
 
 
@@ -114,8 +114,8 @@ def image_from_msg(msg: Image | CompressedImage, scale: float = 1.0) -> NDArray[
 
 def check_image_msg(msg: Image | CompressedImage) -> None:
     """Raise what :func:`image_from_msg` would on a bad image, at a fraction of its cost: a raw image's fields are
-    checked without converting its pixels, a compressed one is decoded at 1/8 of its size where the codec allows
-    (JPEG), so a corrupt payload still fails (the detector node's frames that are counted but not detected on).
+    checked without converting its pixels, a JPEG by its frame header (``sensors.images.check_compressed``): the
+    detector node's frames that are counted but not detected on.
 
     Raises
     ------
@@ -123,7 +123,7 @@ def check_image_msg(msg: Image | CompressedImage) -> None:
         As :func:`image_from_msg`.
     """
     if isinstance(msg, CompressedImage):
-        decode_compressed_reduced(msg.data, msg.format, 8)
+        check_compressed(msg.data, msg.format)
     else:
         check_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step))
 

@@ -269,6 +269,21 @@ def _decode(data: ImageBytes, format: str, flag: int, size: tuple[int, int] | No
     return bgr  # type: ignore[return-value]
 
 
+def check_compressed(data: ImageBytes, format: str = '') -> None:  # noqa: A002 (the msg field)
+    """The cheap part of :func:`decode_compressed`'s checks, for a frame that is counted but not used: a JPEG
+    whose frame header reads and declares a sane size passes without being decoded (a corrupt body then passes
+    too); anything else is decoded, so that it fails exactly as :func:`decode_compressed` would.
+
+    Raises
+    ------
+    ImageDecodeError
+        As :func:`decode_compressed`.
+    """
+    size = jpeg_size(data) if 'compressedDepth' not in format else None
+    if size is None or size[0] < 1 or size[1] < 1 or size[0] * size[1] > MAX_PIXELS:
+        decode_compressed(data, format)
+
+
 def encode_compressed(bgr: NDArray[np.uint8], format: str = 'jpeg', quality: int = 90) -> bytes:  # noqa: A002
     """Encode a BGR array as JPEG or PNG bytes (the inverse of :func:`decode_compressed`, for tests and tools).
 
