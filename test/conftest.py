@@ -5,8 +5,11 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -65,3 +68,32 @@ def processes() -> Iterator[Processes]:
         yield procs
     finally:
         procs.stop_all()
+
+
+@contextmanager
+def own_node(domain: int, name: str) -> Iterator[tuple[Any, Any]]:
+    """The test's own rclpy node and executor, on a private context on ``domain`` (shut down on exit)."""
+    import rclpy
+    import rclpy.executors
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node(name, context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def spin_until(executor: Any, cond: Callable[[], bool], timeout: float = 60.0) -> bool:
+    """Spin ``executor`` until ``cond()`` holds or ``timeout`` seconds pass; the last ``cond()``."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+        if cond():
+            return True
+    return cond()

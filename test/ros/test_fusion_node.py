@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
-from conftest import VENV_BIN, Processes, ros_env
+from conftest import VENV_BIN, Processes, own_node, ros_env, spin_until
 
 rclpy = pytest.importorskip('rclpy')
 tf2_msgs = pytest.importorskip('tf2_msgs.msg', reason='tf2_msgs not built (make setup builds it)')
@@ -66,32 +64,8 @@ def _step(msg: GroupArray) -> int:
     return round((msg.header.stamp.sec - 100) * 10 + msg.header.stamp.nanosec / 100_000_000)
 
 
-@contextmanager
-def _driver(domain: int) -> Iterator[tuple[object, object]]:
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node('fusion_test_driver', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    try:
-        yield node, executor
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-
-
-def _spin_until(executor: object, cond: Callable[[], bool], timeout: float = 30.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)  # type: ignore[attr-defined]
-        if cond():
-            return True
-    return cond()
-
-
 def test_two_cameras_fused_in_base_link_and_bad_input_survived(processes: Processes) -> None:
-    with _driver(DOMAIN) as (node, ex):
+    with own_node(DOMAIN, 'fusion_test_driver') as (node, ex):
         static_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         static_pub = node.create_publisher(tf2_msgs.TFMessage, '/tf_static', static_qos)
@@ -112,13 +86,13 @@ def test_two_cameras_fused_in_base_link_and_bad_input_survived(processes: Proces
                     diag.update({kv.key: kv.value for kv in st.values})
 
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert _spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60.0)
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60.0)
         time.sleep(1.2)  # past camera_timeout: /cam3 is silent
         jumped = optical_transform('base_link', 'cam1_optical', 4.5, 0.3, 1.5, 0.0)
         for step in range(12):
             # step 8: one /tf sample of cam1 jumps 3 m: held back, and the next (the old pose) does not confirm it
             tf_pub.publish(tf2_msgs.TFMessage(transforms=[_tf_msg(jumped if step == 8 else CAM1)]))
-            _spin_until(ex, lambda: False, 0.1)
+            spin_until(ex, lambda: False, 0.1)
             frame2 = 'cam9_optical' if step == 5 else 'cam2_optical'  # step 5: cam2's frame has no transform
             cam1 = [_group(4, BOTH, CAM1, 3)]
             if step == 3:  # a group marked valid at a NaN point (someone else's bug): left out, counted
@@ -126,8 +100,8 @@ def test_two_cameras_fused_in_base_link_and_bad_input_survived(processes: Proces
                 cam1[-1].ground.position.x = float('nan')
             pubs['cam1'].publish(_groups(step, 'cam1_optical', cam1))
             pubs['cam2'].publish(_groups(step, frame2, [_group(7, BOTH, CAM2, 3), _group(8, ONLY2, CAM2, 1)]))
-            _spin_until(ex, lambda step=step: len(fused) > step, 5.0)
-        _spin_until(ex, lambda: int(diag.get('steps_out', '0')) >= 12, 5.0)
+            spin_until(ex, lambda step=step: len(fused) > step, 5.0)
+        spin_until(ex, lambda: int(diag.get('steps_out', '0')) >= 12, 5.0)
     assert proc.poll() is None, 'the fusion node died'
     proc.send_signal(2)
     _, err = proc.communicate(timeout=20)

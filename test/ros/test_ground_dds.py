@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
-from conftest import VENV_BIN, Processes, ros_env
+from conftest import VENV_BIN, Processes, own_node, ros_env, spin_until
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -57,30 +55,6 @@ def camera_info(k: list[float]) -> CameraInfo:
     return CameraInfo(header=header(0), width=W, height=H, k=k, p=[0.0] * 12)
 
 
-@contextmanager
-def own_node(domain: int) -> Iterator[tuple[object, object]]:
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node('ground_test_driver', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    try:
-        yield node, executor
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-
-
-def spin_until(executor: object, cond: Callable[[], bool], timeout: float = 60.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)  # type: ignore[attr-defined]
-        if cond():
-            return True
-    return cond()
-
-
 LOCATED: list[PedestrianArray] = []
 DIAGNOSTICS: dict[str, str] = {}
 
@@ -91,7 +65,7 @@ def grouping_exchange(domain: int, processes: Processes, k: list[float] | None, 
     node and return the last GroupArray and the node's stderr."""
     proc = processes.start([str(VENV_BIN / 'grouping_node'), '--ros-args', '-p', f'method:={method}',
                             '-p', 'camera_height:=1.5', '-p', 'horizon_ratio:=0.0'], ros_env(domain))
-    with own_node(domain) as (node, ex):
+    with own_node(domain, 'ground_test_driver') as (node, ex):
         info_pub = node.create_publisher(CameraInfo, '/camera/camera_info', qos_profile_sensor_data)
         ped_pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
         got: list[GroupArray] = []
@@ -171,7 +145,7 @@ def group(gid: int, x: float, z: float, radius: float, valid: bool = True) -> Gr
 def test_markers_published_and_deleted(processes: Processes) -> None:
     domain = DOMAIN + 4
     proc = processes.start([str(VENV_BIN / 'markers_node')], ros_env(domain))
-    with own_node(domain) as (node, ex):
+    with own_node(domain, 'ground_test_driver') as (node, ex):
         pub = node.create_publisher(GroupArray, '/pedestrian_groups', 10)
         arrays: list[MarkerArray] = []
         overlays: list[ImageMarker] = []
@@ -227,7 +201,7 @@ def test_tracker_node_ground_points_and_velocity(processes: Processes) -> None:
         msg.data = img.tobytes()
         return msg
 
-    with own_node(domain) as (node, ex):
+    with own_node(domain, 'ground_test_driver') as (node, ex):
         info_pub = node.create_publisher(CameraInfo, '/camera/camera_info', qos_profile_sensor_data)
         img_pub = node.create_publisher(Image, '/camera/image_raw', reliable)
         kf_pub = node.create_publisher(GroupArray, '/keyframe_groups', 10)

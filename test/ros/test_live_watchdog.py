@@ -8,11 +8,10 @@ tracker's output must say STATE_NO_KEYFRAME_YET (no grouping node runs here) and
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 
 import numpy as np
 import pytest
-from conftest import VENV_BIN, Processes, ros_env
+from conftest import VENV_BIN, Processes, ros_env, spin_until
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -34,15 +33,6 @@ def image_msg(i: int) -> Image:
     msg = Image(header=h, height=H, width=W, encoding='bgr8', is_bigendian=0, step=W * 3)
     msg.data = np.random.default_rng(i).integers(0, 255, (H, W, 3), dtype=np.uint8).tobytes()
     return msg
-
-
-def spin_until(executor: object, cond: Callable[[], bool], timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.02)  # type: ignore[attr-defined]
-        if cond():
-            return True
-    return cond()
 
 
 def test_camera_stopped_is_warned_within_2_s(processes: Processes) -> None:

@@ -7,12 +7,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from typing import Any
 
 import pytest
-from conftest import VENV_BIN, Processes, ros_env
+from conftest import VENV_BIN, Processes, own_node, ros_env, spin_until
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -21,30 +18,6 @@ from visualization_msgs.msg import ImageMarker, Marker, MarkerArray  # noqa: E40
 from zone_group_msgs.msg import Group, GroupArray  # noqa: E402
 
 DOMAIN = 51
-
-
-@contextmanager
-def driver(domain: int) -> Iterator[tuple[Any, Any]]:
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node('markers_test_driver', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    try:
-        yield node, executor
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-
-
-def spin_until(executor: Any, cond: Callable[[], bool], timeout: float = 60.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
-        if cond():
-            return True
-    return cond()
 
 
 def groups_msg(sec: int, groups: list[tuple[int, float, float, float]]) -> GroupArray:
@@ -67,7 +40,7 @@ def finite(m: Marker) -> bool:
 
 def test_bad_groups_give_finite_markers_and_are_counted(processes: Processes) -> None:
     proc = processes.start([str(VENV_BIN / 'markers_node')], ros_env(DOMAIN))
-    with driver(DOMAIN) as (node, ex):
+    with own_node(DOMAIN, 'markers_test_driver') as (node, ex):
         pub = node.create_publisher(GroupArray, '/pedestrian_groups', 10)
         arrays: list[MarkerArray] = []
         overlays: list[ImageMarker] = []

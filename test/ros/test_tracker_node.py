@@ -7,12 +7,11 @@ grouping pipeline would), the keyframe GroupArrays, and listens on /pedestrian_g
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from conftest import VENV_BIN, Processes, ros_env
+from conftest import VENV_BIN, Processes, own_node, ros_env, spin_until
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -72,22 +71,6 @@ def groups_msg(k: int, reverse: bool) -> GroupArray:
                       groups=groups)
 
 
-@contextmanager
-def own_node(domain: int, name: str) -> Iterator[tuple[object, object]]:
-    """The test's own node and executor, on a private context on ``domain``."""
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node(name, context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    try:
-        yield node, executor
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-
-
 @pytest.fixture
 def driver() -> Iterator[object]:
     with own_node(DOMAIN, 'tracker_test_driver') as pair:
@@ -104,15 +87,6 @@ def start_images_and_output(own: object, ex: object) -> tuple[object, list[Group
                       and own.count_publishers('/pedestrian_groups') >= 1, 60.0)  # type: ignore[attr-defined]
     time.sleep(1.0)
     return image_pub, received
-
-
-def spin_until(executor: object, cond: Callable[[], bool], timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)  # type: ignore[attr-defined]
-        if cond():
-            return True
-    return cond()
 
 
 def test_one_message_per_image_with_stable_ids(processes: Processes, driver: object) -> None:
