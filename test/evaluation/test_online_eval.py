@@ -53,3 +53,18 @@ def test_merged_groups_lower_the_ari() -> None:
     outputs = [OutputFrame(1, True, (OutputGroup(5, (0, 1, 2), Box(0, 0, 110, 20)),))]
     scores = score_run(outputs, DETS, TRUTH, LABELS)
     assert scores.keyframe_evaluation.mean_ari == pytest.approx(0.0)
+
+
+def test_late_keyframe_groups_are_scored_against_their_own_keyframe() -> None:
+    """Live: frame 4 still carries keyframe 1's groups (keyframe 3's came later); its member ids are keyframe 1's
+    detection indices. With ref_frame (from keyframe_age_sec) every true group stays assigned to its group; read
+    against keyframe 3's detections, frames 3 and 4 lose a true group and the pair's box looks misplaced."""
+    late = (OutputGroup(5, (1, 2), PAIR), OutputGroup(6, (0,), SOLO))   # keyframe 1's indices
+    outputs = [OutputFrame(1, True, late, 1), OutputFrame(2, False, late, 1), OutputFrame(3, False, late, 1),
+               OutputFrame(4, False, late, 1)]
+    scores = score_run(outputs, DETS, TRUTH, LABELS)
+    assert scores.id_switches == 0 and scores.true_group_frames == 8
+    assert scores.tracked_box_iou == pytest.approx(1.0)
+    unreferenced = [OutputFrame(o.frame, o.keyframe, o.groups) for o in outputs]
+    wrong = score_run(unreferenced, DETS, TRUTH, LABELS)
+    assert wrong.true_group_frames == 6 and wrong.tracked_box_iou < 0.9

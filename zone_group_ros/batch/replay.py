@@ -20,8 +20,10 @@ The launch is started with ``PR_SET_PDEATHSIG`` (Linux): when its task's worker 
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import fcntl
+import math
 import os
 import shutil
 import signal
@@ -185,6 +187,7 @@ def read_replay(record: Path, numbers: Mapping[int, int], topic: str) -> tuple[l
     outputs: list[OutputFrame] = []
     detections: dict[int, Frame] = {}
     methods: list[str] = []
+    stamps = sorted(numbers)
     with BagReader(record) as reader:
         for message in reader.messages([topic, '/pedestrians']):
             msg: Any = reader.deserialize(message)
@@ -198,10 +201,22 @@ def read_replay(record: Path, numbers: Mapping[int, int], topic: str) -> tuple[l
                 continue
             if msg.method:
                 methods.append(str(msg.method))
+            age = float(getattr(msg, 'keyframe_age_sec', 0.0))
+            ref = (_nearest_frame(numbers, stamps, int(msg.header.stamp.sec) * 1_000_000_000
+                                  + int(msg.header.stamp.nanosec) - int(round(age * 1e9)))
+                   if msg.groups and math.isfinite(age) else None)
             outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
                 OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
-                            Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone)) for g in msg.groups)))
+                            Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone)) for g in msg.groups),
+                ref))
     return outputs, detections, methods
+
+
+def _nearest_frame(numbers: Mapping[int, int], stamps: list[int], stamp: int, tolerance: int = 1_000_000) -> int | None:
+    """The bag frame whose stamp (ns; ``stamps`` sorted) is within ``tolerance`` ns of ``stamp``, else None."""
+    i = bisect.bisect_left(stamps, stamp)
+    near = [s for s in stamps[max(0, i - 1):i + 1] if abs(s - stamp) <= tolerance]
+    return numbers[min(near, key=lambda s: abs(s - stamp))] if near else None
 
 
 def score_replay(record: Path, numbers: Mapping[int, int], truth: Mapping[int, Any],

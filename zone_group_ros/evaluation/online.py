@@ -10,6 +10,9 @@ track ids, and group labels). Detections are matched to ground-truth boxes by Io
   against the truth and group precision / recall / F1 against all true groups of the keyframes at the half,
   2/3 and exact criteria, where detections that match no true pedestrian count as wrong members and a true
   group whose members were not detected counts as missed.
+- Member ids are the detection indices of the keyframe whose groups a message carries: the message's stamp minus
+  its ``keyframe_age_sec`` (:attr:`OutputFrame.ref_frame`); scoring them against the latest detections instead
+  made every late keyframe of a live run look like id switches and misplaced boxes.
 - Group-id switches (MOT's IDSW, applied to groups): every frame, each true group is assigned the predicted
   group holding most of its members; a switch is counted when that predicted id changes between two frames in
   which the true group is assigned.
@@ -44,6 +47,9 @@ class OutputFrame:
     frame: int
     keyframe: bool
     groups: tuple[OutputGroup, ...]
+    #: the keyframe whose detections the member ids refer to (the message's stamp minus its
+    #: ``keyframe_age_sec``); None: the latest keyframe at or before ``frame`` (a replay that holds keyframes back)
+    ref_frame: int | None = None
 
 
 @dataclass(frozen=True)
@@ -83,8 +89,11 @@ def score_run(outputs: Sequence[OutputFrame], detections: Mapping[int, Frame], t
     iou_key: list[float] = []
     iou_track: list[float] = []
     for out in sorted(outputs, key=lambda o: o.frame):
-        # Member ids refer to the detections of the latest keyframe at or before this frame.
-        ref = max((k for k in keyframes if k <= out.frame), default=None)
+        # Member ids refer to the detections of the keyframe whose groups these are: live, a keyframe's groups come
+        # after several later frames went out (and the next keyframe's detections), so the message says which
+        # (ref_frame); else the latest keyframe at or before this frame.
+        ref = (out.ref_frame if out.ref_frame is not None and out.ref_frame in id_map
+               else max((k for k in keyframes if k <= out.frame), default=None))
         if ref is None:
             continue
         mapping = id_map[ref]

@@ -40,10 +40,13 @@ def read_recording(record: Path, fps: float, first_frame: int, topic: str = '/pe
                 continue
             if msg.method:
                 methods.append(msg.method)
+            age = float(getattr(msg, 'keyframe_age_sec', 0.0))
+            sec = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            ref = first_frame + int(round((sec - age) * fps)) if msg.groups and math.isfinite(age) else None
             outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
                 OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
                             Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))
-                for g in msg.groups)))
+                for g in msg.groups), ref))
     return outputs, detections, methods
 
 
