@@ -353,3 +353,58 @@ def test_a_per_frame_cap_updates_the_longest_waiting_groups_and_coasts_the_other
     out = uncapped.on_frame(stamp(0), blank()) + uncapped.on_keyframe_groups(stamp(0), groups)
     out += uncapped.on_frame(stamp(1), blank())
     assert uncapped.stats.capped_groups == 0 and all(tg.source == GroupSource.TRACKED for tg in out[-1].groups)
+
+
+def test_late_keyframe_group_whose_retracking_fails_keeps_its_live_box() -> None:
+    """Keyframe 5's groups come after frames 5-8 were published (live: nothing held). The keyframe's re-tracking
+    of group 0 fails on the way; the live tracking still followed it, so it goes on from its live box instead of
+    vanishing (kept_live). Group 1, re-tracked fine, takes the re-tracked box."""
+    created: list[FakeTracker] = []
+    fail_new = {'on': False}
+
+    def factory(backend: str, scale: float) -> FakeTracker:
+        t = FakeTracker(dx=2.0, fail_on={1, 2, 3, 4, 5} if fail_new['on'] and not created_late else set())
+        created.append(t)
+        if fail_new['on']:
+            created_late.append(t)
+        return t
+
+    created_late: list[FakeTracker] = []
+    tr = GroupTracker(paper_config(keyframe_interval=0, buffer_size=20), factory)
+    groups = [g(0, 10, 10, 20, 40, (0, 1)), g(1, 100, 50, 30, 60, (2,))]
+    out: list[TrackedFrame] = []
+    for i in range(12):
+        out += tr.on_frame(stamp(i), blank(), tag=i)
+        if i == 0:
+            out += tr.on_keyframe_groups(stamp(0), groups, method='z-dbscan')
+        if i == 8:  # keyframe 5's groups, late; the first tracker started for them fails its re-tracking
+            fail_new['on'] = True
+            out += tr.on_keyframe_groups(stamp(5), groups, method='z-dbscan')
+            fail_new['on'] = False
+    assert [f.index for f in out] == list(range(12))
+    assert tr.stats.kept_live == 1
+    last = out[-1]
+    assert {t.group.id for t in last.groups} == {0, 1}
+    boxes = {t.group.id: t.group.box for t in last.groups}
+    # group 0 was at x 10 + 2 * 8 = 26 on frame 8 (live), then 3 more frames: 32
+    assert boxes[0].x == pytest.approx(32.0)
+    # group 1 restarted on keyframe 5 at x 100, re-tracked over frames 6-8, then 9-11: 100 + 2 * 6
+    assert boxes[1].x == pytest.approx(112.0)
+
+
+def test_late_keyframe_without_live_fallback_loses_the_group() -> None:
+    """The same stream, but group 0's live tracking had failed too: nothing to keep, it is lost."""
+    created: list[FakeTracker] = []
+    tr = GroupTracker(paper_config(keyframe_interval=0, buffer_size=20),
+                      lambda b, s: created.append(FakeTracker(dx=2.0, fail_on={3} if len(created) in (0, 2) else set()))
+                      or created[-1])
+    groups = [g(0, 10, 10, 20, 40, (0, 1)), g(1, 100, 50, 30, 60, (2,))]
+    out: list[TrackedFrame] = []
+    for i in range(12):
+        out += tr.on_frame(stamp(i), blank(), tag=i)
+        if i == 0:
+            out += tr.on_keyframe_groups(stamp(0), groups, method='z-dbscan')
+        if i == 8:
+            out += tr.on_keyframe_groups(stamp(5), groups, method='z-dbscan')
+    assert tr.stats.kept_live == 0
+    assert {t.group.id for t in out[-1].groups} == {1}

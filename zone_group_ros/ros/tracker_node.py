@@ -459,6 +459,7 @@ class TrackerNode(Node):
             'keyframes_applied': str(st.keyframes_applied), 'keyframes_given_up': str(st.keyframes_given_up),
             'stale_results': str(st.stale_results), 'ignored_keyframe_groups': str(c.ignored_groups),
             'groups_outside_image': str(st.groups_skipped), 'tracker_failures': str(st.tracker_failures),
+            'kept_live': str(st.kept_live),
             'time_resets': str(c.time_resets), 'coasted_groups': str(self._live.coasted_groups),
             'late_keyframes_flagged': str(self._live.late_keyframes_flagged),
             **callback_errors(self).values(), **message_loss(self).values(),

@@ -172,6 +172,7 @@ class TrackingStats:
     keyframes_given_up: int = 0
     stale_results: int = 0
     tracker_failures: int = 0
+    kept_live: int = 0  # late keyframe groups whose re-tracking failed, kept on their live box
     tracker_updates: int = 0
     coasted_frames: int = 0
     groups_skipped: int = 0

@@ -436,6 +436,8 @@ class GroupTracker:
         out: list[TrackedFrame] = []
         if self._pending is not None and self._pending.index < frame.index:
             out += self._release_until(frame.index)
+        # the boxes followed live up to the newest published frame, for a late result whose re-tracking loses one
+        live = {t.id: t.box for t in self._tracks.values() if t.active}
         self._apply(frame, groups, method, pedestrians)
         if not frame.emitted:
             out.append(self._emit(frame))
@@ -455,6 +457,7 @@ class GroupTracker:
         if 0 < limit < len(published):  # evenly spaced, ending on the newest: equal jumps for the trackers
             published = [published[round((j + 1) * len(published) / limit) - 1] for j in range(limit)]
         retrack = {id(f) for f in published}
+        matched = {t.id for t in self._tracks.values() if t.active}  # the keyframe's groups, started on it
         for f in later:
             if not f.emitted and f.is_keyframe:
                 self._pending = f
@@ -462,9 +465,35 @@ class GroupTracker:
             if f.emitted and id(f) not in retrack:
                 continue
             self._advance(f)
+            if published and f is published[-1]:
+                self._keep_live(live, matched, f)
             if not f.emitted:
                 out.append(self._emit(f))
         return out
+
+    def _keep_live(self, live: dict[int, Box], matched: set[int], frame: _Frame) -> None:
+        """After re-tracking a late keyframe's groups up to the newest published ``frame``: a group of the keyframe
+        whose re-tracking failed on the way (a jump of several frames per catch-up step, a small box) but that the
+        live tracking still followed goes on from its live box, restarted on ``frame``, instead of vanishing (it
+        was published there a moment ago; losing it cost the 30 fps live demo half its groups and most of its id
+        switches)."""
+        cfg = self.config
+        restored = [t for t in self._tracks.values()
+                    if t.id in matched and t.id in live and not t.active and frame.image is not None]
+        if not restored:
+            return
+        work = self._work_image(frame, cfg.scale)
+        for t in restored:
+            box = live[t.id]
+            tracker = self._factory(cfg.backend, cfg.scale)
+            if not _safe_init(tracker, work, _scaled(box, cfg.scale)):
+                continue
+            t.box, t.active, t.scale, t.last_stamp = box, True, cfg.scale, frame.stamp
+            t.trackers, t.member_boxes = {-1: tracker}, {-1: box}
+            t.history.append((frame.index, box))
+            if t.id in self._lost_now:
+                self._lost_now.remove(t.id)
+            self.stats.kept_live += 1
 
     def _apply(self, frame: _Frame, groups: list[Group], method: str, pedestrians: list[Pedestrian] | None) -> None:
         """Match the keyframe groups to the tracks, (re)start the trackers on the keyframe, retire the missed."""
