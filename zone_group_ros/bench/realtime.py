@@ -91,19 +91,6 @@ def _scene_bag(work: Path, width: int, height: int, fps: float, frames: int, cro
     return scene, bag
 
 
-def _override(values: list[str]) -> dict[str, dict[str, Any]]:
-    import yaml
-
-    out: dict[str, dict[str, Any]] = {}
-    for item in values:
-        key, _, value = item.partition('=')
-        node, _, param = key.partition('.')
-        if not (node and param and _):
-            raise SystemExit(f'zone-group bench realtime: error: --set wants NODE.PARAM=VALUE, got {item!r}')
-        out.setdefault(node, {})[param] = yaml.safe_load(value)
-    return out
-
-
 def _percentiles(values: list[float]) -> dict[str, float | None]:
     if not values:
         return {'median_ms': None, 'p95_ms': None}
@@ -118,7 +105,7 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.evaluation.recording import read_recording
     from zone_group_ros.ros.tools.scripts import console_script
-    from zone_group_ros.settings.files import config_or_default, write_params
+    from zone_group_ros.settings.files import config_or_default, parse_overrides, write_params
 
     frames = max(1, int(round(duration * fps)))
     crowd = args.crowd_size if getattr(args, 'crowd', False) else 0
@@ -127,7 +114,7 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     run_dir = args.work / 'runs' / f'{tracker}_{size[0]}x{size[1]}_{fps:g}fps{tag}'
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
-    overrides = _override(args.set)
+    overrides = parse_overrides(args.set)
     tracker_defaults = _tracker_defaults()
     overrides.setdefault('tracker_node', {})['tracker'] = tracker
     # A camera's pipeline: the tracker node's own overload defaults (the replay config holds keyframes back).

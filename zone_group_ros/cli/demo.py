@@ -20,7 +20,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from zone_group_ros.errors import ZoneGroupError
 
@@ -41,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rate', type=float, default=1.0, help='bag playback rate (default 1.0 = 10 fps)')
     parser.add_argument('--config', type=Path, help='parameter YAML (default: config/synthetic.yaml)')
     parser.add_argument('--fresh', action='store_true', help='regenerate the scene and the bag')
+    parser.add_argument('--set', nargs='*', default=[], metavar='NODE.PARAM=VALUE',
+                        help='parameter overrides on top of --config, e.g. tracker_node.max_latency=0.1 (the live '
+                        'budget; with --rate 3 the scene plays at 30 fps)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,10 +59,13 @@ def run(args: argparse.Namespace) -> int:
     from zone_group_ros.datasets.synth_scene import SynthConfig
     from zone_group_ros.evaluation.recording import format_summary, summarise
     from zone_group_ros.ros.tools.scripts import console_script
-    from zone_group_ros.settings.files import config_or_default, write_params
+    from zone_group_ros.settings.files import config_or_default, parse_overrides, write_params
 
     if args.cameras == 2:
         from zone_group_ros.cli import demo_cameras
+
+        if args.set:
+            raise ZoneGroupError('--set is for the one-camera demo; give --cameras 2 a --config instead')
 
         args.out = args.out or Path('out/demo_cameras')
         return demo_cameras.run(args)
@@ -92,9 +97,10 @@ def run(args: argparse.Namespace) -> int:
         convert_sequence(seq, bag, labels=labels, progress=True)
         timings['convert_s'] = round(time.monotonic() - t0, 1)
 
-    overrides: dict[str, dict[str, Any]] = {'detector_node': {'backend': args.detector}}
+    overrides = parse_overrides(args.set)
+    overrides.setdefault('detector_node', {})['backend'] = args.detector
     if args.method:
-        overrides['grouping_node'] = {'method': args.method}
+        overrides.setdefault('grouping_node', {})['method'] = args.method
     params = write_params(config_or_default(args.config), out / 'params.yaml', overrides)
     shutil.rmtree(record, ignore_errors=True)
     stats_file = out / 'launch_stats.json'

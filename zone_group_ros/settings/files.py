@@ -67,3 +67,27 @@ def write_params(base: Path, out: Path, overrides: Mapping[str, Mapping[str, Any
         section.update(values)
     out.write_text(yaml.safe_dump(data, sort_keys=False))
     return out
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+    """``NODE.PARAM=VALUE`` items (the ``--set`` of ``zone-group demo`` and ``bench realtime``) as write_params
+    overrides; VALUE is read as YAML (``0.1`` a float, ``true`` a bool, ``flow`` a string).
+
+    Raises
+    ------
+    ConfigError
+        On an item that is not NODE.PARAM=VALUE, or a VALUE that is not YAML.
+    """
+    import yaml
+
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, eq, value = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not (node and param and dot and eq):
+            raise ConfigError(f'--set wants NODE.PARAM=VALUE (e.g. tracker_node.max_latency=0.1), got {item!r}')
+        try:
+            out.setdefault(node, {})[param] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f'--set {item!r}: the value is not YAML ({str(exc).splitlines()[0]})') from None
+    return out
