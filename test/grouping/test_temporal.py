@@ -228,7 +228,7 @@ def test_tracker_keeps_the_group_ids_of_a_persistent_method() -> None:
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 10_000), n=st.integers(2, 12), cut=st.floats(0.05, 0.95))
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 120), cut=st.floats(0.05, 0.95))
 def test_tree_cut_equals_scipy_fcluster(seed: int, n: int, cut: float) -> None:
     from scipy.cluster.hierarchy import fcluster, linkage
     from scipy.spatial.distance import pdist

@@ -97,7 +97,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.cluster.hierarchy import linkage
 from scipy.optimize import linear_sum_assignment
-from scipy.spatial.distance import squareform
 
 from zone_group_ros.grouping.association import Association, AssociationParams, Associator, Missed
 from zone_group_ros.grouping.clustering import relabel_first_appearance
@@ -318,20 +317,21 @@ def _cut_tree(tree: NDArray[np.float64], cut: float) -> NDArray[np.int64]:
     """Flat clusters of a linkage matrix joined at heights <= ``cut`` (``fcluster(..., criterion='distance')``).
 
     Average-linkage heights never decrease, so the merges at or below the cut are a prefix of the rows. Written
-    out because ``fcluster`` validates the tree on every call (about 0.9 ms, half the temporal budget).
+    out because ``fcluster`` validates the tree on every call (about 0.9 ms, half the temporal budget); each
+    point's root is found by pointer jumping (``parent = parent[parent]``), which takes log(depth) array steps
+    where walking up one level at a time took one per level (a crowd's 1000-point tree is hundreds deep).
     """
     n = tree.shape[0] + 1
+    above = np.flatnonzero(tree[:, 2] > cut)
+    merged = int(above[0]) if above.size else n - 1
     parent = np.arange(2 * n - 1)
-    for i in range(n - 1):
-        if tree[i, 2] > cut:
-            break
-        parent[int(tree[i, 0])] = parent[int(tree[i, 1])] = n + i
-    roots = np.arange(n)
+    joined = tree[:merged, :2].astype(np.intp)
+    parent[joined[:, 0]] = parent[joined[:, 1]] = n + np.arange(merged)
     while True:
-        up = parent[roots]
-        if np.array_equal(up, roots):
-            return relabel_first_appearance(roots)
-        roots = up
+        up = parent[parent]
+        if np.array_equal(up, parent):
+            return relabel_first_appearance(parent[:n])
+        parent = up
 
 
 def _same_cluster_pairs_within(feet: NDArray[np.float64], heights: NDArray[np.float64], labels: NDArray[np.int64],
@@ -389,11 +389,14 @@ def _split_components(components: NDArray[np.intp], li: NDArray[np.intp], lj: ND
     next_label = n
     for c, b0, b1 in zip(big.tolist(), bounds[:big.size].tolist(), bounds[big.size:].tolist(), strict=True):
         members = order[start[c]:start[c + 1]]
-        sub = np.ones((members.size, members.size))
+        size = members.size
+        # the condensed distance vector written directly (what squareform of the square matrix gives, without
+        # the size x size matrix): entry of (a, b), a < b, at size * a - a * (a + 1) / 2 + b - a - 1
         ri, rj = rank[pi[b0:b1]], rank[pj[b0:b1]]
-        sub[ri, rj] = sub[rj, ri] = pg[b0:b1]
-        np.fill_diagonal(sub, 0.0)
-        parts = _cut_tree(linkage(squareform(sub, checks=False), method='average'), cut)
+        a, b = np.minimum(ri, rj), np.maximum(ri, rj)
+        condensed = np.ones(size * (size - 1) // 2)
+        condensed[size * a - a * (a + 1) // 2 + b - a - 1] = pg[b0:b1]
+        parts = _cut_tree(linkage(condensed, method='average'), cut)
         for k in np.unique(parts)[1:]:
             labels[members[parts == k]] = next_label
             next_label += 1
