@@ -167,6 +167,25 @@ def test_gated_assignment_equals_the_full_assignment() -> None:
         assert got == want
 
 
+def test_gated_assignment_by_parts_equals_the_full_assignment() -> None:
+    """Above the dense size (the per-part path): many parts of all sizes, each solved on its own block."""
+    rng = np.random.default_rng(4)
+    for density in (0.002, 0.01, 0.03, 0.1):
+        for _ in range(10):
+            n, m = int(rng.integers(70, 160)), int(rng.integers(70, 160))
+            cost = rng.uniform(0, 1, size=(n, m))
+            admissible = rng.random((n, m)) < density
+            if not admissible.any():
+                continue
+            rows, cols = linear_sum_assignment(np.where(admissible, cost, 1e9))
+            want = sorted((int(r), int(c)) for r, c in zip(rows, cols, strict=True) if admissible[r, c])
+            r, c = np.nonzero(admissible)
+            shuffle = rng.permutation(r.size)
+            r, c = r[shuffle], c[shuffle]
+            got = sorted(gated_assignment(n, m, r.astype(np.intp), c.astype(np.intp), cost[r, c]))
+            assert got == want
+
+
 def test_sparse_association_equals_the_dense_one_in_a_crowd() -> None:
     rng = np.random.default_rng(2)
     frames = street_sequence(400, rng, 8)

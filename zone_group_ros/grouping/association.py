@@ -412,14 +412,27 @@ def gated_assignment(n_rows: int, n_cols: int, rows: NDArray[np.intp], cols: NDA
     multi = ~single
     if not multi.any():
         return out
-    order = np.argsort(part_of_pair[multi], kind='stable')
-    m_rows, m_cols, m_cost, m_part = rows[multi][order], cols[multi][order], cost[multi][order], \
-        part_of_pair[multi][order]
+    m_part = part_of_pair[multi]
+    # pairs grouped by part: a stable sort of the part labels (as 16-bit keys where they fit: NumPy's radix sort,
+    # several times faster than its merge sort over a crowd's 100 000 pairs; same order)
+    keys = m_part.astype(np.uint16) if n_rows + n_cols <= np.iinfo(np.uint16).max else m_part
+    order = np.argsort(keys, kind='stable')
+    m_rows, m_cols, m_cost, m_part = rows[multi][order], cols[multi][order], cost[multi][order], m_part[order]
+    # each row's and column's index within its part, in ascending order (what np.unique's inverse gives per
+    # part), from the nodes (a few thousand) instead of sorting every part's pairs
+    by_part = np.argsort(part, kind='stable')
+    sorted_part = part[by_part]
+    local = np.empty(part.size, dtype=np.intp)
+    local[by_part] = np.arange(part.size) - np.searchsorted(sorted_part, sorted_part)
+    rows_in_part = np.bincount(part[:n_rows], minlength=part.size)
+    row_local, col_local = local[:n_rows], local[n_rows:] - rows_in_part[part[n_rows:]]
     bounds = np.flatnonzero(np.diff(m_part)) + 1
     split = zip(np.split(m_rows, bounds), np.split(m_cols, bounds), np.split(m_cost, bounds), strict=True)
     for r_part, c_part, k_part in split:
-        r_ids, r_at = np.unique(r_part, return_inverse=True)
-        c_ids, c_at = np.unique(c_part, return_inverse=True)
+        r_at, c_at = row_local[r_part], col_local[c_part]
+        r_ids = np.empty(int(r_at.max()) + 1, dtype=np.intp)
+        c_ids = np.empty(int(c_at.max()) + 1, dtype=np.intp)
+        r_ids[r_at], c_ids[c_at] = r_part, c_part
         # Deliberately not scipy.sparse.csgraph.min_weight_full_bipartite_matching (with an "unmatched" node per
         # row and column): on the street model's 1000-person part (120 000 admissible pairs) it took 134-148 ms
         # against 49 ms for linear_sum_assignment on the part's dense block, with the same matching.
