@@ -74,3 +74,4 @@ def test_pairs_within_heights_equal_brute_force(min_ratio: float) -> None:
     ok = (d <= 1.35) & (ratio >= min_ratio)
     want = {(a, b) for a, b in zip(*np.nonzero(ok), strict=True) if a < b}
     assert set(zip(i.tolist(), j.tolist(), strict=True)) == want
+    assert i.size == len(want)   # each pair once

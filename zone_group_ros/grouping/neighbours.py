@@ -62,11 +62,11 @@ def pairs_within_heights(points: NDArray[np.float64], heights: NDArray[np.float6
     """Pairs ``i < j`` whose distance is at most ``radius`` mean box heights (``(h_i + h_j) / 2``) and whose
     height ratio (smaller / larger) is at least ``min_ratio``.
 
-    A superset is found per height band (heights within a factor 2 of each other): the band's points and those
-    of the bands below that ``min_ratio`` allows (the next one only for ``min_ratio >= 0.5``) go into one tree,
-    whose pairs within ``radius`` times the band's tallest height cover every pair whose taller member is in
-    the band (``cKDTree.query_pairs``); the exact tests then keep the pairs within their own mean height and
-    height ratio.
+    A superset is found per height band (heights within a factor 2 of each other): the pairs within ``radius``
+    times the band's tallest height among the band's points (``cKDTree.query_pairs``) and between them and the
+    points of the bands below that ``min_ratio`` allows (the next one only for ``min_ratio >= 0.5``;
+    ``cKDTree.sparse_distance_matrix``) cover every pair whose taller member is in the band, each once; the exact
+    tests then keep the pairs within their own mean height and height ratio.
     """
     n = points.shape[0]
     if n < 2:
@@ -79,15 +79,23 @@ def pairs_within_heights(points: NDArray[np.float64], heights: NDArray[np.float6
         found_i: list[NDArray[np.intp]] = []
         found_j: list[NDArray[np.intp]] = []
         for b in np.unique(band).tolist():
-            members = np.flatnonzero((band <= b) & (band >= b - reach))
-            if members.size < 2:
-                continue
-            top = float(heights[band == b].max())
-            hits = cKDTree(points[members]).query_pairs(radius * top * (1.0 + 1e-9), output_type='ndarray')
-            a, c = members[hits[:, 0]], members[hits[:, 1]]
-            mine = np.maximum(band[a], band[c]) == b        # the taller member's band finds the pair
-            found_i.append(np.minimum(a, c)[mine])
-            found_j.append(np.maximum(a, c)[mine])
+            # the pairs whose taller member is in band b: within the band, and from the band to the shorter
+            # bands it can reach (two trees: searching one tree of both found the shorter bands' own pairs
+            # again, with this band's larger radius, only to drop them)
+            tall = np.flatnonzero(band == b)
+            short = np.flatnonzero((band < b) & (band >= b - reach))
+            reach_px = radius * float(heights[tall].max()) * (1.0 + 1e-9)
+            tall_tree = cKDTree(points[tall])
+            if tall.size >= 2:
+                hits = tall_tree.query_pairs(reach_px, output_type='ndarray')
+                a, c = tall[hits[:, 0]], tall[hits[:, 1]]
+                found_i.append(np.minimum(a, c))
+                found_j.append(np.maximum(a, c))
+            if short.size:
+                cross = tall_tree.sparse_distance_matrix(cKDTree(points[short]), reach_px, output_type='ndarray')
+                a, c = tall[cross['i']], short[cross['j']]
+                found_i.append(np.minimum(a, c))
+                found_j.append(np.maximum(a, c))
         if not found_i:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
         i, j = np.concatenate(found_i).astype(np.intp), np.concatenate(found_j).astype(np.intp)
