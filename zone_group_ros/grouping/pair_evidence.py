@@ -29,6 +29,7 @@ PRUNE = 1e-9
 #: Keyframes older than this many ``tau`` leave the log: their weight has decayed below exp(-50) ~ 2e-22.
 LOG_SPAN_TAUS = 50.0
 _KEY = np.int64(1) << 31
+_SHIFT, _MASK = np.int64(31), np.int64((1 << 31) - 1)   # lo = key >> 31, hi = key & mask (keys are >= 0)
 
 
 class PairEvidence:
@@ -69,7 +70,7 @@ class PairEvidence:
         self._free.extend(gone)
         dead = np.zeros(self._run_start.size, dtype=bool)
         dead[gone] = True
-        keep = ~(dead[self.keys // _KEY] | dead[self.keys % _KEY])
+        keep = ~(dead[self.keys >> _SHIFT] | dead[self.keys & _MASK])
         self.keys, self.s, self.w = self.keys[keep], self.s[keep], self.w[keep]
         if len(self.slot_of) < self.slot_capacity // 4 and self.slot_capacity > 64:
             self._compact()
@@ -87,7 +88,7 @@ class PairEvidence:
         self.slot_of = {tid: int(new_of[slot]) for tid, slot in self.slot_of.items()}
         self._closed = {int(new_of[slot]): runs for slot, runs in self._closed.items()}
         self._free = list(range(capacity - 1, old.size - 1, -1))
-        a, b = new_of[self.keys // _KEY], new_of[self.keys % _KEY]
+        a, b = new_of[self.keys >> _SHIFT], new_of[self.keys & _MASK]
         keys = np.minimum(a, b).astype(np.int64) * _KEY + np.maximum(a, b)
         order = np.argsort(keys, kind='stable')
         self.keys, self.s, self.w = keys[order], self.s[order], self.w[order]
@@ -181,7 +182,7 @@ class PairEvidence:
         found = at < self.keys.size
         found[found] = self.keys[at[found]] == key[found]
         if weight > 0:
-            both = seen[self.keys // _KEY] & seen[self.keys % _KEY]
+            both = seen[self.keys >> _SHIFT] & seen[self.keys & _MASK]
             self.w[both] += weight
             self.s[at[found]] += weight * observation[found]
         fresh = ~found
@@ -204,7 +205,7 @@ class PairEvidence:
 
     def pairs(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """Slots ``(lo, hi)`` of every entry."""
-        return (self.keys // _KEY).astype(np.intp), (self.keys % _KEY).astype(np.intp)
+        return (self.keys >> _SHIFT).astype(np.intp), (self.keys & _MASK).astype(np.intp)
 
     def lookup(self, slot_a: int, slot_b: int) -> tuple[float, float]:
         """``(S, W)`` of one pair (0, 0 when it has no entry)."""
