@@ -5,17 +5,20 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zone_group_ros.errors import InvalidBoxError, MissingImageSizeError
 from zone_group_ros.grouping.filtering import (
     FilterRules,
+    _all_valid,
     box_problem,
     filter_frame,
     keep_mask,
     split_valid,
     validate_frame,
 )
-from zone_group_ros.types import Box, Frame, Pedestrian
+from zone_group_ros.types import MAX_COORDINATE, Box, Frame, Pedestrian
 
 
 def ped(pid: int, y2: float = 900.0, cls: str = 'person', score: float = 1.0, vis: float = -1.0,
@@ -38,6 +41,21 @@ def test_validate_frame_names_frame_row_and_id() -> None:
     frame = Frame(7, [ped(3), Pedestrian(17, Box(0, 0, 0.0, 5))])
     with pytest.raises(InvalidBoxError, match=r'^frame 7, row 1 \(id 17\): width 0.0 is not positive$'):
         validate_frame(frame)
+
+
+_EDGES = (0.0, -0.0, 1e-300, -1.0, 5.0, MAX_COORDINATE, -MAX_COORDINATE, MAX_COORDINATE / 2, MAX_COORDINATE * 0.75,
+          math.nextafter(MAX_COORDINATE, math.inf), 1e308, math.inf, -math.inf, math.nan)
+_FIELD = st.one_of(st.sampled_from(_EDGES), st.floats(allow_nan=True, allow_infinity=True),
+                   st.integers(-2 ** 60, 2 ** 60))
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.tuples(_FIELD, _FIELD, _FIELD, _FIELD), min_size=0, max_size=4))
+def test_array_check_agrees_with_box_problem(fields: list[tuple[float, float, float, float]]) -> None:
+    """The array test of validate_frame says 'all valid' exactly when Box.problem finds nothing in any box, on
+    edge values (the 2**52 limit and its sums, inf, nan, huge ints): the message still comes from the method."""
+    pedestrians = [Pedestrian(i, Box(*f)) for i, f in enumerate(fields)]
+    assert _all_valid(pedestrians) == all(p.box.problem() is None for p in pedestrians)
 
 
 def test_split_valid_keeps_good_rows_and_reports_bad_ones() -> None:

@@ -14,8 +14,10 @@ from __future__ import annotations
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from zone_group_ros.errors import InvalidBoxError, MissingImageSizeError
-from zone_group_ros.types import Frame, Pedestrian
+from zone_group_ros.types import MAX_COORDINATE, Frame, Pedestrian
 
 #: Class names accepted as pedestrians by default: COCO ``person`` (detectors), KITTI ``Pedestrian``, MOT
 #: ground-truth class ``1`` and ``-1`` (class absent, as in MOT det.txt, whose rows are all pedestrians).
@@ -51,10 +53,31 @@ def validate_frame(frame: Frame) -> None:
         Naming the frame, the row (position in the frame) and the pedestrian id, e.g.
         ``frame 3, row 2 (id 17): width 0.0 is not positive``.
     """
+    if _all_valid(frame.pedestrians):
+        return
     for row, pedestrian in enumerate(frame.pedestrians):
         problem = box_problem(pedestrian)
         if problem is not None:
             raise InvalidBoxError(f'frame {frame.index}, row {row} (id {pedestrian.id}): {problem}')
+
+
+def _all_valid(pedestrians: Sequence[Pedestrian]) -> bool:
+    """Whether every box passes :meth:`~zone_group_ros.types.Box.problem`, tested on arrays (one Python call
+    per box cost about 1.5 ms a 1000-person frame). The same float64 sums as the method's, so True exactly when
+    it finds nothing; False also when the fields do not convert (the caller then asks each box, for the
+    message)."""
+    try:
+        boxes = np.array([(p.box.x, p.box.y, p.box.w, p.box.h) for p in pedestrians], dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        return False
+    if boxes.size == 0:
+        return True
+    x, y, w, h = boxes.T
+    if not (np.isfinite(boxes).all() and (w > 0).all() and (h > 0).all()):
+        return False
+    with np.errstate(over='ignore'):   # a sum past float64's range is inf, which the limit catches
+        limits = np.stack([x, y, w, h, x + w, y + h, x + w / 2.0])
+    return bool((np.abs(limits) <= MAX_COORDINATE).all())
 
 
 def split_valid(frame: Frame) -> tuple[Frame, list[str]]:
