@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import VENV_BIN, Processes, ros_env
+from conftest import VENV_BIN, Processes, own_node, ros_env, spin_until
 from diagnostic_msgs.msg import DiagnosticArray
 
 rclpy = pytest.importorskip('rclpy')
@@ -16,7 +16,7 @@ tf2_msgs = pytest.importorskip('tf2_msgs.msg', reason='tf2_msgs not built (make 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import CameraInfo  # noqa: E402
 from test_fusion_node import _tf_msg  # noqa: E402
-from test_ground_dds import PEOPLE, K, camera_info, own_node, people_msg, spin_until  # noqa: E402
+from test_ground_dds import PEOPLE, K, camera_info, people_msg  # noqa: E402
 from zone_group_msgs.msg import GroupArray, PedestrianArray  # noqa: E402
 
 from zone_group_ros.geometry.transform import optical_transform  # noqa: E402
@@ -30,7 +30,7 @@ def test_mounting_from_tf_static_and_the_fallback_before_it(processes: Processes
     # wrong height parameter: the transform's 1.5 m must win once it is there
     proc = processes.start([str(VENV_BIN / 'grouping_node'), '--ros-args', '-p', 'method:=z-dbscan',
                             '-p', 'camera_height:=1.0', '-p', 'horizon_ratio:=0.0', '-p', 'height_cue:=false'], ros_env(DOMAIN))
-    with own_node(DOMAIN) as (node, ex):
+    with own_node(DOMAIN, 'tf_mounting_test_driver') as (node, ex):
         info_pub = node.create_publisher(CameraInfo, '/camera/camera_info', qos_profile_sensor_data)
         ped_pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
         static_pub = node.create_publisher(tf2_msgs.TFMessage, '/tf_static', QoSProfile(

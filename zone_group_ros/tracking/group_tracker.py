@@ -48,7 +48,6 @@ import math
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
@@ -66,84 +65,12 @@ from zone_group_ros.tracking.config import (
 from zone_group_ros.tracking.flow_pass import update_trackers
 from zone_group_ros.tracking.matching import PERSISTENT_ID_METHODS, match_given_ids, match_groups
 from zone_group_ros.tracking.overload import cap_updates
+from zone_group_ros.tracking.tracks import Frame, Track, clip, safe_init, safe_update, scaled
 from zone_group_ros.tracking.visual import TrackerFactory, TrackerMaker, VisualTracker
 from zone_group_ros.types import Box, Group, Pedestrian
 
 _STAMP_TOLERANCE = 1e-6  # seconds; stamps are matched with this tolerance (float sec + nsec * 1e-9)
 _MAX_EARLY_RESULTS = 8
-
-
-@dataclass(eq=False)
-class _Frame:
-    index: int
-    stamp: float
-    image: NDArray[np.uint8] | None  # None: not decoded (coasted under overload)
-    tag: Any
-    is_keyframe: bool
-    size: tuple[int, int]  # width, height
-    coast: bool = False
-    emitted: bool = False
-
-
-@dataclass(eq=False)
-class _Track:
-    id: int
-    member_ids: tuple[int, ...]
-    zone: int
-    box: Box
-    first_index: int
-    first_stamp: float
-    scale: float
-    last_stamp: float
-    history: deque[tuple[int, Box]]
-    # key -1: the whole group; otherwise a member's pedestrian id (track_individuals)
-    trackers: dict[int, VisualTracker] = field(default_factory=dict)
-    member_boxes: dict[int, Box] = field(default_factory=dict)
-    active: bool = True
-    misses: int = 0
-    velocity: tuple[float, float] = (0.0, 0.0)
-    has_velocity: bool = False
-    skipped: bool = False  # not updated on the last frame (max_groups_per_frame): output as coasted
-
-    def box_at(self, index: int) -> Box:
-        """The box at the newest recorded frame not after ``index`` (the oldest known otherwise)."""
-        best = self.history[0][1] if self.history else self.box
-        for i, box in self.history:
-            if i <= index:
-                best = box
-        return best
-
-
-def _clip(box: Box, width: int, height: int) -> Box | None:
-    """The part of ``box`` inside the image, or None when less than a pixel wide or high remains."""
-    if not all(math.isfinite(v) for v in (box.x, box.y, box.w, box.h)):
-        return None
-    x1, y1 = max(0.0, box.x), max(0.0, box.y)
-    x2, y2 = min(float(width), box.x2), min(float(height), box.y2)
-    if x2 - x1 < 1.0 or y2 - y1 < 1.0:
-        return None
-    return Box(x1, y1, x2 - x1, y2 - y1)
-
-
-def _scaled(box: Box, s: float) -> Box:
-    return Box(box.x * s, box.y * s, box.w * s, box.h * s)
-
-
-def _safe_init(tracker: VisualTracker, image: NDArray[np.uint8], box: Box) -> bool:
-    """``tracker.init``; False when OpenCV refuses (cv2.error on a box or image too small for it)."""
-    try:
-        tracker.init(image, box)
-    except cv2.error:
-        return False
-    return True
-
-
-def _safe_update(tracker: VisualTracker, image: NDArray[np.uint8]) -> Box | None:
-    """``tracker.update``; a cv2.error (an image smaller than the tracker's window) is a lost track."""
-    try:
-        return tracker.update(image)
-    except cv2.error:
-        return None
 
 
 class GroupTracker:
@@ -161,10 +88,10 @@ class GroupTracker:
         self.config = config if config is not None else TrackingConfig()
         self.config.validate()
         self._factory: TrackerFactory = tracker_factory if tracker_factory is not None else TrackerMaker()
-        self._buffer: deque[_Frame] = deque(maxlen=self.config.buffer_size)
-        self._pending: _Frame | None = None
+        self._buffer: deque[Frame] = deque(maxlen=self.config.buffer_size)
+        self._pending: Frame | None = None
         self._early: dict[float, tuple[list[Group], str, list[Pedestrian] | None]] = {}
-        self._tracks: dict[int, _Track] = {}
+        self._tracks: dict[int, Track] = {}
         self._next_id = 0
         self._count = 0
         self._method = ''
@@ -273,7 +200,7 @@ class GroupTracker:
         out: list[TrackedFrame] = []
         while self._pending is not None and self._n_held() >= self.config.buffer_size:
             out += self._release_until(None)
-        frame = _Frame(index=self._count, stamp=float(stamp), image=image, tag=tag,
+        frame = Frame(index=self._count, stamp=float(stamp), image=image, tag=tag,
                        is_keyframe=self.next_is_keyframe, size=(width, height), coast=coast)
         self._count += 1
         self.stats.frames_in += 1
@@ -379,10 +306,10 @@ class GroupTracker:
     def _n_held(self) -> int:
         return sum(1 for f in self._buffer if not f.emitted)
 
-    def _held(self) -> Iterator[_Frame]:
+    def _held(self) -> Iterator[Frame]:
         return (f for f in list(self._buffer) if not f.emitted)
 
-    def _find(self, stamp: float) -> _Frame | None:
+    def _find(self, stamp: float) -> Frame | None:
         for f in self._buffer:
             if abs(f.stamp - stamp) <= _STAMP_TOLERANCE:
                 return f
@@ -397,7 +324,7 @@ class GroupTracker:
             self.stats.stale_results += 1
         return None
 
-    def _work_image(self, frame: _Frame, scale: float) -> NDArray[np.uint8]:
+    def _work_image(self, frame: Frame, scale: float) -> NDArray[np.uint8]:
         """The frame at ``scale`` x its full size (the image may have been decoded smaller already)."""
         image = frame.image
         assert image is not None
@@ -431,7 +358,7 @@ class GroupTracker:
             out.append(self._emit(f))
         return out
 
-    def _resolve(self, frame: _Frame, groups: list[Group], method: str,
+    def _resolve(self, frame: Frame, groups: list[Group], method: str,
                  pedestrians: list[Pedestrian] | None, catchup: int | None = None) -> list[TrackedFrame]:
         out: list[TrackedFrame] = []
         if self._pending is not None and self._pending.index < frame.index:
@@ -471,7 +398,7 @@ class GroupTracker:
                 out.append(self._emit(f))
         return out
 
-    def _keep_live(self, live: dict[int, Box], matched: set[int], frame: _Frame) -> None:
+    def _keep_live(self, live: dict[int, Box], matched: set[int], frame: Frame) -> None:
         """After re-tracking a late keyframe's groups up to the newest published ``frame``: a group of the keyframe
         whose re-tracking failed on the way (a jump of several frames per catch-up step, a small box) but that the
         live tracking still followed goes on from its live box, restarted on ``frame``, instead of vanishing (it
@@ -486,7 +413,7 @@ class GroupTracker:
         for t in restored:
             box = live[t.id]
             tracker = self._factory(cfg.backend, cfg.scale)
-            if not _safe_init(tracker, work, _scaled(box, cfg.scale)):
+            if not safe_init(tracker, work, scaled(box, cfg.scale)):
                 continue
             t.box, t.active, t.scale, t.last_stamp = box, True, cfg.scale, frame.stamp
             t.trackers, t.member_boxes = {-1: tracker}, {-1: box}
@@ -495,7 +422,7 @@ class GroupTracker:
                 self._lost_now.remove(t.id)
             self.stats.kept_live += 1
 
-    def _apply(self, frame: _Frame, groups: list[Group], method: str, pedestrians: list[Pedestrian] | None) -> None:
+    def _apply(self, frame: Frame, groups: list[Group], method: str, pedestrians: list[Pedestrian] | None) -> None:
         """Match the keyframe groups to the tracks, (re)start the trackers on the keyframe, retire the missed."""
         cfg = self.config
         self._method = method
@@ -517,7 +444,7 @@ class GroupTracker:
         work = self._work_image(frame, cfg.scale)
         inits: list[tuple[VisualTracker, Box]] = []
         for i, g in enumerate(groups):
-            clipped = _clip(g.box, width, height)
+            clipped = clip(g.box, width, height)
             if clipped is None:  # less than a pixel of it inside the image: nothing to track
                 self.stats.groups_skipped += 1
                 if i in assignment:
@@ -529,7 +456,7 @@ class GroupTracker:
                 t.member_ids, t.zone, t.box = tuple(g.member_ids), g.zone, box
                 t.misses, t.active = 0, True
             else:
-                t = _Track(id=g.id if persistent else self._next_id, member_ids=tuple(g.member_ids), zone=g.zone,
+                t = Track(id=g.id if persistent else self._next_id, member_ids=tuple(g.member_ids), zone=g.zone,
                            box=box, first_index=frame.index, first_stamp=frame.stamp, scale=cfg.scale,
                            last_stamp=frame.stamp, history=deque(maxlen=max(2, cfg.buffer_size)))
                 self._next_id = max(self._next_id, t.id) + 1 if persistent else self._next_id + 1
@@ -541,7 +468,7 @@ class GroupTracker:
             t.trackers, t.member_boxes = {}, {}
             if cfg.track_individuals:
                 for m in g.member_ids:
-                    member = _clip(ped_boxes[m], width, height) if m in ped_boxes else None
+                    member = clip(ped_boxes[m], width, height) if m in ped_boxes else None
                     if member is not None:  # NaN / outside boxes are left to the group box
                         t.member_boxes[m] = member
             if not t.member_boxes:
@@ -549,8 +476,8 @@ class GroupTracker:
             for key, mbox in t.member_boxes.items():
                 tracker = self._factory(cfg.backend, cfg.scale)
                 t.trackers[key] = tracker
-                inits.append((tracker, _scaled(mbox, cfg.scale)))
-        refused = {id(job[0]) for job, ok in zip(inits, self._map(lambda job: _safe_init(job[0], work, job[1]), inits),
+                inits.append((tracker, scaled(mbox, cfg.scale)))
+        refused = {id(job[0]) for job, ok in zip(inits, self._map(lambda job: safe_init(job[0], work, job[1]), inits),
                                                  strict=True) if not ok}
         if refused:  # OpenCV refused to start (a tiny box or image): the group is lost on the next frame
             for t in self._tracks.values():
@@ -558,7 +485,7 @@ class GroupTracker:
         self._keyframe_index = frame.index
         self.stats.keyframes_applied += 1
 
-    def _advance(self, frame: _Frame) -> None:
+    def _advance(self, frame: Frame) -> None:
         """Update every active track's trackers on ``frame``; failed tracks go inactive and are reported."""
         self._lost_now = []
         if frame.coast or frame.image is None:
@@ -569,17 +496,17 @@ class GroupTracker:
             return
         width, height = frame.size
         works: dict[float, NDArray[np.uint8]] = {}
-        jobs: list[tuple[_Track, int, VisualTracker, NDArray[np.uint8]]] = []
+        jobs: list[tuple[Track, int, VisualTracker, NDArray[np.uint8]]] = []
         for t in active:
             if t.scale not in works:
                 works[t.scale] = self._work_image(frame, t.scale)
             jobs.extend((t, key, tr, works[t.scale]) for key, tr in t.trackers.items())
         results = update_trackers([j[2] for j in jobs], [j[3] for j in jobs],  # flow: one pass for all boxes
-                                  lambda pairs: self._map(lambda pair: _safe_update(*pair), pairs))
+                                  lambda pairs: self._map(lambda pair: safe_update(*pair), pairs))
         self.stats.tracker_updates += len(jobs)
         new_boxes: dict[int, dict[int, Box]] = {t.id: {} for t in active}
         for (t, key, _tr, _w), res in zip(jobs, results, strict=True):
-            clipped = _clip(_scaled(res, 1.0 / t.scale), width, height) if res is not None else None
+            clipped = clip(scaled(res, 1.0 / t.scale), width, height) if res is not None else None
             if clipped is not None:
                 new_boxes[t.id][key] = clipped
         alpha = self.config.velocity_smoothing
@@ -606,7 +533,7 @@ class GroupTracker:
             t.box, t.last_stamp = new_box, frame.stamp
             t.history.append((frame.index, new_box))
 
-    def _emit(self, frame: _Frame) -> TrackedFrame:
+    def _emit(self, frame: Frame) -> TrackedFrame:
         keyframe = frame.index == self._keyframe_index
         source = GroupSource.DETECTED if keyframe else GroupSource.COASTED if frame.coast else GroupSource.TRACKED
         groups = tuple(
