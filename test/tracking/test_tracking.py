@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zone_group_ros.errors import ConfigError, TrackingError
 from zone_group_ros.tracking.group_tracker import (
@@ -77,6 +79,22 @@ def test_match_scores_by_hand() -> None:
     # IoU of (0,0,10,10) and (1,0,10,10): 90 / 110; Jaccard of (1,2) and (1,2): 1 -> 0.5 + 0.5 * 9/11
     scores = match_scores([g(0, 0, 0, 10, 10, (1, 2))], [g(5, 1, 0, 10, 10, (1, 2))], member_weight=0.5)
     assert scores[0, 0] == pytest.approx(0.5 + 0.5 * 90 / 110)
+
+
+_coord = st.floats(-50.0, 50.0, allow_nan=False)
+_size = st.floats(0.0, 40.0, allow_nan=False)
+_groups = st.lists(st.builds(lambda x, y, w, h, m: g(0, x, y, w, h, tuple(m)), _coord, _coord, _size, _size,
+                             st.lists(st.integers(0, 6), max_size=5)), max_size=6)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_groups, _groups, st.sampled_from([0.0, 0.3, 0.5, 1.0]))
+def test_match_scores_are_the_per_pair_scores_bit_for_bit(groups: list[Group], tracked: list[Group],
+                                                          weight: float) -> None:
+    # the per-pair definition the array version replaced (jaccard and Box.iou), duplicates and empty boxes included
+    expected = np.array([[weight * jaccard(a.member_ids, b.member_ids) + (1.0 - weight) * a.box.iou(b.box)
+                          for b in tracked] for a in groups], dtype=np.float64).reshape(len(groups), len(tracked))
+    assert np.array_equal(match_scores(groups, tracked, weight), expected)
 
 
 def test_match_groups_optimal_assignment_beats_greedy() -> None:
