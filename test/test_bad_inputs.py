@@ -320,10 +320,11 @@ def test_13_markers_are_finite_whatever_the_groups_say() -> None:
     assert max(m.scale.x for m in markers.markers) == pytest.approx(2 * mod.MAX_RADIUS)
     tall, _ = mod.group_markers(msg, set(), 1e308)  # cylinder_height has no upper bound as a parameter
     assert all(_finite_marker(m) for m in tall.markers) and max(m.scale.z for m in tall.markers) == mod.MAX_SIZE
-    assert all(o.scale == mod.MAX_SIZE for o in mod.box_overlays(msg, 1e308))
-    overlays = mod.box_overlays(msg, 2.0)
-    assert len(overlays) == 4  # the boxes of groups 4 (NaN) and 5 (1e300) are not drawn
-    assert all(math.isfinite(pt.x) and math.isfinite(pt.y) for o in overlays for pt in o.points)
+    assert mod.box_overlays(msg, 1e308).scale == mod.MAX_SIZE
+    overlay = mod.box_overlays(msg, 2.0)
+    assert len(overlay.points) == 4 * 8  # the boxes of groups 4 (NaN) and 5 (1e300) are not drawn
+    assert len(overlay.outline_colors) == 4 * 4  # one colour per line
+    assert all(math.isfinite(pt.x) and math.isfinite(pt.y) for pt in overlay.points)
     assert sum(mod.insane(g) for g in msg.groups) == 6
 
 
@@ -336,8 +337,8 @@ def test_14_group_ids_that_share_low_bits_get_their_own_markers() -> None:
     assert len(cylinders) == 3 and 1 in cylinders and all(0 <= i < 2 ** 31 for i in cylinders)
     texts = sorted(m.text for m in markers.markers if m.ns == mod.NS_IDS)
     assert texts == sorted(['1', str(2 ** 32 + 1), str(2 ** 31)])
-    boxes = {o.id for o in mod.box_overlays(msg, 2.0, mod.MarkerIds())}
-    assert len(boxes) == 3
+    overlay = mod.box_overlays(msg, 2.0)  # three boxes in three colours
+    assert len(overlay.points) == 3 * 8 and len({(c.r, c.g, c.b) for c in overlay.outline_colors}) == 3
 
 
 def test_15_a_group_id_of_2_64_minus_1_blanks_nothing() -> None:

@@ -232,9 +232,13 @@ def test_markers_node_counts_a_failing_message_in_its_diagnostics(bench: Any, mo
                                                                  lambda msg, *a: msg.header.stamp.sec))
     b = bench(module.MarkersNode)
     drawn: list[Any] = []
-    from visualization_msgs.msg import ImageMarker
+    from visualization_msgs.msg import ImageMarker, MarkerArray
 
     b.own.create_subscription(ImageMarker, '/pedestrian_groups/image_markers', drawn.append, 100)
+    b.own.create_subscription(MarkerArray, '/pedestrian_groups/markers', lambda _: None, 10)
+    # it draws for subscribers only (the failing group_markers runs for the MarkerArray's)
+    assert b.spin_until(lambda: b.node._image_pub.get_subscription_count() >= 1
+                        and b.node._markers_pub.get_subscription_count() >= 1)
     b.send(GroupArray, '/pedestrian_groups', [groups(BAD_SEC), groups(14)], qos=10)
     name = '/markers_node: markers'
     assert b.spin_until(lambda: b.values(name).get('messages_in') == '2'), b.values(name)

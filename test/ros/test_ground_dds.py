@@ -16,6 +16,7 @@ from conftest import VENV_BIN, Processes, own_node, ros_env, spin_until
 
 rclpy = pytest.importorskip('rclpy')
 
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
@@ -151,15 +152,17 @@ def test_markers_published_and_deleted(processes: Processes) -> None:
         overlays: list[ImageMarker] = []
         node.create_subscription(MarkerArray, '/pedestrian_groups/markers', arrays.append, 10)
         node.create_subscription(ImageMarker, '/pedestrian_groups/image_markers', overlays.append, 100)
-        assert spin_until(ex, lambda: pub.get_subscription_count() >= 1
-                          and node.count_publishers('/pedestrian_groups/markers') >= 1)
-        time.sleep(0.5)
+        seen: dict[str, str] = {}  # the markers node's /diagnostics: it draws only once it sees our subscribers
+        node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: seen.update(
+            {kv.key: kv.value for st in m.status if st.name.startswith('/markers_node') for kv in st.values}), 10)
+        assert spin_until(ex, lambda: pub.get_subscription_count() >= 1 and seen.get('markers_subscribers') == '1'
+                          and seen.get('image_markers_subscribers') == '1'), seen
         first = GroupArray(header=header(1), groups=[group(3, 1.0, 10.0, 0.8), group(5, -2.0, 20.0, 0.3),
                                                      group(6, 0.0, 0.0, 0.0, valid=False)],
                            ground_frame_id='camera_optical')
         first.header.frame_id = 'camera_optical'
         pub.publish(first)
-        assert spin_until(ex, lambda: len(arrays) >= 1 and len(overlays) >= 3)
+        assert spin_until(ex, lambda: len(arrays) >= 1 and len(overlays) >= 1)
         added = arrays[0].markers
         cylinders = {m.id: m for m in added if m.type == Marker.CYLINDER}
         texts = {m.id: m for m in added if m.type == Marker.TEXT_VIEW_FACING}
@@ -168,9 +171,10 @@ def test_markers_published_and_deleted(processes: Processes) -> None:
         assert c.action == Marker.ADD and c.header.frame_id == 'camera_optical' and c.header.stamp.sec == 2001
         assert c.scale.x == pytest.approx(1.6) and c.pose.position.x == pytest.approx(1.0)
         assert c.pose.position.z == pytest.approx(10.0)
-        boxes = [o for o in overlays if o.header.stamp.sec == 2001]
-        assert len(boxes) == 3 and all(o.type == ImageMarker.LINE_STRIP and len(o.points) == 5 for o in boxes)
-        assert (boxes[0].points[0].x, boxes[0].points[2].y) == (300.0, 360.0)
+        boxes = [o for o in overlays if o.header.stamp.sec == 2001]  # one LINE_LIST, four lines a box
+        assert len(boxes) == 1 and boxes[0].type == ImageMarker.LINE_LIST and len(boxes[0].points) == 3 * 8
+        assert (boxes[0].points[0].x, boxes[0].points[3].y) == (300.0, 360.0)
+        assert boxes[0].header.frame_id == 'camera_optical'  # the image's frame, not renamed by the 3-D markers
         second = GroupArray(header=header(2), groups=[group(5, -2.0, 19.0, 0.3)], ground_frame_id='camera_optical')
         pub.publish(second)
         assert spin_until(ex, lambda: len(arrays) >= 2)

@@ -10,9 +10,10 @@ Subscribes ``input_topic`` (default ``/pedestrian_groups``, GroupArray) and publ
   does not fit (or whose number is taken) gets a free one (:class:`MarkerIds`; released once its DELETE is out),
   so that ids 1 and 2**32 + 1 never share a marker.
 * ``image_markers_topic`` (default ``/pedestrian_groups/image_markers``, ``visualization_msgs/ImageMarker``): one
-  closed LINE_STRIP per group box, in image pixels, header = the message's (Foxglove matches overlays to the
-  image by stamp; RViz never displays ImageMarker: ros-visualization/rviz issue 125). ImageMarker has no text
-  type, so the ids are in the 3-D markers only.
+  LINE_LIST per message with every group box (four lines each, in the group's colour), in image pixels, header =
+  the message's (Foxglove matches overlays to the image by stamp and keeps the newest per topic; RViz never
+  displays ImageMarker: ros-visualization/rviz issue 125). ImageMarker has no text type, so the ids are in the
+  3-D markers only.
 
 Ground positions in the camera's optical frame (y down) are drawn with the cylinder's axis along -y; in a
 base_footprint-style frame (z up) along z.
@@ -23,7 +24,11 @@ drawn at that cap (``cylinder_height`` and ``line_width`` at :data:`MAX_SIZE`), 
 :data:`MAX_BOX` pixels) gets no overlay, and at most :data:`MAX_GROUPS` groups of one message are drawn; these
 are counted (``groups_not_drawable``, ``groups_over_limit``) in ``/diagnostics`` with a throttled warning.
 
-``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn, groups not drawn, and the callback
+Lazy, as image_transport's publishers are: an output nobody subscribes to is not built, and a message that comes
+while neither output has a subscriber is only counted (``messages_unwatched``).
+
+``/diagnostics`` (every :data:`DIAGNOSTICS_PERIOD` seconds): messages drawn and unwatched, the subscribers of
+each output (``markers_subscribers``, ``image_markers_subscribers``), groups not drawn, and the callback
 errors: the callback is guarded (``node_base.guard``), so that a message that cannot be drawn is logged, counted
 (``callback_errors.groups``) and the node goes on with the next.
 """
@@ -31,6 +36,7 @@ errors: the callback is guarded (``node_base.guard``), so that a message that ca
 from __future__ import annotations
 
 import colorsys
+import functools
 import math
 from typing import Any
 
@@ -75,7 +81,7 @@ MAX_RADIUS = 100.0
 MAX_SIZE = 100.0
 #: pixels: a box coordinate or side beyond this is not drawn
 MAX_BOX = 1e6
-#: groups of one message drawn at most (each is a published ImageMarker)
+#: groups of one message drawn at most
 MAX_GROUPS = 1000
 #: the marker ids handed out: ROS Marker.id is int32
 _MARKER_ID_LIMIT = 2 ** 31
@@ -115,11 +121,6 @@ class MarkerIds:
         if marker is not None:
             self._used.discard(marker)
 
-    def keep_only(self, gids: set[int]) -> None:
-        """Release every group id but these."""
-        for gid in [g for g in self._ids if g not in gids]:
-            self.release(gid)
-
 
 def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
@@ -158,24 +159,47 @@ def validate_values(values: dict[str, Any]) -> dict[str, Any]:
     return validate(PARAMETERS, values)
 
 
+_WHITE = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+
+
+@functools.lru_cache(maxsize=4096)
 def group_color(gid: int, alpha: float = 0.6) -> ColorRGBA:
-    """A stable colour per group id (golden-ratio hue steps)."""
+    """A stable colour per group id (golden-ratio hue steps); cached, so the object is shared: do not modify it."""
     r, g, b = colorsys.hsv_to_rgb((gid * 0.618034) % 1.0, 0.8, 0.95)
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(alpha))
 
 
-def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float,
-                  ids: MarkerIds | None = None) -> tuple[MarkerArray, set[int]]:
+def _pooled(pool: dict[tuple[str, int], Marker] | None, ns: str, marker_id: int) -> Marker:
+    """The pool's Marker for (ns, id), a new one when there is no pool or none yet: a crowd's hundreds of markers
+    a frame cost more to construct than to fill (the caller sets every field it uses on each message)."""
+    if pool is None:
+        return Marker()
+    marker = pool.get((ns, marker_id))
+    if marker is None:
+        marker = pool[(ns, marker_id)] = Marker()
+    return marker
+
+
+def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float, ids: MarkerIds | None = None,
+                  pool: dict[tuple[str, int], Marker] | None = None) -> tuple[MarkerArray, set[int]]:
     """The MarkerArray of one GroupArray and the set of group ids it shows; ``previous`` are the ids shown before.
 
     ``ids`` gives the marker ids (a fresh :class:`MarkerIds` when None; the node keeps one): the ids of groups
-    that are gone are released after this message's DELETEs, so that no ADD in it reuses them.
+    that are gone are released after this message's DELETEs, so that no ADD in it reuses them. ``pool`` (the
+    node's) reuses the Marker objects of earlier messages: the returned array is then only valid until the next
+    call with the same pool (the node publishes it at once).
     """
     ids = MarkerIds() if ids is None else ids
     cylinder_height = min(float(cylinder_height), MAX_SIZE)
     out = MarkerArray()
     frame = msg.ground_frame_id or msg.header.frame_id
+    # one header for the 3-D markers, not msg.header itself: setting its frame_id would rename the message's
+    # (and so the image overlays') frame
+    header = Header(stamp=msg.header.stamp, frame_id=frame)
     z_up = bool(msg.ground_frame_id) and msg.ground_frame_id != msg.header.frame_id
+    up = cylinder_height / 2.0  # the cylinder's centre and the text above the ground point
+    above = cylinder_height + 0.3
+    markers: list[Marker] = []
     shown: set[int] = set()
     for g in list(msg.groups)[:MAX_GROUPS]:
         if not drawable_ground(g):
@@ -184,61 +208,68 @@ def group_markers(msg: GroupArray, previous: set[int], cylinder_height: float,
         shown.add(gid)
         marker_id = ids.get(gid)
         p = g.ground.position
-        cyl = Marker(header=msg.header, ns=NS_GROUPS, id=marker_id, type=Marker.CYLINDER, action=Marker.ADD)
-        cyl.header.frame_id = frame
-        cyl.lifetime = Duration()
+        cyl = _pooled(pool, NS_GROUPS, marker_id)
+        cyl.header, cyl.ns, cyl.id, cyl.type, cyl.action = header, NS_GROUPS, marker_id, Marker.CYLINDER, Marker.ADD
         d = cylinder_diameter(g.extent_radius)
         cyl.scale.x = cyl.scale.y = d
         cyl.scale.z = float(cylinder_height)
-        cyl.pose.position.x, cyl.pose.position.y, cyl.pose.position.z = p.x, p.y, p.z
+        pos, rot = cyl.pose.position, cyl.pose.orientation
         if z_up:
-            cyl.pose.position.z = p.z + cylinder_height / 2.0
-            cyl.pose.orientation.w = 1.0
+            pos.x, pos.y, pos.z = p.x, p.y, p.z + up
+            rot.x, rot.w = 0.0, 1.0
         else:  # optical frame: y down; turn the cylinder's z axis onto -y (rotation of +90 deg about x)
-            cyl.pose.position.y = p.y - cylinder_height / 2.0
-            cyl.pose.orientation.x = cyl.pose.orientation.w = 0.7071067811865476
+            pos.x, pos.y, pos.z = p.x, p.y - up, p.z
+            rot.x = rot.w = 0.7071067811865476
         cyl.color = group_color(gid)
-        text = Marker(header=msg.header, ns=NS_IDS, id=marker_id, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
-                      text=str(gid))
-        text.header.frame_id = frame
+        text = _pooled(pool, NS_IDS, marker_id)
+        text.header, text.ns, text.id, text.type, text.action = (header, NS_IDS, marker_id,
+                                                                  Marker.TEXT_VIEW_FACING, Marker.ADD)
+        text.text = str(gid)
         text.scale.z = 0.5
-        text.pose.position.x, text.pose.position.y, text.pose.position.z = p.x, p.y, p.z
+        pos = text.pose.position
         if z_up:
-            text.pose.position.z = p.z + cylinder_height + 0.3
+            pos.x, pos.y, pos.z = p.x, p.y, p.z + above
         else:
-            text.pose.position.y = p.y - cylinder_height - 0.3
+            pos.x, pos.y, pos.z = p.x, p.y - above, p.z
         text.pose.orientation.w = 1.0
-        text.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
-        out.markers += [cyl, text]
+        text.color = _WHITE
+        markers += [cyl, text]
     for gid in sorted(previous - shown):
         if gid not in ids:  # shown with another MarkerIds: nothing of ours to delete
             continue
-        for ns in (NS_GROUPS, NS_IDS):
-            gone = Marker(header=msg.header, ns=ns, id=ids.get(gid), action=Marker.DELETE)
-            gone.header.frame_id = frame
-            out.markers.append(gone)
+        marker_id = ids.get(gid)
+        markers += [Marker(header=header, ns=ns, id=marker_id, action=Marker.DELETE) for ns in (NS_GROUPS, NS_IDS)]
         ids.release(gid)
+        if pool is not None:  # the pool holds the groups shown, no more
+            pool.pop((NS_GROUPS, marker_id), None)
+            pool.pop((NS_IDS, marker_id), None)
+    out.markers = markers
     return out, shown
 
 
-def box_overlays(msg: GroupArray, line_width: float, ids: MarkerIds | None = None) -> list[ImageMarker]:
-    """One closed LINE_STRIP ImageMarker per drawable group box (pixels, :func:`drawable_box`), header = the
-    message's; marker ids from ``ids`` (the node's: the same as the group's 3-D markers), else the index."""
-    overlays = []
-    for index, g in enumerate(list(msg.groups)[:MAX_GROUPS]):
+def box_overlays(msg: GroupArray, line_width: float) -> ImageMarker:
+    """The message's group boxes as one LINE_LIST ImageMarker (ns ``group_boxes``, id 0, header = the message's):
+    four lines per drawable box (pixels, :func:`drawable_box`), ``outline_colors`` one per line in the group's
+    colour; no points when no box is drawable, which clears the previous boxes.
+
+    One marker per message, not one per box: Foxglove's image panel keeps only the newest message of an
+    annotation topic (so a marker per box showed one box a frame), and a crowd's hundred publishes a frame cost
+    more than the drawing (issue #21).
+    """
+    points: list[Point] = []
+    colors: list[ColorRGBA] = []
+    for g in list(msg.groups)[:MAX_GROUPS]:
         if not drawable_box(g):
             continue
         b = g.box
-        corners = [(b.x, b.y), (b.x + b.width, b.y), (b.x + b.width, b.y + b.height), (b.x, b.y + b.height),
-                   (b.x, b.y)]
-        marker_id = index if ids is None else ids.get(int(g.id))
-        m = ImageMarker(header=msg.header, ns=NS_BOXES, id=marker_id, type=ImageMarker.LINE_STRIP,
-                        action=ImageMarker.ADD, scale=min(float(line_width), MAX_SIZE), filled=0,
-                        outline_color=group_color(int(g.id), 1.0),
-                        points=[Point(x=float(x), y=float(y), z=0.0) for x, y in corners])
-        m.lifetime = Duration()
-        overlays.append(m)
-    return overlays
+        x1, y1, x2, y2 = float(b.x), float(b.y), float(b.x + b.width), float(b.y + b.height)
+        corners = (Point(x=x1, y=y1), Point(x=x2, y=y1), Point(x=x2, y=y2), Point(x=x1, y=y2))
+        points += [corners[0], corners[1], corners[1], corners[2], corners[2], corners[3], corners[3], corners[0]]
+        colors += [group_color(int(g.id), 1.0)] * 4
+    m = ImageMarker(header=msg.header, ns=NS_BOXES, id=0, type=ImageMarker.LINE_LIST, action=ImageMarker.ADD,
+                    scale=min(float(line_width), MAX_SIZE), filled=0, points=points, outline_colors=colors)
+    m.lifetime = Duration()
+    return m
 
 
 class MarkersNode(Node):
@@ -251,9 +282,10 @@ class MarkersNode(Node):
         v = self._values
         self._shown: set[int] = set()
         self._marker_ids = MarkerIds()   # 3-D markers (released with their DELETE)
-        self._box_ids = MarkerIds()      # image overlays (released when the group leaves the message)
+        self._marker_pool: dict[tuple[str, int], Marker] = {}  # their Marker objects, reused (group_markers)
         self.messages_in = 0
         self.messages_drawn = 0
+        self.messages_unwatched = 0      # came while nobody subscribed to either output: not drawn
         self.groups_not_drawable = 0     # not finite or not sane (see the module docstring)
         self.groups_over_limit = 0       # beyond MAX_GROUPS in one message
         self.callback_errors = callback_errors(self)
@@ -270,6 +302,14 @@ class MarkersNode(Node):
 
     def _on_groups(self, msg: GroupArray) -> None:
         self.messages_in += 1
+        # Drawn only for someone: with no subscriber on either output (no RViz or Foxglove open, the usual case on
+        # a vehicle) a message is counted and left, as image_transport's lazy publishers do; a crowd's markers
+        # cost a third of a core at 30 fps (issue #21)
+        want_markers = self._markers_pub.get_subscription_count() > 0
+        want_boxes = self._image_pub.get_subscription_count() > 0
+        if not (want_markers or want_boxes):
+            self.messages_unwatched += 1
+            return
         over = max(0, len(msg.groups) - MAX_GROUPS)
         bad = sum(1 for g in list(msg.groups)[:MAX_GROUPS] if insane(g))
         if over or bad:
@@ -279,19 +319,21 @@ class MarkersNode(Node):
                 f'{bad} group(s) with values that are not finite or not sane drawn in part or not at all, '
                 f'{over} beyond {MAX_GROUPS} a message not drawn ({self.groups_not_drawable} and '
                 f'{self.groups_over_limit} so far)', throttle_duration_sec=_WARN_PERIOD)
-        markers, self._shown = group_markers(msg, self._shown, float(self._values['cylinder_height']),
-                                             self._marker_ids)
-        if markers.markers:
-            self._markers_pub.publish(markers)
-        overlays = box_overlays(msg, float(self._values['line_width']), self._box_ids)
-        self._box_ids.keep_only({int(g.id) for g in list(msg.groups)[:MAX_GROUPS]})
-        for overlay in overlays:
-            self._image_pub.publish(overlay)
+        if want_markers:
+            markers, self._shown = group_markers(msg, self._shown, float(self._values['cylinder_height']),
+                                                 self._marker_ids, self._marker_pool)
+            if markers.markers:
+                self._markers_pub.publish(markers)
+        if want_boxes:
+            self._image_pub.publish(box_overlays(msg, float(self._values['line_width'])))
         self.messages_drawn += 1
 
     def _report(self) -> None:
         values = {'input_topic': str(self._values['input_topic']), 'messages_in': str(self.messages_in),
-                  'messages_drawn': str(self.messages_drawn), 'groups_not_drawable': str(self.groups_not_drawable),
+                  'messages_drawn': str(self.messages_drawn), 'messages_unwatched': str(self.messages_unwatched),
+                  'markers_subscribers': str(self._markers_pub.get_subscription_count()),
+                  'image_markers_subscribers': str(self._image_pub.get_subscription_count()),
+                  'groups_not_drawable': str(self.groups_not_drawable),
                   'groups_over_limit': str(self.groups_over_limit), **self.callback_errors.values()}
         new_errors = self.callback_errors.new_since_last_report()
         status = DiagnosticStatus(
