@@ -54,3 +54,34 @@ def test_camera_parameters_are_validated(change: dict[str, object], reason: str)
     assert validate(table, good) == good
     with pytest.raises(ConfigError, match=reason):
         validate(table, good | change)
+
+
+class _Logger:
+    """Stands in for an rclpy logger: records what reaches it."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.lines: list[tuple[str, str]] = []
+
+    def warning(self, message: str) -> None:
+        self.lines.append(('warning', message))
+
+    def error(self, message: str) -> None:
+        self.lines.append(('error', message))
+
+
+def test_throttled_lines_go_out_once_a_period_per_calling_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    import zone_group_ros.ros.node_base as node_base
+
+    now = [1000.0]
+    monkeypatch.setattr(node_base.time, 'monotonic', lambda: now[0])
+    log, other = node_base.ThrottledLog(_Logger('a')), node_base.ThrottledLog(_Logger('b'))
+    for i in range(5):  # one calling line, every 0.3 s: out at 0, 1.2 (>= 1 s after the last one out)
+        log.warning(f'w{i}', throttle_duration_sec=1.0)
+        now[0] += 0.3
+    log.error('e', throttle_duration_sec=1.0)  # another line: out at once
+    log.error('e', throttle_duration_sec=1.0)  # yet another line (its own key), also out
+    for _ in range(2):
+        other.warning('x', throttle_duration_sec=1.0)  # the same line for another logger: its own period
+    assert log._logger.lines == [('warning', 'w0'), ('warning', 'w4'), ('error', 'e'), ('error', 'e')]
+    assert other._logger.lines == [('warning', 'x')]

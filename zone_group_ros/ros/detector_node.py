@@ -60,6 +60,7 @@ from zone_group_ros.ros.node_base import (
     run_node,
     status_level,
     subscribe_images,
+    throttled,
     watch_parameters,
 )
 from zone_group_ros.sensors.watchdog import Watchdog
@@ -241,8 +242,8 @@ class DetectorNode(Node):
             with self._lock:
                 self._dropped += 1
                 dropped = self._dropped
-            self.get_logger().warning(f'dropped an image on {self._image_topic} ({dropped} so far): {exc}',
-                                      throttle_duration_sec=_WARN_PERIOD)
+            throttled(self).warning(f'dropped an image on {self._image_topic} ({dropped} so far): {exc}',
+                                    throttle_duration_sec=_WARN_PERIOD)
             return
         with self._lock:
             self._frames += 1
@@ -263,7 +264,7 @@ class DetectorNode(Node):
             with self._lock:
                 self._skipped_busy += 1
                 skipped = self._skipped_busy
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'skipped keyframe {index}: the detector is still busy with an earlier one ({skipped} skipped so '
                 f'far); raise keyframe_interval or use a faster backend', throttle_duration_sec=_WARN_PERIOD)
 
@@ -292,8 +293,8 @@ class DetectorNode(Node):
                 self._detect_failures += 1
             if not isinstance(exc, ZoneGroupError):
                 raise  # logged with its place and counted by the guard as well
-            self.get_logger().warning(f'detection failed on keyframe {keyframe.index}: {exc}',
-                                      throttle_duration_sec=_WARN_PERIOD)
+            throttled(self).warning(f'detection failed on keyframe {keyframe.index}: {exc}',
+                                    throttle_duration_sec=_WARN_PERIOD)
             return
         latency = 1000.0 * (time.perf_counter() - start)
         frame = Frame(keyframe.index, pedestrians, keyframe.width, keyframe.height)
@@ -318,9 +319,9 @@ class DetectorNode(Node):
             with self._lock:
                 self._bad_detections += len(problems)
                 bad = self._bad_detections
-            self.get_logger().warning(f'left out {len(problems)} detection(s) of a Detection2DArray on '
-                                      f'{self._recorded_topic} ({bad} so far): {problems[0]}',
-                                      throttle_duration_sec=_WARN_PERIOD)
+            throttled(self).warning(f'left out {len(problems)} detection(s) of a Detection2DArray on '
+                                    f'{self._recorded_topic} ({bad} so far): {problems[0]}',
+                                    throttle_duration_sec=_WARN_PERIOD)
         self._on_ground_truth(converted)
 
     def _publish_ground_truth(self, keyframe: _Keyframe, truth: PedestrianArray) -> None:
@@ -346,7 +347,7 @@ class DetectorNode(Node):
                 self._gt_missing += 1
                 missing = self._gt_missing
             stamp = keyframe.header.stamp
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'no {self._recorded_topic} array with stamp {stamp.sec}.{stamp.nanosec:09d} within '
                 f'{self._values["ground_truth_wait"]} s of keyframe {keyframe.index}: nothing published for it '
                 f'({missing} so far)', throttle_duration_sec=_WARN_PERIOD)
@@ -360,7 +361,7 @@ class DetectorNode(Node):
             self._publisher_seen = True
         elif now - self._started >= float(self._values['no_publisher_warning_after']):
             why = 'the publisher went away' if self._publisher_seen else 'none seen yet'
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'no publisher on {self._image_topic} ({why}); check image_topic and input_type (this node '
                 # rclpy annotates msg_type as a bare TypeVar; it holds the message class
                 f'subscribes {self._image_sub.msg_type.__name__})',  # type: ignore[attr-defined]

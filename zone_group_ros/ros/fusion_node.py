@@ -41,7 +41,7 @@ from zone_group_ros.fusion.frames import TransformBuffer
 from zone_group_ros.fusion.fuse import CameraGroup, FusedGroup, FusionParams, GroupFuser
 from zone_group_ros.fusion.steps import Step, StepCollector
 from zone_group_ros.ros.markers_node import group_markers
-from zone_group_ros.ros.node_base import callback_errors, declare_parameter_table, guard, run_node
+from zone_group_ros.ros.node_base import callback_errors, declare_parameter_table, guard, run_node, throttled
 from zone_group_ros.ros.tf import TfListener
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds, validate
 
@@ -141,8 +141,8 @@ class FusionNode(Node):
                 self._first = now
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             if not self.steps.add(camera, stamp, msg, now):
-                self.get_logger().warning(f'late message from {camera} (stamp {stamp:.3f}) dropped '
-                                          f'({self.steps.late} so far)', throttle_duration_sec=_WARN)
+                throttled(self).warning(f'late message from {camera} (stamp {stamp:.3f}) dropped '
+                                        f'({self.steps.late} so far)', throttle_duration_sec=_WARN)
             self._flush(now)
         return on_groups
 
@@ -175,8 +175,8 @@ class FusionNode(Node):
             transform = self.tf.buffer.lookup(vehicle, frame)
         except ZoneGroupError as exc:
             self.counts['no_transform'] += 1
-            self.get_logger().warning(f'{camera}: {exc}; its groups are left out ({self.counts["no_transform"]} '
-                                      'messages so far)', throttle_duration_sec=_WARN)
+            throttled(self).warning(f'{camera}: {exc}; its groups are left out ({self.counts["no_transform"]} '
+                                    'messages so far)', throttle_duration_sec=_WARN)
             return []
         out = []
         for index, g in enumerate(msg.groups):
@@ -186,8 +186,8 @@ class FusionNode(Node):
             numbers = [p.x, p.y, p.z, g.ground.sigma_range, g.ground.sigma_lateral, g.extent_radius]
             if not all(math.isfinite(float(v)) for v in numbers):  # another publisher's NaN / inf would poison
                 self.counts['bad_groups'] += 1                       # the whole step's assignment
-                self.get_logger().warning(f'{camera}: group {g.id} has a non-finite ground point, sigma or extent; '
-                                          f'left out ({self.counts["bad_groups"]} so far)', throttle_duration_sec=_WARN)
+                throttled(self).warning(f'{camera}: group {g.id} has a non-finite ground point, sigma or extent; '
+                                        f'left out ({self.counts["bad_groups"]} so far)', throttle_duration_sec=_WARN)
                 continue
             pos = transform.apply([p.x, p.y, p.z])[0]
             vel = None

@@ -48,7 +48,7 @@ from zone_group_ros.geometry.ground import (
 from zone_group_ros.geometry.online import OnlineCalibration
 from zone_group_ros.geometry.parameters import GROUND_PARAMETERS
 from zone_group_ros.geometry.transform import RigidTransform, VehicleMounting, vehicle_mounting
-from zone_group_ros.ros.node_base import guard
+from zone_group_ros.ros.node_base import guard, throttled
 from zone_group_ros.ros.tf import TfListener
 from zone_group_ros.tracking.velocity import PlausibleVelocity
 
@@ -116,8 +116,8 @@ class GroundFiller:
             self.bad_camera_infos += 1
             self._info, self._camera = None, None
             self._problem = f"bad CameraInfo on {self._values['camera_info_topic']}: {exc}"
-            self._node.get_logger().warning(f'{self._problem}; ground positions are marked invalid '
-                                            f'({self.bad_camera_infos} bad so far)', throttle_duration_sec=_WARN)
+            throttled(self._node).warning(f'{self._problem}; ground positions are marked invalid '
+                                          f'({self.bad_camera_infos} bad so far)', throttle_duration_sec=_WARN)
             if not isinstance(exc, ZoneGroupError):
                 raise
             return
@@ -129,8 +129,8 @@ class GroundFiller:
         """The camera model with the current mounting, or None (with a throttled warning saying why)."""
         if self._camera is None:
             self.invalid_messages += 1
-            self._node.get_logger().warning(f'{self._problem}; ground positions are marked invalid',
-                                            throttle_duration_sec=_WARN)
+            throttled(self._node).warning(f'{self._problem}; ground positions are marked invalid',
+                                          throttle_duration_sec=_WARN)
             return None
         self._vehicle = self._tf_mounting()
         if self._vehicle is not None:
@@ -141,7 +141,7 @@ class GroundFiller:
         try:
             mounting = mounting_from_degrees(v['camera_height'], v['camera_pitch'], v['camera_roll'])
         except ZoneGroupError as exc:  # validated parameters make this unreachable; never raise from a callback
-            self._node.get_logger().warning(f'bad mounting: {exc}', throttle_duration_sec=_WARN)
+            throttled(self._node).warning(f'bad mounting: {exc}', throttle_duration_sec=_WARN)
             return None
         return self._camera.with_mounting(mounting)
 
@@ -155,12 +155,12 @@ class GroundFiller:
             transform = self._tf.buffer.lookup(vehicle, camera.lstrip('/'))
             if self._from_tf is None or self._from_tf[0] is not transform:
                 self._from_tf = (transform, vehicle_mounting(transform))
-                self._node.get_logger().info(f'camera mounting from TF: {self._from_tf[1].describe()}',
-                                             throttle_duration_sec=60.0)
+                throttled(self._node).info(f'camera mounting from TF: {self._from_tf[1].describe()}',
+                                           throttle_duration_sec=60.0)
             return self._from_tf[1]
         except ZoneGroupError as exc:
             self.tf_fallbacks += 1
-            self._node.get_logger().warning(
+            throttled(self._node).warning(
                 f'{exc}: the mounting comes from camera_height/pitch/roll, positions in '
                 f"{self._fallback_frame(self._header_frame)!r} ({self.tf_fallbacks} messages so far)",
                 throttle_duration_sec=_WARN)
@@ -191,10 +191,10 @@ class GroundFiller:
             made = self._online.learn(boxes, camera, float(self._values['person_height']),
                                       auto=bool(self._values['auto_calibrate']))
         except ZoneGroupError as exc:
-            self._node.get_logger().warning(f'calibration skipped: {exc}', throttle_duration_sec=_WARN)
+            throttled(self._node).warning(f'calibration skipped: {exc}', throttle_duration_sec=_WARN)
             return
         if made is not None:
-            self._node.get_logger().info(f'self-calibration: {made.describe()}', throttle_duration_sec=60.0)
+            throttled(self._node).info(f'self-calibration: {made.describe()}', throttle_duration_sec=60.0)
 
     # ------------------------------------------------------------------ messages
 

@@ -65,6 +65,7 @@ from zone_group_ros.ros.node_base import (
     guard,
     run_node,
     status_level,
+    throttled,
 )
 from zone_group_ros.sensors.watchdog import Watchdog
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, seconds
@@ -205,7 +206,7 @@ class GroupingNode(Node):
         if problems:
             self.dropped_detections += len(problems)
             self._problems_since_report += 1
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'left out {len(problems)} detection(s) of a Detection2DArray on {self._input_topic} '
                 f'({self.dropped_detections} so far): {problems[0]}', throttle_duration_sec=_WARN_PERIOD)
         self._on_pedestrians(converted)
@@ -223,7 +224,7 @@ class GroupingNode(Node):
         if problems:
             self.dropped_pedestrians += len(problems)
             self._problems_since_report += 1
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'dropped {len(problems)} malformed pedestrian(s) of a message ({self.dropped_pedestrians} so far): '
                 f'{problems[0]}', throttle_duration_sec=_WARN_PERIOD)
         start = time.perf_counter()
@@ -241,8 +242,8 @@ class GroupingNode(Node):
         except (ZoneGroupError, ValueError) as exc:
             self.failed_messages += 1
             self._problems_since_report += 1
-            self.get_logger().warning(f'could not group a message ({self.failed_messages} so far), publishing no '
-                                      f'groups: {exc}', throttle_duration_sec=_WARN_PERIOD)
+            throttled(self).warning(f'could not group a message ({self.failed_messages} so far), publishing no '
+                                    f'groups: {exc}', throttle_duration_sec=_WARN_PERIOD)
         self._latency_last_ms = (time.perf_counter() - start) * 1e3
         self._latency_total_ms += self._latency_last_ms
         self._groups_last = len(groups)

@@ -54,6 +54,7 @@ from zone_group_ros.ros.node_base import (
     declare_parameter_table,
     guard,
     run_node,
+    throttled,
     watch_parameters,
 )
 from zone_group_ros.settings.spec import ParamSpec, ParamTable, validate
@@ -315,7 +316,7 @@ class MarkersNode(Node):
         if over or bad:
             self.groups_over_limit += over
             self.groups_not_drawable += bad
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'{bad} group(s) with values that are not finite or not sane drawn in part or not at all, '
                 f'{over} beyond {MAX_GROUPS} a message not drawn ({self.groups_not_drawable} and '
                 f'{self.groups_over_limit} so far)', throttle_duration_sec=_WARN_PERIOD)

@@ -21,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from zone_group_ros.errors import GeometryError
 from zone_group_ros.fusion.frames import TransformBuffer
 from zone_group_ros.geometry.transform import RigidTransform
-from zone_group_ros.ros.node_base import guard
+from zone_group_ros.ros.node_base import guard, throttled
 
 TF_TOPIC, TF_STATIC_TOPIC = '/tf', '/tf_static'
 _WARN = 5.0
@@ -74,12 +74,12 @@ class TfListener:
                 transform = transform_from_msg(ts)
             except GeometryError as exc:
                 self.refused += 1
-                self.node.get_logger().warning(f'transform refused ({self.refused} so far): {exc}',
-                                               throttle_duration_sec=_WARN)
+                throttled(self.node).warning(f'transform refused ({self.refused} so far): {exc}',
+                                             throttle_duration_sec=_WARN)
                 continue
             warning = self.buffer.add(transform, static=static)
             if warning:
-                self.node.get_logger().warning(warning, throttle_duration_sec=_WARN)
+                throttled(self.node).warning(warning, throttle_duration_sec=_WARN)
 
     def counters(self) -> dict[str, str]:
         """For /diagnostics: transforms refused, jumps held back, frames known."""

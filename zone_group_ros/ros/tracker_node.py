@@ -53,6 +53,7 @@ from zone_group_ros.ros.node_base import (
     run_node,
     status_level,
     subscribe_images,
+    throttled,
     watch_parameters,
 )
 from zone_group_ros.sensors.images import decode_compressed_reduced, jpeg_size, reduction_for_scale
@@ -234,8 +235,8 @@ class TrackerNode(Node):
         """Warn (throttled) while no image has come and no publisher is on the image topic."""
         if self.counts.received == 0 and time.monotonic() - self._started > 3.0 \
                 and self.count_publishers(self._image_topic) == 0:
-            self.get_logger().warning(f'no publisher on {self._image_topic}; check image_topic and input_type',
-                                      throttle_duration_sec=10.0)
+            throttled(self).warning(f'no publisher on {self._image_topic}; check image_topic and input_type',
+                                    throttle_duration_sec=10.0)
 
     def _watch(self, stream: str, stamp: float) -> int:
         with self._watch_lock:
@@ -248,7 +249,7 @@ class TrackerNode(Node):
         self.counts.received += 1
         missing = self._watch('image', stamp_to_sec(msg.header))
         if missing:
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'{missing} images missing before stamp {stamp_to_sec(msg.header):.3f} by stamp spacing (the camera, '
                 f'the middleware or this process lost them; counted in input_gaps)', throttle_duration_sec=_WARN_PERIOD)
         # over max_queue images, the queue drops the oldest (counted in skipped_overload): the newest matter more
@@ -298,8 +299,8 @@ class TrackerNode(Node):
 
     def _drop(self, exc: Exception) -> None:
         self.counts.dropped_images += 1
-        self.get_logger().warning(f'dropped an image ({self.counts.dropped_images} so far): {exc}',
-                                  throttle_duration_sec=_WARN_PERIOD)
+        throttled(self).warning(f'dropped an image ({self.counts.dropped_images} so far): {exc}',
+                                throttle_duration_sec=_WARN_PERIOD)
 
     def _handle_image(self, msg: Image | CompressedImage, arrived: float) -> None:
         v = self._values
@@ -307,8 +308,8 @@ class TrackerNode(Node):
         stamp = stamp_to_sec(msg.header)
         last = self._tracker.last_stamp
         if last is not None and stamp < last:
-            self.get_logger().warning(f'image stamp jumped back in time ({last:.3f} -> {stamp:.3f} s): tracker '
-                                      f'state reset (a clock reset or a looped bag)', throttle_duration_sec=_WARN_PERIOD)
+            throttled(self).warning(f'image stamp jumped back in time ({last:.3f} -> {stamp:.3f} s): tracker '
+                                    f'state reset (a clock reset or a looped bag)', throttle_duration_sec=_WARN_PERIOD)
             self.counts.time_resets += 1
             self._publish(self._tracker.reset())
             self._live.reset()
@@ -371,7 +372,7 @@ class TrackerNode(Node):
             out = self._tracker.on_keyframe_groups(stamp, groups, method, pedestrians=peds, catchup_frames=catchup)
         except TrackingError as exc:
             self.counts.ignored_groups += 1
-            self.get_logger().warning(f'ignored keyframe groups at {stamp:.3f}: {exc}', throttle_duration_sec=_WARN_PERIOD)
+            throttled(self).warning(f'ignored keyframe groups at {stamp:.3f}: {exc}', throttle_duration_sec=_WARN_PERIOD)
             return
         self._live.applied(stamp, out)  # a keyframe published before its groups: the next frame carries the flag
         self._publish(out)
@@ -404,7 +405,7 @@ class TrackerNode(Node):
         if release is None:
             return
         if release.reason == 'timeout':
-            self.get_logger().warning(
+            throttled(self).warning(
                 f'no groups for keyframe {pending} after {self._budget.config.keyframe_wait_timeout} s: tracking '
                 f'its frames with the previous groups', throttle_duration_sec=_WARN_PERIOD)
         self._publish(self._tracker.release_pending(coast=release.coast))
