@@ -47,10 +47,11 @@ TRACKING_PARAMETERS = ParamTable((
               'of a late keyframe, >= 0', minimum=0),
     ParamSpec('track_individuals', False, 'one tracker per pedestrian instead of per group (the paper\'s Table 5 '
               'comparison); needs the pedestrians topic'),
-    ParamSpec('max_groups_per_frame', 100, 'most groups whose trackers are updated on one frame (0: no cap); '
+    ParamSpec('max_groups_per_frame', 40, 'most groups whose trackers are updated on one frame (0: no cap); '
               'above it the groups updated longest ago go first and the others keep their last box, published as '
               'coasted (source COASTED) and counted in capped_groups: a crowd costs at most this many updates a '
-              'frame (the flow tracker: ~0.2-0.5 ms a group at 1080p), >= 0', minimum=0),
+              'frame (the flow tracker: ~0.2-0.5 ms a group at 1080p, so 40 fill about half a 30 fps frame), >= 0',
+              minimum=0),
     ParamSpec('keyframe_interval', 10, 'the first image and every Nth after it are keyframes (frame counter % N '
               '== 0, as the detector node counts); 0: do not hold frames back, >= 0', minimum=0),
 ))
