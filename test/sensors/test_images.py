@@ -221,12 +221,12 @@ def test_check_raw_refuses_exactly_what_decode_raw_refuses(width: int, height: i
     step = max(0, width) * bpp + extra_step
     data = bytes(max(0, step * max(0, height) + cut))
     try:
-        decode_raw(data, encoding, width, height, step)
+        decoded = decode_raw(data, encoding, width, height, step)
     except ImageDecodeError as exc:
         with pytest.raises(ImageDecodeError, match=re.escape(str(exc))):
             check_raw(data, encoding, width, height, step)
-    else:
-        check_raw(data, encoding, width, height, step)
+    else:  # and the size it gives is the decoded image's (the detector's keyframes of array backends use it)
+        assert check_raw(data, encoding, width, height, step) == (decoded.shape[1], decoded.shape[0])
 
 
 @settings(max_examples=60, deadline=None)
@@ -239,13 +239,15 @@ def test_check_compressed_passes_what_decodes_and_refuses_what_has_no_sane_heade
     if data:
         data[flip % len(data)] ^= 0xFF
     try:
-        decode_compressed(bytes(data), fmt)
+        decoded = decode_compressed(bytes(data), fmt)
         decodes = True
     except ImageDecodeError:
         decodes = False
     try:
-        check_compressed(bytes(data), fmt)
+        size = check_compressed(bytes(data), fmt)
         passes = True
     except ImageDecodeError:
         passes = False
     assert passes or not decodes
+    if decodes:  # the size from the header is the decoded image's
+        assert size == (decoded.shape[1], decoded.shape[0])

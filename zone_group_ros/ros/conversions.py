@@ -112,10 +112,10 @@ def image_from_msg(msg: Image | CompressedImage, scale: float = 1.0) -> NDArray[
                       is_bigendian=bool(msg.is_bigendian), scale=scale)
 
 
-def check_image_msg(msg: Image | CompressedImage) -> None:
+def check_image_msg(msg: Image | CompressedImage) -> tuple[int, int]:
     """Raise what :func:`image_from_msg` would on a bad image, at a fraction of its cost: a raw image's fields are
     checked without converting its pixels, a JPEG by its frame header (``sensors.images.check_compressed``): the
-    detector node's frames that are counted but not detected on.
+    detector node's frames that are counted but not detected on. Returns the image's (width, height).
 
     Raises
     ------
@@ -123,9 +123,8 @@ def check_image_msg(msg: Image | CompressedImage) -> None:
         As :func:`image_from_msg`.
     """
     if isinstance(msg, CompressedImage):
-        check_compressed(msg.data, msg.format)
-    else:
-        check_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step))
+        return check_compressed(msg.data, msg.format)
+    return check_raw(msg.data, msg.encoding, int(msg.width), int(msg.height), int(msg.step))
 
 
 def image_to_msg(bgr: NDArray[np.uint8], header: Header) -> Image:

@@ -6,7 +6,8 @@ tracker node counts frames the same way). Each keyframe's pedestrians are publis
 ``zone_group_msgs/PedestrianArray`` with the image's header. Detection runs on a worker thread so that the image
 callback counts every frame; a keyframe that arrives while the previous one is still being detected is skipped
 (counted, warned). Bad images are dropped with a throttled warning, counted, and not counted as frames; only
-keyframe images are decoded in full, the others are checked (``conversions.check_image_msg``).
+keyframe images that a detector runs on are decoded in full, the others (and every image of the backends that
+republish arrays) are checked (``conversions.check_image_msg``).
 Anything else a callback or the detection worker meets is logged (throttled), counted as ``callback_errors``
 in ``/diagnostics`` (:func:`~zone_group_ros.ros.node_base.guard`), and the node goes on.
 
@@ -231,13 +232,16 @@ class DetectorNode(Node):
             index = self._frames
         is_keyframe = index % int(self._values['keyframe_interval']) == 0
         try:
-            # Only keyframes are decoded in full: at 30 fps 1080p, decoding every JPEG to throw nine of ten away
-            # cost the node 80 % of a core with the ground_truth backend (bench realtime --crowd); the others are
-            # only checked, so that a bad one is still dropped and not counted as a frame.
-            if is_keyframe:
+            # Only keyframes a detector runs on are decoded in full: at 30 fps 1080p, decoding every JPEG to throw
+            # nine of ten away cost the node 80 % of a core with the ground_truth backend (bench realtime --crowd);
+            # the others, and every frame of the backends that republish arrays (ground_truth, recorded,
+            # vision_msgs: they need the size only), are checked, so that a bad one is still dropped and not counted.
+            image = None
+            if is_keyframe and self._matcher is None:
                 image = image_from_msg(msg)
+                width, height = int(image.shape[1]), int(image.shape[0])
             else:
-                check_image_msg(msg)
+                width, height = check_image_msg(msg)
         except ImageDecodeError as exc:
             with self._lock:
                 self._dropped += 1
@@ -249,11 +253,10 @@ class DetectorNode(Node):
             self._frames += 1
         if not is_keyframe:
             return
-        keyframe = _Keyframe(index, msg.header, int(image.shape[1]), int(image.shape[0]), image, time.monotonic())
+        keyframe = _Keyframe(index, msg.header, width, height, image, time.monotonic())
         with self._lock:
             self._keyframes += 1
         if self._matcher is not None:
-            keyframe.image = None
             item = self._matcher.request(stamp_ns(msg.header), keyframe, time.monotonic())
             if item is not None:
                 self._publish_ground_truth(keyframe, item)

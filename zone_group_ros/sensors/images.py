@@ -120,8 +120,9 @@ def decode_raw(data: ImageBytes, encoding: str, width: int, height: int, step: i
     return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)  # type: ignore[return-value]
 
 
-def check_raw(data: ImageBytes, encoding: str, width: int, height: int, step: int) -> None:
-    """The checks of :func:`decode_raw` without the conversion (a frame that is counted but not used).
+def check_raw(data: ImageBytes, encoding: str, width: int, height: int, step: int) -> tuple[int, int]:
+    """The checks of :func:`decode_raw` without the conversion (a frame that is counted but not used); returns
+    the image's (width, height).
 
     Raises
     ------
@@ -129,6 +130,7 @@ def check_raw(data: ImageBytes, encoding: str, width: int, height: int, step: in
         Where :func:`decode_raw` would.
     """
     _raw_layout(data, encoding, width, height, step)
+    return int(width), int(height)
 
 
 def _raw_layout(data: ImageBytes, encoding: str, width: int, height: int, step: int
@@ -269,10 +271,11 @@ def _decode(data: ImageBytes, format: str, flag: int, size: tuple[int, int] | No
     return bgr  # type: ignore[return-value]
 
 
-def check_compressed(data: ImageBytes, format: str = '') -> None:  # noqa: A002 (the msg field)
+def check_compressed(data: ImageBytes, format: str = '') -> tuple[int, int]:  # noqa: A002 (the msg field)
     """The cheap part of :func:`decode_compressed`'s checks, for a frame that is counted but not used: a JPEG
     whose frame header reads and declares a sane size passes without being decoded (a corrupt body then passes
-    too); anything else is decoded, so that it fails exactly as :func:`decode_compressed` would.
+    too); anything else is decoded, so that it fails exactly as :func:`decode_compressed` would. Returns the
+    image's (width, height).
 
     Raises
     ------
@@ -281,7 +284,9 @@ def check_compressed(data: ImageBytes, format: str = '') -> None:  # noqa: A002 
     """
     size = jpeg_size(data) if 'compressedDepth' not in format else None
     if size is None or size[0] < 1 or size[1] < 1 or size[0] * size[1] > MAX_PIXELS:
-        decode_compressed(data, format)
+        image = decode_compressed(data, format)
+        return int(image.shape[1]), int(image.shape[0])
+    return size
 
 
 def encode_compressed(bgr: NDArray[np.uint8], format: str = 'jpeg', quality: int = 90) -> bytes:  # noqa: A002
