@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zone_group_ros.tracking.velocity import PlausibleVelocity, VelocityConfig
 
@@ -79,3 +81,31 @@ def test_slow_stream_uses_the_last_points() -> None:
     """One frame a second: the 1 s window holds two positions; the last three are fitted."""
     vel, ok = walk(PlausibleVelocity(), 4, (0.1, 0.0, 0.0), fps=1.0)
     assert ok[0] and vel[0] == pytest.approx([0.1, 0.0, 0.0], abs=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.001, 0.5), st.floats(-50.0, 50.0), st.floats(-50.0, 50.0)), min_size=1,
+                max_size=700), st.integers(0, 699))
+def test_kept_positions_and_fit_are_a_window_and_polyfit(steps: list[tuple[float, float, float]], jump_at: int) -> None:
+    """The ring of kept positions holds the last _KEPT appended (past the arrays' end too), a jump shifts them
+    all, and the closed-form slope is numpy.polyfit's."""
+    from zone_group_ros.tracking import velocity as mod
+
+    track, kept, t = mod._Track(), [], 0.0
+    for i, (dt, x, z) in enumerate(steps):
+        t += dt
+        if i == jump_at:
+            track.shift(np.array([1.0, 0.0, -2.0]))
+            kept = [(s, p + np.array([1.0, 0.0, -2.0])) for s, p in kept]
+        track.append(t, np.array([x, 0.5, z]))
+        kept = (kept + [(t, np.array([x, 0.5, z]))])[-mod._KEPT:]
+    assert np.array_equal(track.stamps, [s for s, _ in kept])
+    assert np.allclose(track.points, [p for _, p in kept], rtol=0, atol=1e-12)
+    cfg = VelocityConfig(window=1e9, min_span=1e-9, min_points=2)
+    stamps, points = track.stamps, track.points
+    fitted = track.fit(cfg)
+    if len(stamps) < 2 or stamps[-1] - stamps[0] <= 0:
+        return
+    assert fitted is not None
+    expected = np.polyfit(stamps - stamps[-1], points, 1)[0]
+    assert np.allclose(fitted, expected, rtol=1e-6, atol=1e-6)

@@ -5,7 +5,7 @@ A group's ground point moves for two reasons: the group walks, and the tracker r
 camera is a metre. Differencing successive positions (``geometry.ground.GroundVelocity``) turns both into
 velocity: up to 100 m/s were seen on the demo. :class:`PlausibleVelocity` instead
 
-* fits a straight line (least squares, ``numpy.polyfit``) through the positions of the last ``window`` seconds
+* fits a straight line (least squares) through the positions of the last ``window`` seconds
   of stamps (at least the last ``min_points`` of a slow stream), so a pixel of jitter is averaged over the
   window, not divided by one frame's 33 ms;
 * removes a re-anchoring jump: on a frame whose boxes were re-anchored (a keyframe applied, a coasted group
@@ -18,7 +18,6 @@ velocity: up to 100 m/s were seen on the demo. :class:`PlausibleVelocity` instea
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -48,22 +47,54 @@ class VelocityConfig:
 
 
 class _Track:
+    """One id's kept stamps and positions, oldest first, at most :data:`_KEPT`: a window into arrays twice as
+    long, moved back to their start when it reaches their end (so a crowd's hundred tracks a frame neither
+    convert deques of arrays nor shift arrays on every append)."""
+
     def __init__(self) -> None:
-        self.stamps: deque[float] = deque(maxlen=_KEPT)
-        self.points: deque[NDArray[np.float64]] = deque(maxlen=_KEPT)
+        self._t = np.empty(2 * _KEPT)
+        self._p = np.empty((2 * _KEPT, 3))
+        self._start = self._end = 0
         self.velocity: NDArray[np.float64] | None = None  # the last fit's
 
+    def __len__(self) -> int:
+        return self._end - self._start
+
+    @property
+    def stamps(self) -> NDArray[np.float64]:
+        return self._t[self._start:self._end]
+
+    @property
+    def points(self) -> NDArray[np.float64]:
+        return self._p[self._start:self._end]
+
+    def append(self, stamp: float, point: NDArray[np.float64]) -> None:
+        if self._end == self._t.size:  # move the window back to the start of the arrays
+            n = len(self)
+            self._t[:n], self._p[:n] = self._t[self._start:self._end], self._p[self._start:self._end]
+            self._start, self._end = 0, n
+        self._t[self._end], self._p[self._end] = stamp, point
+        self._end += 1
+        if len(self) > _KEPT:
+            self._start += 1
+
+    def shift(self, offset: NDArray[np.float64]) -> None:
+        """Move every kept position by ``offset`` (a re-anchoring jump taken out)."""
+        self._p[self._start:self._end] += offset
+
     def fit(self, cfg: VelocityConfig) -> NDArray[np.float64] | None:
-        t = np.array(self.stamps)
+        t = self.stamps
         keep = t >= t[-1] - cfg.window
         if keep.sum() < cfg.min_points:  # a slow stream: the last min_points positions, if recent enough
             keep = (np.arange(len(t)) >= len(t) - cfg.min_points) & (t >= t[-1] - cfg.forget_after)
         t = t[keep]
         if len(t) < cfg.min_points or t[-1] - t[0] < cfg.min_span:
             return None
-        p = np.array(self.points)[keep]
-        slope = np.polyfit(t - t[-1], p, 1)[0]  # (3,) metres per second
-        return np.asarray(slope, dtype=np.float64)
+        p = self.points[keep]
+        # the least-squares slope in closed form (centred), as numpy.polyfit(t, p, 1)[0] gives to rounding:
+        # polyfit's lstsq costs tens of microseconds a call, hundreds of groups a frame in a crowd
+        tc = t - t.mean()
+        return np.asarray(tc @ (p - p.mean(axis=0)) / (tc @ tc), dtype=np.float64)  # (3,) metres per second
 
 
 class PlausibleVelocity:
@@ -95,15 +126,14 @@ class PlausibleVelocity:
             if not ok[row] or not np.all(np.isfinite(pos[row])):
                 continue
             track = self._tracks.setdefault(gid, _Track())
-            if track.stamps and stamp <= track.stamps[-1]:
+            if len(track) and stamp <= track.stamps[-1]:
                 if stamp < track.stamps[-1]:  # back in time: start again
                     track = self._tracks[gid] = _Track()
                 else:
                     continue
-            if track.stamps and jumps[row]:
+            if len(track) and jumps[row]:
                 self._remove_jump(track, stamp, pos[row], pred[row] if pred is not None else None)
-            track.stamps.append(float(stamp))
-            track.points.append(pos[row].copy())
+            track.append(float(stamp), pos[row])
             vel = track.fit(cfg)
             if vel is None:
                 continue
@@ -112,7 +142,7 @@ class PlausibleVelocity:
                 self.refused_fast += 1
                 continue
             out[row], out_ok[row] = vel, True
-        for gid in [g for g, tr in self._tracks.items() if tr.stamps and stamp - tr.stamps[-1] > cfg.forget_after]:
+        for gid in [g for g, tr in self._tracks.items() if len(tr) and stamp - tr.stamps[-1] > cfg.forget_after]:
             del self._tracks[gid]
         return out, out_ok
 
@@ -122,8 +152,7 @@ class PlausibleVelocity:
         if predicted is None or not np.all(np.isfinite(predicted)):
             v = track.velocity if track.velocity is not None else np.zeros(3)
             predicted = track.points[-1] + v * (stamp - track.stamps[-1])
-        shift = new - predicted
-        track.points = deque((p + shift for p in track.points), maxlen=_KEPT)
+        track.shift(new - predicted)
         self.jumps_removed += 1
 
     def last(self, gid: int) -> NDArray[np.float64] | None:
