@@ -145,7 +145,7 @@ def test_grouping_node_counts_a_failing_message_in_its_diagnostics(bench: Any, m
     assert b.spin_until(lambda: b.values('/grouping_node: grouping').get('messages_in') == '2'), b.values(
         '/grouping_node: grouping')
     values = b.values('/grouping_node: grouping')
-    assert values['callback_errors'] == '1' and values['callback_errors.pedestrians'] == '1'
+    assert values['callback_errors'] == '1' and values['callback_errors.pedestrians'] == '1', sorted(values.items())
     assert b.spin_until(lambda: [m.header.stamp.sec for m in out] == [BAD_SEC, 14])  # answered, then goes on
     assert out[0].groups == [] and len(out[1].groups) == 2
 
@@ -196,8 +196,9 @@ def test_failing_ground_positions_are_counted_and_the_message_still_goes_out(ben
 def test_detector_node_counts_a_failing_image_in_its_diagnostics(bench: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     import zone_group_ros.ros.detector_node as module
 
-    monkeypatch.setattr(module, 'image_from_msg', raising_for_bad(module.image_from_msg,
-                                                                  lambda msg, *a: msg.header.stamp.sec))
+    # the ground_truth backend needs an image's size only: every image goes through check_image_msg
+    monkeypatch.setattr(module, 'check_image_msg', raising_for_bad(module.check_image_msg,
+                                                                   lambda msg, *a: msg.header.stamp.sec))
     b = bench(module.DetectorNode)
     b.send(Image, '/camera/image_raw', [image(BAD_SEC), image(14)])
     name = '/detector_node: detection'

@@ -85,3 +85,22 @@ def test_throttled_lines_go_out_once_a_period_per_calling_line(monkeypatch: pyte
         other.warning('x', throttle_duration_sec=1.0)  # the same line for another logger: its own period
     assert log._logger.lines == [('warning', 'w0'), ('warning', 'w4'), ('error', 'e'), ('error', 'e')]
     assert other._logger.lines == [('warning', 'x')]
+
+
+def test_throttled_lines_of_several_severities_from_one_node() -> None:
+    """rclpy refuses a logging call site whose severity changes between calls: each severity has its own."""
+    import rclpy
+
+    from zone_group_ros.ros.node_base import throttled
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node('throttle_test', context=context)
+        for _ in range(2):
+            throttled(node).warning('w', throttle_duration_sec=0.0)
+            throttled(node).info('i', throttle_duration_sec=0.0)
+            throttled(node).error('e', throttle_duration_sec=0.0)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -88,24 +88,28 @@ class ThrottledLog:
     def __init__(self, logger: Any) -> None:
         self._logger = logger
 
+    # One rclpy call per severity: rclpy refuses a call site whose severity changes between calls
     def warning(self, message: str, throttle_duration_sec: float) -> None:
-        self._log('warning', message, throttle_duration_sec, sys._getframe(1))
+        if self._due(throttle_duration_sec, sys._getframe(1)):
+            self._logger.warning(message)
 
     def info(self, message: str, throttle_duration_sec: float) -> None:
-        self._log('info', message, throttle_duration_sec, sys._getframe(1))
+        if self._due(throttle_duration_sec, sys._getframe(1)):
+            self._logger.info(message)
 
     def error(self, message: str, throttle_duration_sec: float) -> None:
-        self._log('error', message, throttle_duration_sec, sys._getframe(1))
+        if self._due(throttle_duration_sec, sys._getframe(1)):
+            self._logger.error(message)
 
-    def _log(self, severity: str, message: str, period: float, caller: FrameType) -> None:
+    def _due(self, period: float, caller: FrameType) -> bool:
         key = (str(self._logger.name), caller.f_code, caller.f_lineno)
         now = time.monotonic()
         with self._lock:
             last = self._last.get(key)
             if last is not None and now - last < period:
-                return
+                return False
             self._last[key] = now
-        getattr(self._logger, severity)(message)
+        return True
 
 
 def throttled(node: Node) -> ThrottledLog:
