@@ -371,7 +371,9 @@ def test_signal_writes_what_is_done_and_resume_finishes(tmp_path: Path, sig: str
     import sys
     import time
 
-    seqs = make_sequences(tmp_path / 'seqs', 6, 8, (320, 180))
+    # inputs of ~0.7 s each: the signal, sent once the first result is written, must find the rest still to do
+    # (with 8 frames an idle machine finished all six in 1.1 s, before the signal came)
+    seqs = make_sequences(tmp_path / 'seqs', 6, 40, (320, 180))
     out = tmp_path / 'out'
     args = ['batch', *map(str, seqs), '--serial', '--boxes', 'hog', '--methods', 'z-dbscan', '--out', str(out),
             '--no-progress']

@@ -373,6 +373,24 @@ def test_a_per_frame_cap_updates_the_longest_waiting_groups_and_coasts_the_other
     assert uncapped.stats.capped_groups == 0 and all(tg.source == GroupSource.TRACKED for tg in out[-1].groups)
 
 
+def _late_keyframe_stream(tr: GroupTracker, fail_new: dict[str, bool] | None = None) -> list[TrackedFrame]:
+    """Twelve frames, two groups from keyframe 0, keyframe 5's groups arriving late at frame 8 (with
+    ``fail_new['on']`` set meanwhile: the trackers started for them fail their re-tracking)."""
+    groups = [g(0, 10, 10, 20, 40, (0, 1)), g(1, 100, 50, 30, 60, (2,))]
+    out: list[TrackedFrame] = []
+    for i in range(12):
+        out += tr.on_frame(stamp(i), blank(), tag=i)
+        if i == 0:
+            out += tr.on_keyframe_groups(stamp(0), groups, method='z-dbscan')
+        if i == 8:
+            if fail_new is not None:
+                fail_new['on'] = True
+            out += tr.on_keyframe_groups(stamp(5), groups, method='z-dbscan')
+            if fail_new is not None:
+                fail_new['on'] = False
+    return out
+
+
 def test_late_keyframe_group_whose_retracking_fails_keeps_its_live_box() -> None:
     """Keyframe 5's groups come after frames 5-8 were published (live: nothing held). The keyframe's re-tracking
     of group 0 fails on the way; the live tracking still followed it, so it goes on from its live box instead of
@@ -389,16 +407,7 @@ def test_late_keyframe_group_whose_retracking_fails_keeps_its_live_box() -> None
 
     created_late: list[FakeTracker] = []
     tr = GroupTracker(paper_config(keyframe_interval=0, buffer_size=20), factory)
-    groups = [g(0, 10, 10, 20, 40, (0, 1)), g(1, 100, 50, 30, 60, (2,))]
-    out: list[TrackedFrame] = []
-    for i in range(12):
-        out += tr.on_frame(stamp(i), blank(), tag=i)
-        if i == 0:
-            out += tr.on_keyframe_groups(stamp(0), groups, method='z-dbscan')
-        if i == 8:  # keyframe 5's groups, late; the first tracker started for them fails its re-tracking
-            fail_new['on'] = True
-            out += tr.on_keyframe_groups(stamp(5), groups, method='z-dbscan')
-            fail_new['on'] = False
+    out = _late_keyframe_stream(tr, fail_new)
     assert [f.index for f in out] == list(range(12))
     assert tr.stats.kept_live == 1
     last = out[-1]
@@ -416,13 +425,6 @@ def test_late_keyframe_without_live_fallback_loses_the_group() -> None:
     tr = GroupTracker(paper_config(keyframe_interval=0, buffer_size=20),
                       lambda b, s: created.append(FakeTracker(dx=2.0, fail_on={3} if len(created) in (0, 2) else set()))
                       or created[-1])
-    groups = [g(0, 10, 10, 20, 40, (0, 1)), g(1, 100, 50, 30, 60, (2,))]
-    out: list[TrackedFrame] = []
-    for i in range(12):
-        out += tr.on_frame(stamp(i), blank(), tag=i)
-        if i == 0:
-            out += tr.on_keyframe_groups(stamp(0), groups, method='z-dbscan')
-        if i == 8:
-            out += tr.on_keyframe_groups(stamp(5), groups, method='z-dbscan')
+    out = _late_keyframe_stream(tr)
     assert tr.stats.kept_live == 0
     assert {t.group.id for t in out[-1].groups} == {1}
