@@ -371,9 +371,11 @@ def test_signal_writes_what_is_done_and_resume_finishes(tmp_path: Path, sig: str
     import sys
     import time
 
-    # inputs of ~0.7 s each: the signal, sent once the first result is written, must find the rest still to do
-    # (with 8 frames an idle machine finished all six in 1.1 s, before the signal came)
-    seqs = make_sequences(tmp_path / 'seqs', 6, 40, (320, 180))
+    # the signal, sent once the first result is written, must find work left: the first input also pays the
+    # imports, so the others must take longer than this process takes to notice it on a loaded machine (six of
+    # 8 frames were all done 1.1 s in on an idle one, six of 40 in 5.1 s under make test)
+    n = 16
+    seqs = make_sequences(tmp_path / 'seqs', n, 40, (320, 180))
     out = tmp_path / 'out'
     args = ['batch', *map(str, seqs), '--serial', '--boxes', 'hog', '--methods', 'z-dbscan', '--out', str(out),
             '--no-progress']
@@ -388,11 +390,11 @@ def test_signal_writes_what_is_done_and_resume_finishes(tmp_path: Path, sig: str
     assert 'batch: interrupted:' in err and 'Traceback' not in err
     first = _results(out)
     done = len(first['inputs'])
-    assert first['run']['interrupted'] is True and 1 <= done < 6
-    assert len(first['run']['pending']) == 6 - done
+    assert first['run']['interrupted'] is True and 1 <= done < n
+    assert len(first['run']['pending']) == n - done
     assert main([*args, '--resume']) == 0
     second = _results(out)
-    assert second['run']['skipped'] == done and second['overall']['ok'] == 6
+    assert second['run']['skipped'] == done and second['overall']['ok'] == n
 
 
 def test_results_csv_has_a_row_per_input_and_method(tmp_path: Path, seqs: list[Path]) -> None:
