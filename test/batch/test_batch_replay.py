@@ -137,19 +137,22 @@ def test_two_bags_replayed_side_by_side_on_ray(tmp_path: Path, bags: list[Path],
     assert results['run']['seconds'] < sum(e['seconds'] for e in entries)
 
 
-def test_launch_child_gets_sigint_when_its_task_dies(tmp_path: Path) -> None:
+@pytest.mark.parametrize('inherited', ['default', 'ignored'])
+def test_launch_child_gets_sigint_when_its_task_dies(tmp_path: Path, inherited: str) -> None:
     """The preexec hook of the launch: a task process killed outright (``ray.cancel(force=True)``) leaves no
-    launch behind; here the task is a Python process and the launch a ``sleep``, which SIGINT ends."""
+    launch behind; here the task is a Python process and the launch a ``sleep``, which SIGINT ends. ``ignored``:
+    the task was started with SIGINT ignored (a background job of a script), which the launch must not inherit."""
     import signal
     import time
 
     pid_file = tmp_path / 'child.pid'
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if inherited == 'ignored' else None
     task = subprocess.Popen([sys.executable, '-c', (
         'import subprocess, sys, time\n'
         'from zone_group_ros.batch.replay import _die_with_parent\n'
         'child = subprocess.Popen(["sleep", "300"], preexec_fn=_die_with_parent())\n'
         f'open({str(pid_file)!r}, "w").write(str(child.pid))\n'
-        'time.sleep(300)\n')])
+        'time.sleep(300)\n')], preexec_fn=ignore)
     deadline = time.monotonic() + 60
     while not pid_file.is_file() or not pid_file.read_text():
         assert time.monotonic() < deadline and task.poll() is None

@@ -379,8 +379,11 @@ def test_signal_writes_what_is_done_and_resume_finishes(tmp_path: Path, sig: str
     out = tmp_path / 'out'
     args = ['batch', *map(str, seqs), '--serial', '--boxes', 'hog', '--methods', 'z-dbscan', '--out', str(out),
             '--no-progress']
+    # SIGINT at its default in the child, as under a terminal: a test run started as a background job passes it
+    # on ignored, and the batch would then rightly not stop
     proc = subprocess.Popen([str(Path(sys.executable).parent / 'zone-group'), *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not any((out / 'results').glob('*.json')) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)

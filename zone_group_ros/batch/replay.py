@@ -112,17 +112,24 @@ def _launch_env(domain: int) -> dict[str, str]:
 
 def _die_with_parent() -> Callable[[], None] | None:
     """A ``preexec_fn`` that makes the launch child get SIGINT when the task's process dies (Linux
-    ``prctl(PR_SET_PDEATHSIG)``); None where there is no prctl. The function is looked up here, in the parent:
-    the child of a threaded process (a Ray worker) must not import or take locks before it executes."""
+    ``prctl(PR_SET_PDEATHSIG)``) and heed it: SIGINT back to its default, since a batch started as a background
+    job (``&`` in a script, ``nohup``) passes SIGINT on ignored, and the launch would then outlive its task.
+    None where there is no prctl. The functions are looked up here, in the parent: the child of a threaded
+    process (a Ray worker) must not import or take locks before it executes (and Python's ``signal.signal``
+    works in the main thread only)."""
     try:
         import ctypes
 
-        prctl = ctypes.CDLL(None, use_errno=True).prctl
+        libc = ctypes.CDLL(None, use_errno=True)
+        prctl, c_signal = libc.prctl, libc.signal
     except (OSError, AttributeError):
         return None
+    c_signal.argtypes, c_signal.restype = [ctypes.c_int, ctypes.c_void_p], ctypes.c_void_p
     sigint = int(signal.SIGINT)
+    default = ctypes.c_void_p(int(signal.SIG_DFL))
 
     def preexec() -> None:
+        c_signal(sigint, default)
         prctl(1, sigint)  # 1 = PR_SET_PDEATHSIG
 
     return preexec
