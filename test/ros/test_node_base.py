@@ -87,8 +87,9 @@ def test_throttled_lines_go_out_once_a_period_per_calling_line(monkeypatch: pyte
     assert other._logger.lines == [('warning', 'x')]
 
 
-def test_throttled_lines_of_several_severities_from_one_node() -> None:
-    """rclpy refuses a logging call site whose severity changes between calls: each severity has its own."""
+def test_throttled_lines_of_several_severities_from_one_node(capfd: pytest.CaptureFixture[str]) -> None:
+    """rclpy refuses a logging call site whose severity changes between calls: each severity has its own, and
+    every line that is due reaches rclpy's output."""
     import rclpy
 
     from zone_group_ros.ros.node_base import throttled
@@ -104,3 +105,6 @@ def test_throttled_lines_of_several_severities_from_one_node() -> None:
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+    err = capfd.readouterr().err
+    lines = [line.split(': ', 1)[1] for line in err.splitlines() if '[throttle_test]' in line]
+    assert lines == ['w', 'i', 'e'] * 2, err

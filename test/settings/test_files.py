@@ -42,3 +42,10 @@ def test_overrides_land_in_the_written_file(tmp_path: Path) -> None:
     out = write_params(base, tmp_path / 'out.yaml', parse_overrides(['tracker_node.max_latency=0.1']))
     assert yaml.safe_load(out.read_text())['tracker_node']['ros__parameters'] == {'max_latency': 0.1,
                                                                                    'tracker': 'kcf'}
+
+
+def test_an_override_for_a_node_that_is_not_there_is_refused() -> None:
+    nodes = ('detector_node', 'tracker_node')
+    assert parse_overrides(['tracker_node.max_latency=0.1'], nodes) == {'tracker_node': {'max_latency': 0.1}}
+    with pytest.raises(ConfigError, match=r"no node 'trackr_node' \(the nodes: detector_node, tracker_node\)"):
+        parse_overrides(['trackr_node.max_latency=0.1'], nodes)

@@ -109,3 +109,12 @@ def test_kept_positions_and_fit_are_a_window_and_polyfit(steps: list[tuple[float
     assert fitted is not None
     expected = np.polyfit(stamps - stamps[-1], points, 1)[0]
     assert np.allclose(fitted, expected, rtol=1e-6, atol=1e-6)
+
+
+def test_a_velocity_that_is_not_finite_is_never_valid() -> None:
+    """Positions near float64's end make the fit overflow to inf / NaN: neither is marked valid."""
+    pv = PlausibleVelocity()
+    for i, x in enumerate([1e308, -1e308, 1e308, -1e308, 1e308]):
+        vel, ok = pv.update([3], i / 10.0, [[x, 0.0, 1e308]], [True])
+        assert not ok[0] and np.all(vel[0] == 0)
+    assert pv.last(3) is None

@@ -104,6 +104,7 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.evaluation.recording import read_recording
+    from zone_group_ros.ros.tools.launcher import NODES as LAUNCHED
     from zone_group_ros.ros.tools.scripts import console_script
     from zone_group_ros.settings.files import config_or_default, parse_overrides, write_params
 
@@ -114,7 +115,7 @@ def run_one(args: argparse.Namespace, tracker: str, size: tuple[int, int], fps: 
     run_dir = args.work / 'runs' / f'{tracker}_{size[0]}x{size[1]}_{fps:g}fps{tag}'
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
-    overrides = parse_overrides(args.set)
+    overrides = parse_overrides(args.set, LAUNCHED)
     tracker_defaults = _tracker_defaults()
     overrides.setdefault('tracker_node', {})['tracker'] = tracker
     # A camera's pipeline: the tracker node's own overload defaults (the replay config holds keyframes back).

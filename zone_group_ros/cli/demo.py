@@ -58,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from zone_group_ros.datasets.synth import generate_sequence
     from zone_group_ros.datasets.synth_scene import SynthConfig
     from zone_group_ros.evaluation.recording import format_summary, summarise
+    from zone_group_ros.ros.tools.launcher import NODES as LAUNCHED
     from zone_group_ros.ros.tools.scripts import console_script
     from zone_group_ros.settings.files import config_or_default, parse_overrides, write_params
 
@@ -69,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
 
         args.out = args.out or Path('out/demo_cameras')
         return demo_cameras.run(args)
+    overrides = parse_overrides(args.set, LAUNCHED)  # a bad item fails before minutes of scene and bag
     size = parse_size(args.size)
     assert size is not None
     out: Path = args.out or Path('out/demo')
@@ -97,7 +99,6 @@ def run(args: argparse.Namespace) -> int:
         convert_sequence(seq, bag, labels=labels, progress=True)
         timings['convert_s'] = round(time.monotonic() - t0, 1)
 
-    overrides = parse_overrides(args.set)
     overrides.setdefault('detector_node', {})['backend'] = args.detector
     if args.method:
         overrides.setdefault('grouping_node', {})['method'] = args.method

@@ -114,7 +114,7 @@ class ThrottledLog:
 
 def throttled(node: Node) -> ThrottledLog:
     """``node``'s logger for throttled lines (see :class:`ThrottledLog`): ``throttled(node).warning(text,
-    throttle_duration_sec=5.0)`` where rclpy's would be ``throttled(node).warning(text, throttle_duration_sec=5.0)``."""
+    throttle_duration_sec=5.0)`` where rclpy's would be ``node.get_logger().warning(text, throttle_duration_sec=5.0)``."""
     return ThrottledLog(node.get_logger())
 
 

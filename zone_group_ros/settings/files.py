@@ -3,7 +3,7 @@ copies of one with per-node overrides (the demo's and the benchmarks' ``params.y
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -69,14 +69,16 @@ def write_params(base: Path, out: Path, overrides: Mapping[str, Mapping[str, Any
     return out
 
 
-def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+def parse_overrides(items: list[str], nodes: Collection[str] | None = None) -> dict[str, dict[str, Any]]:
     """``NODE.PARAM=VALUE`` items (the ``--set`` of ``zone-group demo`` and ``bench realtime``) as write_params
-    overrides; VALUE is read as YAML (``0.1`` a float, ``true`` a bool, ``flow`` a string).
+    overrides; VALUE is read as YAML (``0.1`` a float, ``true`` a bool, ``flow`` a string). ``nodes``: the node
+    names there are (a misspelt one would otherwise become a section no node reads, silently); an unknown
+    PARAM is refused by the node itself at start-up.
 
     Raises
     ------
     ConfigError
-        On an item that is not NODE.PARAM=VALUE, or a VALUE that is not YAML.
+        On an item that is not NODE.PARAM=VALUE, a NODE not in ``nodes``, or a VALUE that is not YAML.
     """
     import yaml
 
@@ -86,6 +88,8 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
         node, dot, param = key.partition('.')
         if not (node and param and dot and eq):
             raise ConfigError(f'--set wants NODE.PARAM=VALUE (e.g. tracker_node.max_latency=0.1), got {item!r}')
+        if nodes is not None and node not in nodes:
+            raise ConfigError(f'--set {item!r}: no node {node!r} (the nodes: {", ".join(nodes)})')
         try:
             out.setdefault(node, {})[param] = yaml.safe_load(value)
         except yaml.YAMLError as exc:

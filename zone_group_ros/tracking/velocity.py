@@ -138,7 +138,7 @@ class PlausibleVelocity:
             if vel is None:
                 continue
             track.velocity = vel
-            if float(np.linalg.norm(vel)) > cfg.max_speed:
+            if not float(np.linalg.norm(vel)) <= cfg.max_speed:  # NaN (positions near float64's end) too
                 self.refused_fast += 1
                 continue
             out[row], out_ok[row] = vel, True
