@@ -20,6 +20,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from zone_group_ros.errors import ZoneGroupError
 
@@ -49,13 +50,10 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo."""
     import shutil
 
-    from tqdm import tqdm
-
     from zone_group_ros.bags.convert import convert_sequence
     from zone_group_ros.datasets.groups_csv import read_group_labels
     from zone_group_ros.datasets.mot import open_mot_sequence
     from zone_group_ros.datasets.sequence import parse_size
-    from zone_group_ros.datasets.synth import generate_sequence
     from zone_group_ros.datasets.synth_scene import SynthConfig
     from zone_group_ros.evaluation.recording import format_summary, summarise
     from zone_group_ros.ros.tools.launcher import NODES as LAUNCHED
@@ -82,16 +80,7 @@ def run(args: argparse.Namespace) -> int:
     timings: dict[str, float] = {}
 
     cfg = SynthConfig(frames=args.frames, width=size[0], height=size[1], seed=args.seed)
-    stamp_file = out / 'scene.json'
-    wanted = {'frames': cfg.frames, 'width': cfg.width, 'height': cfg.height, 'seed': cfg.seed}
-    if args.fresh or not stamp_file.is_file() or json.loads(stamp_file.read_text()) != wanted:
-        shutil.rmtree(scene_dir, ignore_errors=True)
-        shutil.rmtree(bag, ignore_errors=True)
-        t0 = time.monotonic()
-        with tqdm(total=cfg.frames, desc='synth', unit='frame', file=sys.stderr) as bar:
-            generate_sequence(scene_dir, cfg, progress=bar.update)
-        timings['synth_s'] = round(time.monotonic() - t0, 1)
-        stamp_file.write_text(json.dumps(wanted))
+    _make_scene(out, cfg, args.fresh, timings)
     seq = open_mot_sequence(scene_dir)
     labels = read_group_labels(scene_dir / 'groups.csv')
     if not bag.exists():
@@ -126,3 +115,24 @@ def run(args: argparse.Namespace) -> int:
     print(format_summary(summary))
     print(f'\nwrote {out}/demo.mp4, contact_sheet.png, birds_eye.png, summary.json', file=sys.stderr)
     return 0
+
+
+def _make_scene(out: Path, cfg: Any, fresh: bool, timings: dict[str, float]) -> None:
+    """``out/scene`` for ``cfg`` (a SynthConfig), made again (and its bag removed) when ``fresh`` or when the
+    scene there was made with other settings (``out/scene.json``)."""
+    import shutil
+
+    from tqdm import tqdm
+
+    from zone_group_ros.datasets.synth import generate_sequence
+
+    stamp_file = out / 'scene.json'
+    wanted = {'frames': cfg.frames, 'width': cfg.width, 'height': cfg.height, 'seed': cfg.seed}
+    if fresh or not stamp_file.is_file() or json.loads(stamp_file.read_text()) != wanted:
+        shutil.rmtree(out / 'scene', ignore_errors=True)
+        shutil.rmtree(out / 'scene_bag', ignore_errors=True)
+        t0 = time.monotonic()
+        with tqdm(total=cfg.frames, desc='synth', unit='frame', file=sys.stderr) as bar:
+            generate_sequence(out / 'scene', cfg, progress=bar.update)
+        timings['synth_s'] = round(time.monotonic() - t0, 1)
+        stamp_file.write_text(json.dumps(wanted))
