@@ -6,6 +6,7 @@ changes parameters through the node's set_parameters service. ROS_DOMAIN_ID 110-
 
 from __future__ import annotations
 
+import contextlib
 import math
 import subprocess
 import time
@@ -77,6 +78,33 @@ class Driver:
         self.spin_until(future.done, 'the set_parameters answer')
         self.node.destroy_client(client)  # type: ignore[attr-defined]
         return list(future.result().results)
+
+
+@contextlib.contextmanager
+def tracked_driver(domain: int, name: str) -> Iterator[tuple[Driver, dict[int, PedestrianArray]]]:
+    """A driver node that publishes on /pedestrians and keeps /keyframe_groups (in ``Driver.received``) and
+    /tracked_pedestrians (the dict it yields beside the driver), both by stamp second, once a grouping node on
+    ``domain`` matches all three topics (the temporal tests' driver)."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node(name, context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
+    drv = Driver(node, executor, pub)
+    tracked: dict[int, PedestrianArray] = {}
+    node.create_subscription(GroupArray, '/keyframe_groups', lambda m: drv.received.__setitem__(m.header.stamp.sec, m),
+                             10)
+    node.create_subscription(PedestrianArray, '/tracked_pedestrians',
+                             lambda m: tracked.__setitem__(m.header.stamp.sec, m), 10)
+    try:
+        drv.spin_until(lambda: pub.get_subscription_count() >= 1 and node.count_publishers('/keyframe_groups') >= 1
+                       and node.count_publishers('/tracked_pedestrians') >= 1, 'the grouping node to match')
+        yield drv, tracked
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 @pytest.fixture(scope='module')

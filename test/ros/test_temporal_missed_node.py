@@ -13,8 +13,8 @@ from conftest import VENV_BIN, Processes, ros_env
 
 rclpy = pytest.importorskip('rclpy')
 
-from test_grouping_node import Driver, array, pedestrian  # noqa: E402
-from zone_group_msgs.msg import GroupArray, PedestrianArray  # noqa: E402
+from test_grouping_node import Driver, array, pedestrian, tracked_driver  # noqa: E402
+from zone_group_msgs.msg import PedestrianArray  # noqa: E402
 
 DOMAIN = 116  # this file uses 116
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'mot17.yaml'
@@ -25,26 +25,10 @@ def driver() -> Iterator[tuple[Driver, dict[int, PedestrianArray]]]:
     procs = Processes()
     procs.start([str(VENV_BIN / 'grouping_node'), '--ros-args', '--params-file', str(CONFIG),
                  '-p', 'method:=temporal', '-p', 'assoc_keep_missed:=2'], ros_env(DOMAIN))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN)
-    node = rclpy.create_node('temporal_missed_driver', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
-    drv = Driver(node, executor, pub)
-    tracked: dict[int, PedestrianArray] = {}
-    node.create_subscription(GroupArray, '/keyframe_groups', lambda m: drv.received.__setitem__(m.header.stamp.sec, m),
-                             10)
-    node.create_subscription(PedestrianArray, '/tracked_pedestrians',
-                             lambda m: tracked.__setitem__(m.header.stamp.sec, m), 10)
     try:
-        drv.spin_until(lambda: pub.get_subscription_count() >= 1 and node.count_publishers('/keyframe_groups') >= 1
-                       and node.count_publishers('/tracked_pedestrians') >= 1, 'the grouping node to match')
-        yield drv, tracked
+        with tracked_driver(DOMAIN, 'temporal_missed_driver') as driven:
+            yield driven
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
         procs.stop_all()
 
 

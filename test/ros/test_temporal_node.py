@@ -13,8 +13,8 @@ from conftest import VENV_BIN, Processes, ros_env
 
 rclpy = pytest.importorskip('rclpy')
 
-from test_grouping_node import Driver, array, pedestrian  # noqa: E402
-from zone_group_msgs.msg import GroupArray, PedestrianArray  # noqa: E402
+from test_grouping_node import Driver, array, pedestrian, tracked_driver  # noqa: E402
+from zone_group_msgs.msg import PedestrianArray  # noqa: E402
 
 DOMAIN = 75  # this file uses 75
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'mot17.yaml'
@@ -32,26 +32,8 @@ def node_process() -> Iterator[subprocess.Popen[str]]:
 
 @pytest.fixture(scope='module')
 def driver(node_process: subprocess.Popen[str]) -> Iterator[tuple[Driver, dict[int, PedestrianArray]]]:
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN)
-    node = rclpy.create_node('temporal_test_driver', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    pub = node.create_publisher(PedestrianArray, '/pedestrians', 10)
-    drv = Driver(node, executor, pub)
-    tracked: dict[int, PedestrianArray] = {}
-    node.create_subscription(GroupArray, '/keyframe_groups', lambda m: drv.received.__setitem__(m.header.stamp.sec, m),
-                             10)
-    node.create_subscription(PedestrianArray, '/tracked_pedestrians',
-                             lambda m: tracked.__setitem__(m.header.stamp.sec, m), 10)
-    try:
-        drv.spin_until(lambda: pub.get_subscription_count() >= 1 and node.count_publishers('/keyframe_groups') >= 1
-                       and node.count_publishers('/tracked_pedestrians') >= 1, 'the grouping node to match')
-        yield drv, tracked
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    with tracked_driver(DOMAIN, 'temporal_test_driver') as driven:
+        yield driven
 
 
 def scene(i: int, flip: bool) -> PedestrianArray:
