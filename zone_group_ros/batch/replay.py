@@ -23,7 +23,6 @@ from __future__ import annotations
 import bisect
 import contextlib
 import fcntl
-import math
 import os
 import shutil
 import signal
@@ -187,36 +186,10 @@ def stop_launch(proc: subprocess.Popen[str], grace: float = 40.0) -> None:
 def read_replay(record: Path, numbers: Mapping[int, int], topic: str) -> tuple[list[Any], dict[int, Any], list[str]]:
     """The recorded ``topic`` frames and ``/pedestrians`` keyframes, numbered by the bag's frame numbers (a message
     is matched to the bag frame of its header stamp; one with a stamp the bag lacks is left out)."""
-    from zone_group_ros.bags.reader import BagReader
-    from zone_group_ros.evaluation.online import OutputFrame, OutputGroup
-    from zone_group_ros.types import Box, Frame, Pedestrian
+    from zone_group_ros.evaluation.recording import read_frames
 
-    outputs: list[OutputFrame] = []
-    detections: dict[int, Frame] = {}
-    methods: list[str] = []
     stamps = sorted(numbers)
-    with BagReader(record) as reader:
-        for message in reader.messages([topic, '/pedestrians']):
-            msg: Any = reader.deserialize(message)
-            frame = numbers.get(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
-            if frame is None:
-                continue
-            if message.topic == '/pedestrians':
-                detections[frame] = Frame(frame, [
-                    Pedestrian(int(p.id), Box(p.box.x, p.box.y, p.box.width, p.box.height), float(p.score))
-                    for p in msg.pedestrians], int(msg.image_width), int(msg.image_height))
-                continue
-            if msg.method:
-                methods.append(str(msg.method))
-            age = float(getattr(msg, 'keyframe_age_sec', 0.0))
-            ref = (_nearest_frame(numbers, stamps, int(msg.header.stamp.sec) * 1_000_000_000
-                                  + int(msg.header.stamp.nanosec) - int(round(age * 1e9)))
-                   if msg.groups and math.isfinite(age) else None)
-            outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
-                OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
-                            Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone)) for g in msg.groups),
-                ref))
-    return outputs, detections, methods
+    return read_frames(record, topic, numbers.get, lambda stamp: _nearest_frame(numbers, stamps, stamp))
 
 
 def _nearest_frame(numbers: Mapping[int, int], stamps: list[int], stamp: int, tolerance: int = 1_000_000) -> int | None:

@@ -8,6 +8,7 @@ The recording holds ``/pedestrian_groups``, ``/keyframe_groups`` and ``/pedestri
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,14 +18,23 @@ from zone_group_ros.errors import ZoneGroupError
 def read_recording(record: Path, fps: float, first_frame: int, topic: str = '/pedestrian_groups'
                    ) -> tuple[list[Any], dict[int, Any], list[str]]:
     """Frames of the recorded ``topic`` (/pedestrian_groups, or /keyframe_groups) and /pedestrians, keyed by
-    sequence frame number; /keyframe_groups frames are marked keyframes."""
+    sequence frame number (a stamp's seconds times ``fps`` after ``first_frame``); /keyframe_groups frames are
+    marked keyframes."""
+
+    def frame_of(stamp_ns: int) -> int:
+        return first_frame + int(round(stamp_ns * 1e-9 * fps))
+
+    return read_frames(record, topic, frame_of, frame_of)
+
+
+def read_frames(record: Path, topic: str, frame_of: Callable[[int], int | None],
+                reference_of: Callable[[int], int | None]) -> tuple[list[Any], dict[int, Any], list[str]]:
+    """The recorded ``topic`` frames (``OutputFrame``) and ``/pedestrians`` keyframes (``Frame``) by frame number,
+    and the methods the messages name. ``frame_of`` numbers a header stamp (ns; None: the message is left out),
+    ``reference_of`` the stamp of the keyframe whose groups a frame carries (its stamp less ``keyframe_age_sec``)."""
     from zone_group_ros.bags.reader import BagReader
     from zone_group_ros.evaluation.online import OutputFrame, OutputGroup
     from zone_group_ros.types import Box, Frame, Pedestrian
-
-    def frame_of(header: Any) -> int:
-        sec = header.stamp.sec + header.stamp.nanosec * 1e-9
-        return first_frame + int(round(sec * fps))
 
     outputs: list[OutputFrame] = []
     detections: dict[int, Frame] = {}
@@ -32,17 +42,19 @@ def read_recording(record: Path, fps: float, first_frame: int, topic: str = '/pe
     with BagReader(record) as reader:
         for message in reader.messages([topic, '/pedestrians']):
             msg: Any = reader.deserialize(message)
-            frame = frame_of(msg.header)
+            stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+            frame = frame_of(stamp)
+            if frame is None:
+                continue
             if message.topic == '/pedestrians':
                 detections[frame] = Frame(frame, [
                     Pedestrian(int(p.id), Box(p.box.x, p.box.y, p.box.width, p.box.height), float(p.score))
                     for p in msg.pedestrians], int(msg.image_width), int(msg.image_height))
                 continue
             if msg.method:
-                methods.append(msg.method)
+                methods.append(str(msg.method))
             age = float(getattr(msg, 'keyframe_age_sec', 0.0))
-            sec = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            ref = first_frame + int(round((sec - age) * fps)) if msg.groups and math.isfinite(age) else None
+            ref = reference_of(stamp - int(round(age * 1e9))) if msg.groups and math.isfinite(age) else None
             outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
                 OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
                             Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))
