@@ -42,6 +42,7 @@ def test_valid_velocities_are_scored_against_the_true_walk(tmp_path: Path) -> No
             if f >= 5:  # valid from frame 5: the truth on 5-14, 8 m/s (implausible) on 15-19
                 g.ground.velocity_valid = True
                 g.ground.velocity.x = 1.0 if f < 15 else 8.0
+                g.ground.velocity.z = 0.3 if f < 13 else 0.0  # off by 0.3 m/s in range on 8 of the 15
             # lost_group_ids not empty: rosbags 0.11.9 cannot read an rclpy GroupArray whose groups are followed by
             # an empty uint64[] (Fast CDR pads the empty sequence to 8 bytes, rosbags does not)
             msg = GroupArray(groups=[g], lost_group_ids=[99])
@@ -52,8 +53,11 @@ def test_valid_velocities_are_scored_against_the_true_walk(tmp_path: Path) -> No
     assert v['max_valid_mps'] == 8.0
     # truth needs 3 frames around each: all 15 valid ones are matched; the 10 right ones are within 0.5 m/s
     assert v['matched_to_truth'] == 15 and v['frac_within_0_5_mps'] == pytest.approx(10 / 15, abs=1e-4)
+    # lateral errors: ten 0 and five 7 m/s; range errors: eight 0.3 and seven 0
+    assert v['median_error_lateral_mps'] == 0.0 and v['median_error_range_mps'] == pytest.approx(0.3)
 
 
 def test_no_camera_no_figures(tmp_path: Path) -> None:
     seq = SimpleNamespace(boxes={}, frame_rate=FPS, first_frame=0, calib_path=None, width=960, height=540)
-    assert velocity_summary(seq, {}, tmp_path / 'none')['frac_valid'] is None
+    empty = velocity_summary(seq, {}, tmp_path / 'none')
+    assert empty['frac_valid'] is None and empty['median_error_range_mps'] is None

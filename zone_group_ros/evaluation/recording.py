@@ -273,6 +273,8 @@ def format_summary(s: dict[str, Any]) -> str:
         ('ground velocity: max valid m/s, within 0.5 m/s, valid',
          ', '.join(_or_dash((s.get('velocity') or {}).get(k)) for k in ('max_valid_mps', 'frac_within_0_5_mps',
                                                                           'frac_valid'))),
+        ('   median error m/s across / along the line of sight',
+         ' / '.join(_or_dash((s.get('velocity') or {}).get(f'median_error_{k}_mps')) for k in ('lateral', 'range'))),
     ]
     width = max(len(k) for k, _ in rows)
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)

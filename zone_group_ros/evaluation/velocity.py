@@ -5,7 +5,10 @@ Every group published on ``/pedestrian_groups`` is matched (box IoU >= 0.3, best
 straight-line fit through its true ground points (foot line of the true union box on the scene's camera, the
 same geometry the tracker uses: ``geometry.ground.box_ground``) over one second around the frame. Reported:
 ``max_valid_mps`` (the fastest velocity marked valid), ``frac_within_0_5_mps`` (valid velocities within 0.5 m/s
-of the truth, over those matched to a true group) and ``frac_valid`` (valid over all published group velocities).
+of the truth, over those matched to a true group), ``frac_valid`` (valid over all published group velocities) and,
+over the matched ones, the median error across the line of sight (``median_error_lateral_mps``, the optical x)
+and along it (``median_error_range_mps``, z): from one camera the range comes from the foot row, where a pixel
+far away is a metre, so the two differ by a factor of four on the demo scene.
 """
 
 from __future__ import annotations
@@ -47,7 +50,8 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
     from zone_group_ros.geometry.camera import camera_from_kitti, mounting_from_degrees
     from zone_group_ros.geometry.ground import box_ground
 
-    empty = {'max_valid_mps': None, 'frac_within_0_5_mps': None, 'frac_valid': None, 'published': 0}
+    empty = {'max_valid_mps': None, 'frac_within_0_5_mps': None, 'frac_valid': None, 'published': 0,
+             'median_error_lateral_mps': None, 'median_error_range_mps': None}
     if seq.calib_path is None:
         return empty
     camera = camera_from_kitti(read_kitti_calib(seq.calib_path).matrices['P2'],
@@ -71,6 +75,7 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
 
     published = valid = matched = within = 0
     fastest = 0.0
+    errors: list[np.ndarray] = []  # |error| (lateral, range) of each matched valid velocity
     with BagReader(record) as reader:
         for message in reader.messages(['/pedestrian_groups']):
             msg: Any = reader.deserialize(message)
@@ -93,6 +98,9 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
                     continue
                 matched += 1
                 within += int(np.linalg.norm(v - tv) <= 0.5)
+                errors.append(np.abs(v - tv))
     return {'max_valid_mps': round(fastest, 3), 'frac_within_0_5_mps': round(within / matched, 4) if matched else None,
             'frac_valid': round(valid / published, 4) if published else None, 'published': published,
-            'valid': valid, 'matched_to_truth': matched}
+            'valid': valid, 'matched_to_truth': matched,
+            **{f'median_error_{axis}_mps': round(float(np.median([e[k] for e in errors])), 3) if errors else None
+               for k, axis in enumerate(('lateral', 'range'))}}
