@@ -141,7 +141,6 @@ def run(args: argparse.Namespace) -> int:
     from zone_group_ros.evaluation.detection import (
         DetectionCounts,
         evaluate_detector,
-        mot_truth_and_ignore,
     )
     from zone_group_ros.sensors.images import read_bgr
 
@@ -161,23 +160,8 @@ def run(args: argparse.Namespace) -> int:
             if args.max_frames:
                 numbers = numbers[:args.max_frames]
             scale = args.size[0] / seq.width if args.size else 1.0
-
-            def samples(seq: Any = seq, numbers: list[int] = numbers) -> Any:
-                for n in numbers:
-                    image = read_bgr(seq.images[n])
-                    if image is None:
-                        raise DatasetError(f'{seq.images[n]}: cannot read image')
-                    frame = seq.boxes.get(n)
-                    truth, ignore = mot_truth_and_ignore(frame.pedestrians if frame else [])
-                    yield image, truth, ignore
-
-            if args.warmup:
-                first = next(samples())
-                for _ in range(args.warmup):
-                    detector.detect(cv2.resize(first[0], None, fx=scale, fy=scale) if scale != 1.0 else first[0])
-            result = evaluate_detector(detector, samples(), scale=scale)
+            result, kept = detect_sequence(detector, seq, numbers, scale, args.far_line, args.warmup)
             total = total + result.counts
-            kept = _kept_counts(seq, numbers, result.pedestrians, args.far_line)
             total_kept = total_kept + kept
             times.extend(result.milliseconds)
             size = f'{round(seq.width * scale)}x{round(seq.height * scale)}'
@@ -210,6 +194,34 @@ def run(args: argparse.Namespace) -> int:
     if len(args.inputs) > 1 or total.tp + total.fp + total.fn:
         _print_total(times, total, total_kept, args.far_line)
     return 0
+
+
+def detect_sequence(detector: Any, seq: Any, numbers: Sequence[int], scale: float = 1.0, far_line: float = 0.5,
+                    warmup: int = 1) -> tuple[Any, Any]:
+    """Run ``detector`` on the frames ``numbers`` of a MOT sequence (resized by ``scale``; ``warmup`` untimed runs on
+    the first): its ``DetectionRun`` against the ground truth, and the counts over what the far filter keeps
+    (feet below ``far_line`` x height)."""
+    import cv2
+
+    from zone_group_ros.errors import DatasetError
+    from zone_group_ros.evaluation.detection import evaluate_detector, mot_truth_and_ignore
+    from zone_group_ros.sensors.images import read_bgr
+
+    def samples() -> Any:
+        for n in numbers:
+            image = read_bgr(seq.images[n])
+            if image is None:
+                raise DatasetError(f'{seq.images[n]}: cannot read image')
+            frame = seq.boxes.get(n)
+            truth, ignore = mot_truth_and_ignore(frame.pedestrians if frame else [])
+            yield image, truth, ignore
+
+    if warmup and numbers:
+        first = next(samples())[0]
+        for _ in range(warmup):
+            detector.detect(cv2.resize(first, None, fx=scale, fy=scale) if scale != 1.0 else first)
+    result = evaluate_detector(detector, samples(), scale=scale)
+    return result, _kept_counts(seq, numbers, result.pedestrians, far_line)
 
 
 def _print_total(times: list[float], total: Any, kept: Any, far_line: float) -> None:

@@ -34,7 +34,16 @@ from pathlib import Path
 from typing import Any
 
 from zone_group_ros.errors import ConfigError
-from zone_group_ros.evaluation.report import REPO, render, render_ground, render_realtime, splice_realtime
+from zone_group_ros.evaluation.report import (
+    REALTIME_BEGIN,
+    REALTIME_END,
+    REPO,
+    render,
+    render_detector,
+    render_ground,
+    render_realtime,
+    splice_realtime,
+)
 
 #: (dataset, frames, labels, evaluate-sequence summary): one row of the report's tables.
 Row = tuple[str, str, str, dict[str, Any]]
@@ -68,6 +77,15 @@ class _Tables:
     detected: list[Row] = field(default_factory=list)    # the same, with detector boxes
     proposer: dict[str, float] = field(default_factory=dict)   # ETH/UCY scene -> ARI of the proposer vs human labels
     skipped: list[str] = field(default_factory=list)
+    #: the default detector per MOT17 sequence: (name, tuned on, frames, counts, kept counts, median ms)
+    detector: list[tuple[str, bool, int, Any, Any, float]] = field(default_factory=list)
+
+
+#: The MOT17 sequences that changed a choice of the default detector's parameters (docs/detector.md); the report
+#: gives the others apart, as unseen.
+DETECTOR_TUNED_ON = ('MOT17-10-FRCNN', 'MOT17-11-FRCNN')
+#: The synthetic scene's detector rows: the default backend and plain HOG, the baseline it replaced.
+SYNTH_DETECTORS = ('zone_hog', 'hog')
 
 
 def _evaluate(dataset: str, seq: Path, labels: Path, out: Path, config: Path, frames: tuple[int, int] | None = None,
@@ -162,10 +180,39 @@ def _synthetic(work: Path, cfg: Path, frames: int, detectors: bool, tables: _Tab
     tables.rows.append(('synthetic (seed 0)', 'all', 'exact', _evaluate('mot17', synth, synth / 'groups.csv',
                                                                        work / 'synth-eval', config)))
     if detectors:
-        with contextlib.redirect_stderr(io.StringIO()):
-            tables.detected.append(('synthetic (seed 0)', 'all', 'exact', _evaluate(
-                'mot17', synth, synth / 'groups.csv', work / 'synth-hog', config, boxes='hog')))
+        for backend in SYNTH_DETECTORS:
+            with contextlib.redirect_stderr(io.StringIO()):
+                tables.detected.append(('synthetic (seed 0)', 'all', 'exact', _evaluate(
+                    'mot17', synth, synth / 'groups.csv', work / f'synth-{backend}', config, boxes=backend)))
     return synth
+
+
+def _mot17_detector(data: Path, tables: _Tables) -> None:
+    """The default detector on every MOT17 sequence at hand with its images (``zone-group detect``'s scores)."""
+    from zone_group_ros.cli.detect import detect_sequence
+    from zone_group_ros.datasets.mot import open_mot_sequence
+    from zone_group_ros.detection.base import DEFAULT_BACKEND
+    from zone_group_ros.detection.factory import make_detector
+
+    seqs = sorted(p for p in (data / 'mot17').glob('MOT17-*') if (p / 'gt' / 'gt.txt').is_file() and (p / 'img1').is_dir())
+    if not seqs:
+        tables.skipped.append(f'MOT17 detector rows (no {data / "mot17" / "MOT17-*"} with img1/ and gt/gt.txt)')
+        return
+    detector = make_detector(DEFAULT_BACKEND, score_threshold=None, classes=('person',))
+    for path in seqs:
+        seq = open_mot_sequence(path)
+        result, kept = detect_sequence(detector, seq, sorted(seq.images))
+        tables.detector.append((seq.name, seq.name in DETECTOR_TUNED_ON, result.frames, result.counts, kept,
+                                result.median_ms))
+
+
+def _kept_realtime(path: Path) -> str:
+    """The real-time section of the page ``path`` holds now ('' when none): kept when the report is rebuilt
+    without ``--realtime-json``, since the benchmark behind it takes minutes and is not run by the report."""
+    text = path.read_text(encoding='utf-8') if path.is_file() else ''
+    if REALTIME_BEGIN not in text or REALTIME_END not in text:
+        return ''
+    return REALTIME_BEGIN + text.split(REALTIME_BEGIN, 1)[1].split(REALTIME_END, 1)[0] + REALTIME_END + '\n'
 
 
 def _ground(data: Path, work: Path, synth: Path, cfg: Path, frames: int) -> list[str]:
@@ -240,13 +287,22 @@ def run(args: argparse.Namespace) -> int:
     _kitti(data, work, cfg, tables)
     _ethucy(data, work, cfg, tables)
     synth = _synthetic(work, cfg, args.synth_frames, not args.no_detectors, tables)
+    if not args.no_detectors:
+        _mot17_detector(data, tables)
     ground_md = _ground(data, work, synth, cfg, args.synth_frames)
     bench = _bench(args, work)
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     text = render(tables.rows, tables.skipped, bench, tables.proposer, time.monotonic() - started, tables.detected)
+    if tables.detector:
+        from zone_group_ros.detection.base import DEFAULT_BACKEND
+
+        text = text.rstrip('\n') + '\n' + '\n'.join(render_detector(tables.detector, DEFAULT_BACKEND,
+                                                                     DETECTOR_TUNED_ON)) + '\n'
     if args.realtime_json is not None:
         text += '\n' + '\n'.join(render_realtime(json.loads(args.realtime_json.read_text())))
+    elif kept := _kept_realtime(args.out):
+        text += '\n' + kept
     text = text.rstrip('\n') + '\n\n' + '\n'.join(ground_md).rstrip('\n') + '\n'
     if batch_md:
         text += '\n'.join(batch_md).rstrip('\n') + '\n'

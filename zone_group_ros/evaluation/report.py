@@ -137,9 +137,13 @@ def render_end_to_end(rows: list[tuple[str, str, str, dict[str, Any]]],
            'and the group F1 at the half / 2/3 / exact criteria (|G∩T| >= t·max(|G|,|T|), one to one, singletons',
            'included) is against **all** true groups: a true group whose members were not detected counts as',
            'missed, and a false detection makes its group wrong. Ground-truth boxes score below 1 only where the',
-           'object filter drops people (far away, low visibility).', '',
-           '| data | frames | boxes | method | ped rec | ARI\\* | F1 1/2 | F1 2/3 | F1 1 | P / R at 2/3 |',
-           '|---|---|---|---|---|---|---|---|---|---|']
+           'object filter drops people (far away, low visibility). *kept* = the true pedestrians the far filter',
+           'keeps (foot line at or below `horizon_ratio` x height; false detections count where their own box is),',
+           '*20 m* = those whose true foot point is within 20 m ahead (from the true box and the sequence\'s',
+           '`calib.txt` with the configured camera height: only the synthetic scene has one).', '',
+           '| data | frames | boxes | method | ped rec | ARI\\* | F1 1/2 | F1 2/3 | F1 1 | P / R at 2/3 | kept rec | '
+           'kept F1 2/3 | 20 m rec | 20 m F1 2/3 |',
+           '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for name, frames, _labels, summary in [*rows, *detected]:
         by = {r['method']: r for r in summary['methods']}
         for m in E2E_METHODS:
@@ -148,7 +152,37 @@ def render_end_to_end(rows: list[tuple[str, str, str, dict[str, Any]]],
                 continue
             out.append(f'| {name} | {frames} | {summary["boxes"]} | {m} | {_f(r["e2e_pedestrian_recall"])} | '
                        f'{_f(r["mean_ari"])} | {_f(r["e2e_f1_half"])} | {_f(r["e2e_f1_2_3"])} | {_f(r["e2e_f1_1"])} | '
-                       f'{_f(r["e2e_precision_2_3"])} / {_f(r["e2e_recall_2_3"])} |')
+                       f'{_f(r["e2e_precision_2_3"])} / {_f(r["e2e_recall_2_3"])} | '
+                       + ' | '.join(_f(r.get(f'e2e_{subset}_{k}')) for subset in ('kept', 'within_20m')
+                                    for k in ('pedestrian_recall', 'f1_2_3')) + ' |')
+    return out
+
+
+def render_detector(rows: list[tuple[str, bool, int, Any, Any, float]], backend: str,
+                    tuned_on: tuple[str, ...]) -> list[str]:
+    """The default detector on the MOT17 frames at hand, per sequence and in total over the sequences its
+    parameters were chosen on and over the others (unseen). ``rows``: (sequence, tuned on, frames,
+    ``DetectionCounts``, the counts over the far filter's kept pedestrians, median ms a frame)."""
+    out = ['', f'## The default detector ({backend}) on MOT17', '',
+           f'`zone-group detect --backend {backend}` on every frame at hand (IoU 0.5; pedestrians with the consider '
+           'flag; detections on static people, people on vehicles, distractors and reflections ignored); *kept* = '
+           'the true pedestrians and detections with feet below the far filter\'s line (0.5 x height). '
+           f'Its parameters were chosen on the demo scene, and of MOT17 only {", ".join(tuned_on)} changed a choice '
+           '(docs/detector.md): the other sequences are reported apart, as unseen.', '',
+           '| sequence | set | frames | recall | precision | kept recall | kept precision | median ms |',
+           '|---|---|---|---|---|---|---|---|']
+    for name, tuned, frames, counts, kept, ms in rows:
+        out.append(f'| {name} | {"tuned on" if tuned else "unseen"} | {frames} | {_f(counts.recall)} | '
+                   f'{_f(counts.precision)} | {_f(kept.recall)} | {_f(kept.precision)} | {ms:.0f} |')
+    for label, keep in (('tuned on', True), ('unseen', False), ('all', None)):
+        part = [r for r in rows if keep is None or r[1] == keep]
+        if not part:
+            continue
+        counts, kept = part[0][3], part[0][4]
+        for r in part[1:]:
+            counts, kept = counts + r[3], kept + r[4]
+        out.append(f'| **total, {label}** | | {sum(r[2] for r in part)} | {_f(counts.recall)} | '
+                   f'{_f(counts.precision)} | {_f(kept.recall)} | {_f(kept.precision)} | |')
     return out
 
 
