@@ -100,6 +100,19 @@ def tracked_driver(domain: int, name: str) -> Iterator[tuple[Driver, dict[int, P
     try:
         drv.spin_until(lambda: pub.get_subscription_count() >= 1 and node.count_publishers('/keyframe_groups') >= 1
                        and node.count_publishers('/tracked_pedestrians') >= 1, 'the grouping node to match')
+        # This writer can see the node's reader before that reader has matched this writer, and a message sent
+        # then is dropped (seen once under make test's load: the first exchange waited 60 s): an empty array,
+        # stamped before every test's, is repeated until the node answers it.
+        warm = array(-1000, [])
+        deadline = time.monotonic() + TIMEOUT
+        while warm.header.stamp.sec not in drv.received:
+            assert time.monotonic() < deadline, f'the grouping node answered no message in {TIMEOUT} s'
+            pub.publish(warm)
+            end = time.monotonic() + 0.5
+            while time.monotonic() < end and warm.header.stamp.sec not in drv.received:
+                executor.spin_once(timeout_sec=0.05)
+        drv.received.clear()
+        tracked.clear()
         yield drv, tracked
     finally:
         executor.shutdown()
