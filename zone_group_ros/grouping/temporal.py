@@ -50,6 +50,14 @@ members kept do not show in them; what does lift the detector-box score is the m
 detections ``temporal_max_speed_diff`` 1.0 gave 0.6946, ``assoc_gate`` 0.5 gave 0.7132, against Z-DBSCAN's
 0.6934), which the defaults keep for the ground-truth scenes they were tuned on.
 
+Why ``assoc_gate`` stays 1.0 (2026-12-25): a tighter gate helps grouping every frame (``evaluate-sequence``) and
+hurts the pipeline, whose keyframes come once a second. With 0.4, ARI on true boxes went seq_eth 0.768 -> 0.776,
+students03 0.796 -> 0.838, MOT17-02 0.755 -> 0.777, zara01 0.880 -> 0.880, KITTI-0013 0.849 -> 0.849 (its F1@2/3
+0.844 -> 0.836), and on detector boxes MOT17-02 public 0.634 -> 0.715 and the demo scene with zone_hog 0.752 ->
+0.829 (Z-DBSCAN: 0.693, 0.802). But ``zone-group demo`` (1 Hz keyframes) went from keyframe ARI 0.758 to 0.674,
+from end-to-end F1@2/3 0.388 to 0.321 and from 17 to 23 group-id switches (the same with 0.5). Keeping the 1 s
+gate as today (0.4 with ``assoc_gate_speed`` 1.6) gave ARI 0.782 but F1@2/3 0.371 there.
+
 Crowds (issue 21): nothing above needs an n x n array. Only *close* pairs and pairs of one base cluster can
 observe more than 0; the close ones come from a neighbour index over foot points by height band
 (:mod:`zone_group_ros.grouping.neighbours`), the base-cluster ones from the base labels, counted within
