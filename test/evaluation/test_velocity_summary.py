@@ -41,7 +41,7 @@ def test_valid_velocities_are_scored_against_the_true_walk(tmp_path: Path) -> No
             g.ground.valid = True
             if f >= 5:  # valid from frame 5: the truth on 5-14, 8 m/s (implausible) on 15-19
                 g.ground.velocity_valid = True
-                g.ground.velocity.x = 1.0 if f < 15 else 8.0
+                g.ground.velocity.x = 1.0 if f < 15 else 8.0 if f < 19 else float('nan')  # 19: not a number
                 g.ground.velocity.z = 0.3 if f < 13 else 0.0  # off by 0.3 m/s in range on 8 of the 15
             # lost_group_ids not empty: rosbags 0.11.9 cannot read an rclpy GroupArray whose groups are followed by
             # an empty uint64[] (Fast CDR pads the empty sequence to 8 bytes, rosbags does not)
@@ -50,10 +50,10 @@ def test_valid_velocities_are_scored_against_the_true_walk(tmp_path: Path) -> No
             bag.write('/pedestrian_groups', int(f / FPS * 1e9), serialize_message(msg))
     v = velocity_summary(seq, labels, record)
     assert v['published'] == 20 and v['valid'] == 15 and v['frac_valid'] == 0.75
-    assert v['max_valid_mps'] == 8.0
+    assert v['max_valid_mps'] == 8.0 and v['valid_not_finite'] == 1   # the NaN is counted, not the fastest
     # truth needs 3 frames around each: all 15 valid ones are matched; the 10 right ones are within 0.5 m/s
     assert v['matched_to_truth'] == 15 and v['frac_within_0_5_mps'] == pytest.approx(10 / 15, abs=1e-4)
-    # lateral errors: ten 0 and five 7 m/s; range errors: eight 0.3 and seven 0
+    # over the finite ones: lateral errors ten 0 and four 7 m/s; range errors eight 0.3 and six 0
     assert v['median_error_lateral_mps'] == 0.0 and v['median_error_range_mps'] == pytest.approx(0.3)
 
 

@@ -53,8 +53,8 @@ def read_frames(record: Path, topic: str, frame_of: Callable[[int], int | None],
                 continue
             if msg.method:
                 methods.append(str(msg.method))
-            age = float(getattr(msg, 'keyframe_age_sec', 0.0))
-            ref = reference_of(stamp - int(round(age * 1e9))) if msg.groups and math.isfinite(age) else None
+            age_ns = float(getattr(msg, 'keyframe_age_sec', 0.0)) * 1e9  # inf where the age is beyond a float's ns
+            ref = reference_of(stamp - int(round(age_ns))) if msg.groups and math.isfinite(age_ns) else None
             outputs.append(OutputFrame(frame, bool(msg.keyframe) or topic == '/keyframe_groups', tuple(
                 OutputGroup(int(g.id), tuple(int(m) for m in g.member_ids),
                             Box(g.box.x, g.box.y, g.box.width, g.box.height), int(g.zone))

@@ -13,6 +13,7 @@ far away is a metre, so the two differ by a factor of four on the demo scene.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,7 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
     from zone_group_ros.geometry.camera import camera_from_kitti, mounting_from_degrees
     from zone_group_ros.geometry.ground import box_ground
 
-    empty = {'max_valid_mps': None, 'frac_within_0_5_mps': None, 'frac_valid': None, 'published': 0,
+    empty = {'max_valid_mps': None, 'frac_within_0_5_mps': None, 'frac_valid': None, 'published': 0, 'valid_not_finite': 0,
              'median_error_lateral_mps': None, 'median_error_range_mps': None}
     if seq.calib_path is None:
         return empty
@@ -75,7 +76,8 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
 
     published = valid = matched = within = 0
     fastest = 0.0
-    errors: list[np.ndarray] = []  # |error| (lateral, range) of each matched valid velocity
+    non_finite = 0
+    errors: list[np.ndarray] = []  # |error| (lateral, range) of each matched valid finite velocity
     with BagReader(record) as reader:
         for message in reader.messages(['/pedestrian_groups']):
             msg: Any = reader.deserialize(message)
@@ -87,8 +89,11 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
                     continue
                 valid += 1
                 v = np.array([g.ground.velocity.x, g.ground.velocity.z])
-                fastest = max(fastest, float(np.linalg.norm([g.ground.velocity.x, g.ground.velocity.y,
-                                                             g.ground.velocity.z])))
+                speed = float(np.linalg.norm([g.ground.velocity.x, g.ground.velocity.y, g.ground.velocity.z]))
+                if math.isfinite(speed):
+                    fastest = max(fastest, speed)
+                else:  # marked valid and not a number: counted, and never within (a recording of another node's)
+                    non_finite += 1
                 box = Box(g.box.x, g.box.y, g.box.width, g.box.height)
                 best = max(truth.get(frame, {}).items(), key=lambda kv: _iou(box, kv[1]), default=None)
                 if best is None or _iou(box, best[1]) < 0.3:
@@ -98,9 +103,10 @@ def velocity_summary(seq: Any, labels: dict[int, dict[int, int]], record: Path, 
                     continue
                 matched += 1
                 within += int(np.linalg.norm(v - tv) <= 0.5)
-                errors.append(np.abs(v - tv))
+                if math.isfinite(speed):
+                    errors.append(np.abs(v - tv))
     return {'max_valid_mps': round(fastest, 3), 'frac_within_0_5_mps': round(within / matched, 4) if matched else None,
             'frac_valid': round(valid / published, 4) if published else None, 'published': published,
-            'valid': valid, 'matched_to_truth': matched,
+            'valid': valid, 'matched_to_truth': matched, 'valid_not_finite': non_finite,
             **{f'median_error_{axis}_mps': round(float(np.median([e[k] for e in errors])), 3) if errors else None
                for k, axis in enumerate(('lateral', 'range'))}}
