@@ -225,7 +225,10 @@ def time_tracking(segments: list[list[BenchFrame]], backend: str, scale: float, 
     factory = _variant_factory(backend)
     config = TrackingConfig(backend='csrt' if factory is not None else backend, scale=scale, threads=threads,
                             keyframe_interval=interval, buffer_size=max(2, interval),
-                            track_individuals=individuals)
+                            track_individuals=individuals,
+                            # every group updated on every frame: the cost per group is what is measured; the node's
+                            # per-frame cap (40 by default) is a policy on top of it and would hide it in a crowd
+                            max_groups_per_frame=0)
     frame_ms: list[float] = []
     frame_cpu_ms: list[float] = []
     frame_updates: list[int] = []
